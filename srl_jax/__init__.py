@@ -1,0 +1,49 @@
+"""srl_jax: moment-minimising motion planning for wearable supernumerary robotic limbs.
+
+The public API (see README.md). Importing this package does nothing else: no XLA flags, no
+global JAX config changes, no output.
+"""
+
+from srl_jax.config import Config, ConfigError, load_config, parse_config
+from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
+from srl_jax.experiments import episode_metrics, paper_study, simulate
+from srl_jax.kinematics import com_acceleration, com_position, com_velocity
+from srl_jax.layer import LayerState, Nominal, StepInfo, init_layer, layer_step
+from srl_jax.mjcf import to_mjcf
+from srl_jax.rollout import Result, Scenario, episode, rollout
+from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "LayerState",
+    "Nominal",
+    "PlannerConfig",
+    "PlannerParams",
+    "Result",
+    "Scenario",
+    "StepInfo",
+    "System",
+    "build_planner",
+    "build_system",
+    "com_acceleration",
+    "com_position",
+    "com_velocity",
+    "episode",
+    "episode_metrics",
+    "force",
+    "force_at_t10",
+    "init_layer",
+    "layer_step",
+    "load_config",
+    "moment",
+    "moment_about_t10",
+    "moment_norm",
+    "paper_study",
+    "parse_config",
+    "rollout",
+    "simulate",
+    "to_mjcf",
+]

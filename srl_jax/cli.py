@@ -1,0 +1,126 @@
+"""The ``srl-jax`` command line (an edge: arguments, files, exit codes).
+
+Exit codes: 0 success, 1 failure while running, 2 bad usage or bad input (one line on
+stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main"]
+
+DEFAULT_CONFIG = "configs/paper.yaml"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _precision(args) -> None:
+    import jax
+
+    if args.precision == "float64":
+        jax.config.update("jax_enable_x64", True)
+
+
+def _cmd_paper(args) -> int:
+    from srl_jax.config import load_config
+    from srl_jax.experiments import paper_study
+    from srl_jax.report import format_summary, summary_table, write_paper_outputs
+
+    config = load_config(args.config)
+    _precision(args)
+    start = time.perf_counter()
+    study = paper_study(config, seed=args.seed, progress=not args.quiet)
+    paths = write_paper_outputs(study, config, Path(args.out))
+    summary = summary_table(study, config)
+    pct = 10.0 if 10.0 in study["mass_percent_bm"] else study["mass_percent_bm"][0]
+    print(format_summary(summary, pct))
+    print(
+        f"wrote {', '.join(str(p) for p in paths.values())} in {time.perf_counter() - start:.1f} s"
+    )
+    return 0
+
+
+def _cmd_simulate(args) -> int:
+    import math
+
+    import numpy as np
+
+    from srl_jax.config import load_config
+    from srl_jax.experiments import simulate
+
+    config = load_config(args.config)
+    _precision(args)
+    result = simulate(config, args.case, seed=args.seed)
+    norm = np.asarray(result.moment_norm)
+    dev = np.abs(np.asarray(result.theta - result.theta_nominal))
+    print(
+        f"case {args.case}: max |M| {norm.max():.3f} N m, mean |M| {norm.mean():.3f} N m, "
+        f"largest deviation {math.degrees(dev.max()):.3f} deg, "
+        f"fallback steps {int(np.asarray(result.fallback).sum())}"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``srl-jax``."""
+    parser = _Parser(prog="srl-jax", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def common(p):
+        p.add_argument(
+            "--config", default=DEFAULT_CONFIG, help=f"YAML config (default: {DEFAULT_CONFIG})"
+        )
+        p.add_argument("--seed", type=int, default=0, help="PRNG seed (default: 0)")
+        p.add_argument(
+            "--precision",
+            choices=("float32", "float64"),
+            default="float32",
+            help="floating point precision (default: float32)",
+        )
+
+    paper = sub.add_parser(
+        "paper",
+        help="reproduce the paper's simulation (Fig. 2)",
+        description="Run the config's cases over the limb-mass sweep and "
+        "write summary.json, timeseries.nc and the Fig. 2 PNGs.",
+    )
+    common(paper)
+    paper.add_argument("--out", default="out/paper", help="output folder (default: out/paper)")
+    paper.add_argument("--quiet", action="store_true", help="no progress bar")
+    paper.set_defaults(run=_cmd_paper)
+
+    simulate = sub.add_parser(
+        "simulate",
+        help="one episode of a named case",
+        description="Simulate one case of the config and print its max and mean |M|.",
+    )
+    common(simulate)
+    simulate.add_argument("--case", default="2-1", help="case label (default: 2-1)")
+    simulate.set_defaults(run=_cmd_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``srl-jax``."""
+    args = build_parser().parse_args(argv)
+    from srl_jax.config import ConfigError
+
+    try:
+        return args.run(args)
+    except (ConfigError, ValueError) as error:
+        print(f"srl-jax: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"srl-jax: error: {error}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

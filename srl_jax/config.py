@@ -1,0 +1,322 @@
+"""The config file: its schema, validation, and loading (an edge: YAML, degrees, percent).
+
+A config is parsed and validated once, here, into a frozen :class:`Config`. Everything
+downstream (:func:`srl_jax.build_system`, the planner) reads SI numbers derived from it. A bad
+value raises :class:`ConfigError`, whose one-line message names the file, the field, the
+value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+import pydantic
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+__all__ = [
+    "CaseConfig",
+    "Config",
+    "ConfigError",
+    "DisturbanceConfig",
+    "HumanConfig",
+    "LimbConfig",
+    "PlannerSettings",
+    "load_config",
+    "parse_config",
+]
+
+
+class ConfigError(ValueError):
+    """A config value is missing, misspelt, of the wrong type or out of range."""
+
+
+Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+PositiveReal = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
+Fraction = Annotated[float, Field(strict=True, gt=0, le=1, allow_inf_nan=False)]
+Vector3 = tuple[Real, Real, Real]
+Mount = Literal["upper_right", "upper_left", "lower_right", "lower_left"]
+BodyQuantity = Literal[
+    "body_mass",
+    "stature",
+    "thumb_tip_reach",
+    "acromial_height",
+    "iliocristale_height",
+    "biacromial_breadth",
+    "hip_breadth",
+    "chest_depth",
+]
+_UNIT_TOL = 1e-6
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class HumanConfig(_Strict):
+    """The human: a row of the shipped anthropometric table, plus optional overrides.
+
+    Attributes:
+        table: the anthropometric table; only the shipped ANSUR II male table exists.
+        percentile: 5, 50 or 95.
+        t10_height_fraction: T10 height as a fraction of stature (SPEC: 0.70).
+        t10_height_rounding_m: the estimate is rounded to a multiple of this (SPEC: to the
+            centimetre, 0.70 x 1.755 m -> 1.23 m); 0 keeps it unrounded.
+        t10_height_m: an explicit T10 height above the floor, instead of the estimate.
+        harness_offset_m: distance of the limb mounts behind T10 (back surface + harness).
+        overrides: body quantities (SI: kg, m) that replace the table's, e.g.
+            ``{body_mass: 82.2}``.
+    """
+
+    table: Literal["ansur2_male"] = "ansur2_male"
+    percentile: Literal[5, 50, 95] = 50
+    t10_height_fraction: Fraction = 0.70
+    t10_height_rounding_m: Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)] = 0.01
+    t10_height_m: PositiveReal | None = None
+    harness_offset_m: Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)] = 0.13
+    overrides: dict[BodyQuantity, PositiveReal] = Field(default_factory=dict)
+
+
+class LimbConfig(_Strict):
+    """One robotic limb: a hinge with a point mass at its centre of mass.
+
+    Give the pivot either as a named ``mount`` (derived from the anthropometry) or as an
+    explicit ``pivot_m`` in the body frame H, and the mass either in ``mass_percent_bm``
+    (percent of body mass) or ``mass_kg``.
+    """
+
+    name: Annotated[str, Field(min_length=1)]
+    mount: Mount | None = None
+    pivot_m: Vector3 | None = None
+    axis: Vector3 = (0.0, 1.0, 0.0)
+    zero_direction: Vector3 = (0.0, 0.0, -1.0)
+    mass_percent_bm: PositiveReal | None = None
+    mass_kg: PositiveReal | None = None
+    length: Literal["thumb_tip_reach"] | PositiveReal = "thumb_tip_reach"
+    com_fraction: Fraction = 0.5
+
+    @field_validator("axis", "zero_direction")
+    @classmethod
+    def _unit(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        norm = math.sqrt(sum(x * x for x in value))
+        if abs(norm - 1.0) > _UNIT_TOL:
+            raise ValueError(f"a unit vector (norm 1 +- {_UNIT_TOL:g}; this one's is {norm:.6g})")
+        return value
+
+    @model_validator(mode="after")
+    def _check(self) -> LimbConfig:
+        if (self.mount is None) == (self.pivot_m is None):
+            raise ValueError(
+                f"mount={self.mount!r}, pivot_m={self.pivot_m!r} is not allowed: give exactly "
+                "one of 'mount' and 'pivot_m'"
+            )
+        if (self.mass_percent_bm is None) == (self.mass_kg is None):
+            raise ValueError(
+                f"mass_percent_bm={self.mass_percent_bm!r}, mass_kg={self.mass_kg!r} is not "
+                "allowed: give exactly one of 'mass_percent_bm' and 'mass_kg'"
+            )
+        dot = sum(a * b for a, b in zip(self.axis, self.zero_direction, strict=True))
+        if abs(dot) > _UNIT_TOL:
+            raise ValueError(
+                f"axis {self.axis} and zero_direction {self.zero_direction} are not allowed: "
+                f"they must be orthogonal (dot product {dot:.6g}, allowed 0)"
+            )
+        return self
+
+
+class DisturbanceConfig(_Strict):
+    """The disturbing motion: from rest at 0, constant acceleration to ``target_deg``.
+
+    It reaches the target after ``duration_s`` and holds still there.
+    """
+
+    limb: Annotated[str, Field(min_length=1)]
+    target_deg: Real = 90.0
+    duration_s: PositiveReal = 2.5
+
+
+class PlannerSettings(_Strict):
+    """The compensation layer (SPEC section 6).
+
+    Attributes:
+        n_candidates: candidates per control step (>= 2: the nominal and the previous
+            choice are candidates 0 and 1).
+        horizon: control periods each candidate is held and scored over.
+        control_period_s: dt.
+        n_steps: control steps per episode.
+        alpha_max_deg_s2: box on the compensating accelerations.
+        delta_max_deg: deviation band around the nominal trajectories.
+        feasibility: ``braking`` (band plus stopping condition, the default) or ``paper``.
+        activation: ``always`` or ``rate`` (only while the nominal |M| rises faster than
+            ``rate_threshold_nm_s``).
+        rate_threshold_nm_s: the rise rate of the predicted nominal |M| that activates the
+            layer in ``rate`` mode (N m/s).
+    """
+
+    n_candidates: Annotated[int, Field(strict=True, ge=2)] = 3000
+    horizon: Annotated[int, Field(strict=True, ge=1)] = 1
+    control_period_s: PositiveReal = 0.01
+    n_steps: Annotated[int, Field(strict=True, ge=1)] = 250
+    alpha_max_deg_s2: PositiveReal = 20.0
+    delta_max_deg: PositiveReal = 20.0
+    feasibility: Literal["braking", "paper"] = "braking"
+    activation: Literal["always", "rate"] = "always"
+    rate_threshold_nm_s: Real = 0.0
+
+
+class CaseConfig(_Strict):
+    """Initial state of the compensating limbs (config order), and whether to compensate."""
+
+    theta0_deg: tuple[Real, ...]
+    omega0_deg_s: tuple[Real, ...]
+    compensate: Annotated[bool, Field(strict=True)] = True
+
+
+class Config(_Strict):
+    """A whole system, planner and its named cases, as read from a YAML file.
+
+    Attributes:
+        source: the file the config came from (for error messages), or ``<string>``.
+    """
+
+    name: str = "srl"
+    source: str = "<string>"
+    human: HumanConfig = HumanConfig()
+    gravity_m_s2: Vector3 = (0.0, 0.0, -9.81)
+    limbs: Annotated[tuple[LimbConfig, ...], Field(min_length=1)]
+    disturbance: DisturbanceConfig
+    planner: PlannerSettings = PlannerSettings()
+    cases: dict[str, CaseConfig] = Field(default_factory=dict)
+    mass_sweep_percent_bm: tuple[PositiveReal, ...] = (5.0, 10.0, 15.0, 20.0)
+
+    @model_validator(mode="after")
+    def _check(self) -> Config:
+        names = [limb.name for limb in self.limbs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"limb names {names} are not allowed: names must be unique")
+        if self.disturbance.limb not in names:
+            raise ValueError(
+                f"disturbance.limb {self.disturbance.limb!r} is not a limb; allowed: {names}"
+            )
+        n_comp = len(names) - 1
+        for case_name, case in self.cases.items():
+            for field in ("theta0_deg", "omega0_deg_s"):
+                if len(getattr(case, field)) != n_comp:
+                    raise ValueError(
+                        f"cases.{case_name}.{field} {list(getattr(case, field))} has "
+                        f"{len(getattr(case, field))} values; allowed: {n_comp} (one per "
+                        "compensating limb)"
+                    )
+            if max((abs(x) for x in case.theta0_deg), default=0.0) > 360.0:
+                raise ValueError(
+                    f"cases.{case_name}.theta0_deg {list(case.theta0_deg)} is not allowed: "
+                    "angles must lie within +-360 deg"
+                )
+        return self
+
+    @property
+    def compensating_limbs(self) -> tuple[int, ...]:
+        """Indices of the limbs the layer may change (every limb but the disturbance)."""
+        return tuple(i for i, limb in enumerate(self.limbs) if limb.name != self.disturbance.limb)
+
+    @property
+    def disturbing_limb(self) -> int:
+        """Index of the disturbing limb."""
+        return next(i for i, limb in enumerate(self.limbs) if limb.name == self.disturbance.limb)
+
+
+_UNION_TAGS = ("constrained-", "literal[", "function-", "tuple[", "dict[", "list[")
+_TYPE_TAGS = {"float", "int", "str", "bool", "none", "tuple", "literal", "dict", "list"}
+
+
+def _location(loc: tuple) -> str:
+    parts: list[str] = []
+    for item in loc:
+        if isinstance(item, int):
+            parts.append(f"[{item}]")
+        elif item in _TYPE_TAGS or str(item).startswith(_UNION_TAGS):
+            continue  # pydantic's names for the members of a union, not fields
+        else:
+            parts.append(("." if parts else "") + str(item))
+    return "".join(parts) or "<top level>"
+
+
+def _format_errors(source: str, error: pydantic.ValidationError) -> str:
+    """One line: ``FILE: FIELD: value V is not allowed: WHAT IS ALLOWED`` per bad field."""
+    by_field: dict[str, list[dict]] = {}
+    for item in error.errors(include_url=False):
+        by_field.setdefault(_location(item["loc"]), []).append(item)
+    lines = []
+    for where, items in by_field.items():
+        first = items[0]
+        if first["type"] == "missing":
+            lines.append(f"{source}: {where}: missing (a required field)")
+        elif first["type"] == "extra_forbidden":
+            lines.append(
+                f"{source}: {where}: unknown field (misspelt?) with value {first['input']!r}"
+            )
+        else:
+            allowed = " or ".join(
+                dict.fromkeys(
+                    i["msg"].removeprefix("Value error, ").removeprefix("Input should be ")
+                    for i in items
+                )
+            )
+            if isinstance(first["input"], dict):  # a check across fields names them itself
+                lines.append(f"{source}: {where}: {allowed}")
+            else:
+                lines.append(
+                    f"{source}: {where}: value {first['input']!r} is not allowed; allowed: "
+                    f"{allowed}"
+                )
+    return "; ".join(lines)
+
+
+def parse_config(data: object, source: str = "<string>") -> Config:
+    """Validate an already-parsed mapping (e.g. from YAML) into a :class:`Config`.
+
+    Raises:
+        ConfigError: with one line naming the source, the field, the value and what is
+            allowed.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"{source}: <top level>: value of type {type(data).__name__} is not allowed: "
+            "a config must be a mapping of fields"
+        )
+    try:
+        return Config.model_validate({**data, "source": source})
+    except pydantic.ValidationError as error:
+        raise ConfigError(_format_errors(source, error)) from None
+
+
+def load_config(path: str | Path) -> Config:
+    """Read, parse (safe YAML only) and validate a config file.
+
+    Args:
+        path: a YAML file such as ``configs/paper.yaml``.
+
+    Returns:
+        The frozen, validated :class:`Config`.
+
+    Raises:
+        ConfigError: the file is missing, is not valid YAML, or holds a bad value.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot be read: {error.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(error, "problem", None) or type(error).__name__
+        raise ConfigError(
+            f"{path}: not valid (safe) YAML{where}: {problem} (only plain YAML is allowed: "
+            "no python/* tags)"
+        ) from None
+    return parse_config(data, source=str(path))

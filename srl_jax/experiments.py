@@ -1,0 +1,214 @@
+"""Experiments: one episode from a config (:func:`simulate`) and the paper's whole study.
+
+This is where config-level names (case labels, degrees, percent of body mass) meet the
+core's SI pytrees.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from srl_jax.config import Config
+from srl_jax.rollout import Result, Scenario, episode, rollout
+from srl_jax.system import PlannerConfig, body_of, build_planner, build_system
+
+__all__ = [
+    "BAND_TOLERANCE",
+    "episode_metrics",
+    "paper_study",
+    "scenario_of",
+    "simulate",
+    "with_limb_mass",
+]
+
+BAND_TOLERANCE = 1e-6
+"""Slack (rad) above delta_max before a sample counts as outside the band (round-off)."""
+
+
+def _as_vector(name: str, value: Any, size: int, dtype) -> jax.Array:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise ValueError(
+            f"{name}: shape {array.shape} is not allowed; expected ({size},), one value per "
+            "compensating limb (rad or rad/s)"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: value {array.tolist()} is not allowed: must be finite")
+    return jnp.asarray(array, dtype=dtype)
+
+
+def scenario_of(
+    config: Config,
+    case: str | None = None,
+    *,
+    theta0=None,
+    omega0=None,
+    compensate: bool = True,
+    dtype=None,
+) -> Scenario:
+    """The :class:`Scenario` of a named config case, or of explicit SI initial states."""
+    c = len(config.compensating_limbs)
+    if case is not None:
+        if theta0 is not None or omega0 is not None:
+            raise ValueError("give either case= or theta0=/omega0=, not both")
+        if case not in config.cases:
+            raise ValueError(
+                f"case {case!r} is not in {config.source}; allowed: {sorted(config.cases)}"
+            )
+        spec = config.cases[case]
+        theta0 = [math.radians(x) for x in spec.theta0_deg]
+        omega0 = [math.radians(x) for x in spec.omega0_deg_s]
+        compensate = spec.compensate
+    theta0 = _as_vector("theta0", np.zeros(c) if theta0 is None else theta0, c, dtype)
+    omega0 = _as_vector("omega0", np.zeros(c) if omega0 is None else omega0, c, dtype)
+    if not isinstance(compensate, bool | np.bool_):
+        raise ValueError(f"compensate: value {compensate!r} is not allowed: must be True or False")
+    return Scenario.on_nominal(theta0, omega0, bool(compensate), dtype=dtype)
+
+
+def simulate(
+    config: Config,
+    case: str | None = None,
+    *,
+    theta0=None,
+    omega0=None,
+    compensate: bool = True,
+    seed: int = 0,
+    dtype=None,
+) -> Result:
+    """Simulate one episode of a config.
+
+    Either name a case of the config (``simulate(config, "2-1")``) or give the initial
+    state of the compensating limbs, in config order, in SI units
+    (``simulate(config, theta0=[...], omega0=[...], compensate=True)``).
+
+    Args:
+        config: a validated config (:func:`srl_jax.load_config`).
+        case: a case label of the config, e.g. ``"2-1"``.
+        theta0: (c,) initial angles of the compensating limbs (rad).
+        omega0: (c,) their constant nominal rates (rad/s).
+        compensate: run the compensation layer.
+        seed: PRNG seed of the candidate draws.
+        dtype: float dtype of the computation (default: JAX's default float).
+
+    Returns:
+        The episode's :class:`~srl_jax.rollout.Result`.
+    """
+    scenario = scenario_of(
+        config, case, theta0=theta0, omega0=omega0, compensate=compensate, dtype=dtype
+    )
+    static, params = build_planner(config, dtype=dtype)
+    system = build_system(config, dtype=dtype)
+    return episode(static, system, params, scenario, jax.random.key(seed))
+
+
+def with_limb_mass(config: Config, system, percent_bm: float):
+    """``system`` with every limb's mass set to ``percent_bm`` % of the body mass."""
+    mass = percent_bm / 100.0 * body_of(config).body_mass
+    return system._replace(mass=jnp.full_like(system.mass, mass))
+
+
+def episode_metrics(
+    result: Result,
+    reference: Result,
+    *,
+    delta_max: float,
+    compensating: Sequence[int],
+    limb_names: Sequence[str],
+    body_mass: float,
+) -> dict[str, Any]:
+    """SPEC section 7's report of one episode against its uncompensated reference.
+
+    Returns a JSON-ready dict: max and mean |M| (N m and N m/kg), largest deviation of each
+    compensating limb (deg), steps outside the band, and the reductions (percent).
+    """
+    norm = np.asarray(result.moment_norm, dtype=float)
+    ref = np.asarray(reference.moment_norm, dtype=float)
+    comp = list(compensating)
+    dev = np.abs(np.asarray(result.theta - result.theta_nominal, dtype=float)[:, comp])
+    outside = np.any(dev > delta_max + BAND_TOLERANCE, axis=1)
+    max_m, mean_m = float(norm.max()), float(norm.mean())
+    return {
+        "max_moment_nm": max_m,
+        "mean_moment_nm": mean_m,
+        "max_moment_nm_per_kg": max_m / body_mass,
+        "mean_moment_nm_per_kg": mean_m / body_mass,
+        "max_deviation_deg": {
+            limb_names[i]: math.degrees(float(dev[:, n].max())) for n, i in enumerate(comp)
+        },
+        "steps_outside_band": int(outside.sum()),
+        "fallback_steps": int(np.asarray(result.fallback).sum()),
+        "reduction_max_percent": 100.0 * (1.0 - max_m / float(ref.max())),
+        "reduction_mean_percent": 100.0 * (1.0 - mean_m / float(ref.mean())),
+    }
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _episodes(config: PlannerConfig, system, params, scenarios: Scenario, key) -> Result:
+    """Episodes of a batch of scenarios (leading axis), one compiled call."""
+    return jax.vmap(rollout, in_axes=(None, None, None, 0, None))(
+        config, system, params, scenarios, key
+    )
+
+
+def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = True) -> dict:
+    """The paper's simulation: every case of the config over the limb-mass sweep.
+
+    Every case runs with its uncompensated twin (same initial state, layer off) as the
+    reference of its reductions. Each mass of ``config.mass_sweep_percent_bm`` is one
+    compiled, vmapped call over the cases.
+
+    Returns:
+        ``{"mass_percent_bm": [...], "cases": [...], "results": {pct: {case: Result}},
+        "references": {...}, "metrics": {pct: {case: dict}}}``.
+    """
+    from tqdm.auto import tqdm
+
+    static, params = build_planner(config, dtype=dtype)
+    system = build_system(config, dtype=dtype)
+    names = list(config.cases)
+    scenarios = [scenario_of(config, name, dtype=dtype) for name in names]
+    twins = [s._replace(compensate=jnp.asarray(False)) for s in scenarios]
+    batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios, *twins)
+    key = jax.random.key(seed)
+    limb_names = [limb.name for limb in config.limbs]
+    body_mass = body_of(config).body_mass
+    delta_max = float(params.delta_max)
+    out: dict[str, Any] = {
+        "mass_percent_bm": list(config.mass_sweep_percent_bm),
+        "cases": names,
+        "results": {},
+        "references": {},
+        "metrics": {},
+    }
+    masses = tqdm(
+        config.mass_sweep_percent_bm, desc="limb mass sweep", unit="mass", disable=not progress
+    )
+    for pct in masses:
+        masses.set_postfix_str(f"{pct:g} %BM")
+        both = _episodes(static, with_limb_mass(config, system, pct), params, batch, key)
+        both = jax.tree.map(np.asarray, both)
+        results = {n: jax.tree.map(lambda x, i=i: x[i], both) for i, n in enumerate(names)}
+        refs = {
+            n: jax.tree.map(lambda x, i=i: x[len(names) + i], both) for i, n in enumerate(names)
+        }
+        out["results"][pct], out["references"][pct] = results, refs
+        out["metrics"][pct] = {
+            n: episode_metrics(
+                results[n],
+                refs[n],
+                delta_max=delta_max,
+                compensating=static.compensating,
+                limb_names=limb_names,
+                body_mass=body_mass,
+            )
+            for n in names
+        }
+    return out

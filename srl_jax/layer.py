@@ -1,0 +1,230 @@
+r"""The compensation layer of one control step: the paper's random search (SPEC section 6).
+
+At step k the layer solves, for the accelerations alpha (c,) of the compensating limbs held
+over the horizon tau_j = j dt, j = 1..H,
+
+    minimise   (1/H) sum_j |M(x_j(alpha))|
+    subject to alpha in [-alpha_max, alpha_max]^c,
+               |theta_j - theta_nom_j| <= delta_max                       (band)
+               |dev_H + v |v| / (2 alpha_max)| <= delta_max                (braking)
+
+by scoring N candidates in one vmapped call: candidate 0 is the nominal acceleration,
+candidate 1 the previous choice, the rest uniform in the box. Infeasible or non-finite
+candidates cost +inf; the argmin wins. If none is feasible the limbs brake,
+alpha = alpha_nom - alpha_max sign(omega - omega_nom), projected onto each limb's exact
+feasible interval where that is not empty (so the brake never overshoots relative rest out of
+the band; it equals the SPEC's brake whenever that brake is feasible).
+
+The moment is a sum over limbs, so the limbs the layer does not change (the disturbance and
+any other) are evaluated once per step, not once per candidate.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.dynamics import moment_about_t10
+from srl_jax.feasibility import band_ok, braking_ok, feasible_interval, predict
+from srl_jax.system import PlannerConfig, PlannerParams, System
+
+__all__ = [
+    "LayerState",
+    "Nominal",
+    "StepInfo",
+    "init_layer",
+    "layer_step",
+    "select_limbs",
+]
+
+
+class Nominal(NamedTuple):
+    """The planned motion of every limb at t_k + j dt, j = 0..H: arrays (H + 1, n).
+
+    For the limbs the layer does not change this is their actual motion.
+    """
+
+    theta: Array
+    omega: Array
+    alpha: Array
+
+
+class LayerState(NamedTuple):
+    """What the layer carries between steps.
+
+    Attributes:
+        key: PRNG key, split at the top of every step.
+        previous: (c,) the previous step's choice (candidate 1).
+    """
+
+    key: Array
+    previous: Array
+
+
+class StepInfo(NamedTuple):
+    """What a step reports besides its choice.
+
+    Attributes:
+        cost: () horizon-mean |M| of the choice (N m; +inf for a fallback).
+        n_feasible: () number of feasible candidates.
+        active: () whether the layer optimised (False: nominal or return-to-nominal).
+        fallback: () whether no candidate was feasible and the limbs braked.
+    """
+
+    cost: Array
+    n_feasible: Array
+    active: Array
+    fallback: Array
+
+
+def init_layer(key: Array, n_compensating: int, dtype=None) -> LayerState:
+    """The layer's state before the first step: a key and a zero previous choice."""
+    return LayerState(key=key, previous=jnp.zeros((n_compensating,), dtype=dtype))
+
+
+def select_limbs(system: System, index: tuple[int, ...]) -> System:
+    """The sub-system of the limbs at ``index`` (gravity kept)."""
+    idx = jnp.asarray(index)
+    return system._replace(
+        pivot=system.pivot[idx],
+        axis=system.axis[idx],
+        zero_direction=system.zero_direction[idx],
+        com_distance=system.com_distance[idx],
+        mass=system.mass[idx],
+    )
+
+
+def _others(config: PlannerConfig, n: int) -> tuple[int, ...]:
+    return tuple(i for i in range(n) if i not in config.compensating)
+
+
+def _fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
+    """(H + 1, 3) moment of the limbs the layer does not change (zero gravity: counted once)."""
+    others = _others(config, system.n_limbs)
+    if not others:
+        return jnp.zeros(nominal.theta.shape[:1] + (3,), nominal.theta.dtype)
+    sub = select_limbs(system, others)
+    idx = jnp.asarray(others)
+    return moment_about_t10(
+        sub, nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx]
+    )
+
+
+def horizon_cost(
+    comp: System, fixed: Array, theta: Array, omega: Array, alpha: Array, tau: Array
+) -> Array:
+    """Horizon-mean |M| (N m) of one candidate ``alpha`` (c,) from the state (theta, omega).
+
+    Args:
+        comp: the compensating limbs' sub-system.
+        fixed: (H, 3) moment of every other limb at tau_j.
+        theta: (c,) current angles of the compensating limbs.
+        omega: (c,) their current rates.
+        alpha: (c,) the candidate, held over the horizon.
+        tau: (H,) prediction times.
+    """
+    theta_j, omega_j = predict(theta, omega, alpha, tau)
+    m = fixed + moment_about_t10(comp, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
+    return jnp.mean(jnp.linalg.norm(m, axis=-1))
+
+
+def layer_step(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    state: LayerState,
+    theta: Array,
+    omega: Array,
+    nominal: Nominal,
+    compensate: Array = True,
+) -> tuple[Array, LayerState, StepInfo]:
+    """One control step of the layer.
+
+    Args:
+        config: static sizes and modes.
+        system: the limbs.
+        params: limits and period.
+        state: the layer's carried state.
+        theta: (c,) measured angles of the compensating limbs (rad).
+        omega: (c,) their measured rates (rad/s).
+        nominal: planned motion of every limb over the horizon (see :class:`Nominal`).
+        compensate: () False turns the layer off (the limbs follow the nominal acceleration).
+
+    Returns:
+        alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.
+    """
+    comp_idx = jnp.asarray(config.compensating)
+    key, sample_key = jax.random.split(state.key)
+    dtype = theta.dtype
+    tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=dtype)
+    theta_nom = nominal.theta[1:, comp_idx]
+    omega_nom_end = nominal.omega[-1, comp_idx]
+    alpha_nom = nominal.alpha[0, comp_idx]
+    a_max, delta = params.alpha_max, params.delta_max
+    braking = config.feasibility == "braking"
+
+    comp = select_limbs(system, config.compensating)
+    fixed_all = _fixed_moment(config, system, nominal)
+    fixed = fixed_all[1:]
+    n, c = config.n_candidates, len(config.compensating)
+    # Drawn in float32 whatever the working precision: one seed, one candidate set.
+    unit = jax.random.uniform(sample_key, (n, c), jnp.float32, -1.0, 1.0)
+    candidates = unit.astype(dtype) * a_max
+    candidates = candidates.at[0].set(alpha_nom).at[1].set(state.previous)
+
+    def score(alpha: Array) -> Array:
+        theta_j, omega_j = predict(theta, omega, alpha, tau)
+        dev, v_end = theta_j - theta_nom, omega_j[-1] - omega_nom_end
+        ok = jnp.all(band_ok(dev, delta)) & jnp.all(jnp.abs(alpha) <= a_max)
+        if braking:
+            ok &= jnp.all(braking_ok(dev[-1], v_end, a_max, delta))
+        cost = horizon_cost(comp, fixed, theta, omega, alpha, tau)
+        return jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
+
+    costs = jax.vmap(score)(candidates)
+    best = jnp.argmin(costs)
+    n_feasible = jnp.sum(jnp.isfinite(costs))
+
+    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
+    lo, hi = feasible_interval(
+        theta_free - theta_nom, omega_free[-1] - omega_nom_end, tau, a_max, delta, braking=braking
+    )
+    project = lambda a: jnp.where(lo <= hi, jnp.clip(a, lo, hi), a)  # noqa: E731
+    dev0, v0 = theta - nominal.theta[0, comp_idx], omega - nominal.omega[0, comp_idx]
+    brake = project(alpha_nom - a_max * jnp.sign(v0))
+    fallback = n_feasible == 0
+    optimised = jnp.where(fallback, brake, candidates[best])
+
+    active = jnp.asarray(compensate)
+    if config.activation == "rate":
+        rate = _nominal_rise_rate(comp, fixed_all, theta, omega, alpha_nom, tau)
+        active &= rate > params.rate_threshold
+        # Inactive: steer back to the nominal, critically damped, within the feasible set.
+        gain = a_max / delta
+        back = project(alpha_nom - 2.0 * jnp.sqrt(gain) * v0 - gain * dev0)
+    else:
+        back = alpha_nom
+    back = jnp.where(jnp.asarray(compensate), back, alpha_nom)
+    alpha = jnp.where(active, optimised, back)
+    info = StepInfo(
+        cost=jnp.where(active & ~fallback, costs[best], jnp.inf),
+        n_feasible=n_feasible,
+        active=active,
+        fallback=active & fallback,
+    )
+    return alpha, LayerState(key=key, previous=alpha), info
+
+
+def _nominal_rise_rate(comp, fixed_all, theta, omega, alpha_nom, tau) -> Array:
+    """d|M|/dt (N m/s) over the horizon if the compensating limbs keep the nominal acceleration.
+
+    ``rate`` activation compares it with ``rate_threshold``: the layer runs while a sudden
+    motion makes the predicted nominal |M| rise faster than that.
+    """
+    theta_j, omega_j = predict(theta, omega, alpha_nom, tau)
+    m_now = fixed_all[0] + moment_about_t10(comp, theta, omega, alpha_nom)
+    m_end = fixed_all[-1] + moment_about_t10(comp, theta_j[-1], omega_j[-1], alpha_nom)
+    return (jnp.linalg.norm(m_end) - jnp.linalg.norm(m_now)) / tau[-1]

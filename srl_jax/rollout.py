@@ -1,0 +1,147 @@
+"""A whole episode in one compiled call: ``lax.scan`` over the control steps.
+
+An episode starts the compensating limbs at their nominal initial state (or any other
+state), moves the disturbing limb along its known motion, and lets the layer choose the
+compensating accelerations every control period dt, integrating each period exactly
+(constant acceleration). The series it returns is evaluated at t_k = k dt with the state at
+t_k and the accelerations applied from t_k (SPEC section 7).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.dynamics import moment_about_t10
+from srl_jax.layer import LayerState, Nominal, init_layer, layer_step
+from srl_jax.motion import constant_velocity, disturbance_motion
+from srl_jax.system import PlannerConfig, PlannerParams, System
+
+__all__ = ["Result", "Scenario", "episode", "paper_nominal", "rollout"]
+
+
+class Scenario(NamedTuple):
+    """One episode's initial conditions (SI units).
+
+    Attributes:
+        theta0: (c,) nominal initial angles of the compensating limbs (rad).
+        omega0: (c,) nominal (constant) rates of the compensating limbs (rad/s).
+        compensate: () whether the layer runs.
+        theta_start: (c,) actual initial angles (usually ``theta0``).
+        omega_start: (c,) actual initial rates (usually ``omega0``).
+    """
+
+    theta0: Array
+    omega0: Array
+    compensate: Array
+    theta_start: Array
+    omega_start: Array
+
+    @classmethod
+    def on_nominal(cls, theta0, omega0, compensate=True, dtype=None) -> Scenario:
+        """A scenario whose limbs start on their nominal trajectories."""
+        theta0 = jnp.asarray(theta0, dtype=dtype)
+        omega0 = jnp.asarray(omega0, dtype=dtype)
+        return cls(theta0, omega0, jnp.asarray(compensate), theta0, omega0)
+
+
+class Result(NamedTuple):
+    """An episode's time series (k = 0..n_steps-1); angles in rad, moments in N m.
+
+    Attributes:
+        t: (T,) times t_k (s).
+        theta, omega, alpha: (T, n) every limb's state and applied acceleration.
+        theta_nominal: (T, n) the nominal angles (the disturbance follows its own motion).
+        moment: (T, 3) M(t_k) in H.
+        moment_norm: (T,) |M(t_k)|.
+        cost: (T,) the layer's horizon-mean |M| of each choice (+inf where it did not choose).
+        n_feasible: (T,) feasible candidates per step.
+        active: (T,) whether the layer optimised.
+        fallback: (T,) whether it had to brake.
+    """
+
+    t: Array
+    theta: Array
+    omega: Array
+    alpha: Array
+    theta_nominal: Array
+    moment: Array
+    moment_norm: Array
+    cost: Array
+    n_feasible: Array
+    active: Array
+    fallback: Array
+
+
+def paper_nominal(
+    config: PlannerConfig, params: PlannerParams, scenario: Scenario, t: Array
+) -> Nominal:
+    """The nominal motion of every limb at times t (...,): arrays (..., n).
+
+    Compensating limbs at constant velocity from (theta0, omega0); the disturbing limb from
+    rest to its target at constant acceleration, then still (SPEC section 5).
+    """
+    n = len(config.compensating) + 1
+    th_c, om_c, al_c = constant_velocity(scenario.theta0, scenario.omega0, t)
+    th_d, om_d, al_d = disturbance_motion(params.disturbance_target, params.disturbance_duration, t)
+    comp = jnp.asarray(config.compensating)
+
+    def assemble(comp_part, disturbance_part):
+        out = jnp.zeros(jnp.shape(t) + (n,), comp_part.dtype)
+        return out.at[..., comp].set(comp_part).at[..., config.disturbing].set(disturbance_part)
+
+    return Nominal(assemble(th_c, th_d), assemble(om_c, om_d), assemble(al_c, al_d))
+
+
+def rollout(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    key: Array,
+) -> Result:
+    """Run one episode (pure; jit it or use :func:`episode`)."""
+    comp = jnp.asarray(config.compensating)
+    dtype = scenario.theta0.dtype
+    j = jnp.arange(config.horizon + 1, dtype=dtype)
+
+    def step(carry, k):
+        dev, dev_rate, layer = carry
+        t_k = k.astype(dtype) * params.dt
+        nominal = paper_nominal(config, params, scenario, t_k + j * params.dt)
+        theta_c = nominal.theta[0, comp] + dev
+        omega_c = nominal.omega[0, comp] + dev_rate
+        alpha_c, layer, info = layer_step(
+            config, system, params, layer, theta_c, omega_c, nominal, scenario.compensate
+        )
+        theta = nominal.theta[0].at[comp].set(theta_c)
+        omega = nominal.omega[0].at[comp].set(omega_c)
+        alpha = nominal.alpha[0].at[comp].set(alpha_c)
+        m = moment_about_t10(system, theta, omega, alpha)
+        # Exact constant-acceleration integration of the deviation from the nominal (whose
+        # acceleration is constant over the period): no drift off an unchanged nominal.
+        extra, dt = alpha_c - nominal.alpha[0, comp], params.dt
+        carry = (dev + dev_rate * dt + 0.5 * extra * dt**2, dev_rate + extra * dt, layer)
+        out = (t_k, theta, omega, alpha, nominal.theta[0], m, jnp.linalg.norm(m), *info)
+        return carry, out
+
+    layer0: LayerState = init_layer(key, len(config.compensating), dtype)
+    init = (scenario.theta_start - scenario.theta0, scenario.omega_start - scenario.omega0, layer0)
+    _, series = jax.lax.scan(step, init, jnp.arange(config.n_steps))
+    return Result(*series)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def episode(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    key: Array,
+) -> Result:
+    """jit-compiled :func:`rollout`: one compiled call per episode (``config`` is static)."""
+    return rollout(config, system, params, scenario, key)

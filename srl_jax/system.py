@@ -1,0 +1,179 @@
+"""From a validated config to the numbers the core computes with (SI units only).
+
+Three kinds of object, never mixed:
+
+* :class:`System`: the limbs' geometry and masses, a pytree of arrays (traced under jit, so
+  sweeps vmap over it);
+* :class:`PlannerParams`: the layer's numeric limits and the disturbance motion, a pytree;
+* :class:`PlannerConfig`: sizes and modes, frozen and hashable (static under jit).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal, NamedTuple
+
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.anthropometry import Body, body_from_table
+from srl_jax.config import Config, ConfigError, LimbConfig
+
+__all__ = [
+    "PlannerConfig",
+    "PlannerParams",
+    "System",
+    "body_of",
+    "build_planner",
+    "build_system",
+    "mount_point",
+    "t10_height",
+]
+
+
+class System(NamedTuple):
+    """n hinged point-mass limbs worn on the trunk, in the body frame H (origin at T10).
+
+    Attributes:
+        pivot: (n, 3) hinge pivots p_i (m).
+        axis: (n, 3) unit hinge axes u_i.
+        zero_direction: (n, 3) unit directions d_i of the COM at theta = 0, d_i . u_i = 0.
+        com_distance: (n,) pivot-to-COM distances l_i = c_i L_i (m).
+        mass: (n,) limb masses m_i (kg).
+        gravity: (3,) gravitational acceleration g in H (m/s^2).
+    """
+
+    pivot: Array
+    axis: Array
+    zero_direction: Array
+    com_distance: Array
+    mass: Array
+    gravity: Array
+
+    @property
+    def n_limbs(self) -> int:
+        """Number of limbs n."""
+        return self.mass.shape[-1]
+
+
+class PlannerParams(NamedTuple):
+    """The numeric side of the compensation layer (SI units; traced, so sweepable).
+
+    Attributes:
+        alpha_max: () box on the compensating accelerations (rad/s^2).
+        delta_max: () deviation band around the nominal trajectories (rad).
+        dt: () control period (s).
+        rate_threshold: () nominal |M| rise rate that activates ``rate`` mode (N m/s).
+        disturbance_target: () final angle of the disturbing limb (rad).
+        disturbance_duration: () time it takes to get there from rest (s).
+    """
+
+    alpha_max: Array
+    delta_max: Array
+    dt: Array
+    rate_threshold: Array
+    disturbance_target: Array
+    disturbance_duration: Array
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerConfig:
+    """The static side of the layer: sizes and modes (hashable; static under jit).
+
+    Attributes:
+        n_candidates: candidates scored per control step, N.
+        horizon: control periods each candidate is held and scored over, H.
+        n_steps: control steps per episode.
+        feasibility: ``braking`` (band + stopping condition) or ``paper`` (band only).
+        activation: ``always`` or ``rate``.
+        compensating: indices of the limbs the layer may change.
+        disturbing: index of the limb whose sudden motion is compensated.
+    """
+
+    n_candidates: int = 3000
+    horizon: int = 1
+    n_steps: int = 250
+    feasibility: Literal["braking", "paper"] = "braking"
+    activation: Literal["always", "rate"] = "always"
+    compensating: tuple[int, ...] = (0, 2, 3)
+    disturbing: int = 1
+
+
+def body_of(config: Config) -> Body:
+    """The human body of a config: its table row with the config's overrides applied."""
+    return body_from_table(config.human.percentile)._replace(**config.human.overrides)
+
+
+def t10_height(config: Config) -> float:
+    """Height of T10 above the floor (m): explicit, or fraction x stature, rounded."""
+    human = config.human
+    if human.t10_height_m is not None:
+        return human.t10_height_m
+    estimate = human.t10_height_fraction * body_of(config).stature
+    step = human.t10_height_rounding_m
+    return round(estimate / step) * step if step > 0 else estimate
+
+
+def mount_point(body: Body, mount: str, t10_height: float, harness_offset: float) -> tuple:
+    """Pivot of a named mount in H (SPEC section 4): shoulders or iliac crests, behind T10."""
+    level, side = mount.split("_")
+    if level == "upper":
+        height, breadth = body.acromial_height, body.biacromial_breadth
+    else:
+        height, breadth = body.iliocristale_height, body.hip_breadth
+    sign = -1.0 if side == "right" else 1.0
+    return (-harness_offset, sign * breadth / 2.0, height - t10_height)
+
+
+def _limb_numbers(limb: LimbConfig, body: Body, t10: float, offset: float) -> dict:
+    pivot = limb.pivot_m or mount_point(body, limb.mount, t10, offset)
+    length = body.thumb_tip_reach if limb.length == "thumb_tip_reach" else limb.length
+    mass = limb.mass_kg if limb.mass_kg is not None else limb.mass_percent_bm / 100 * body.body_mass
+    return dict(
+        pivot=pivot,
+        axis=limb.axis,
+        zero_direction=limb.zero_direction,
+        com_distance=limb.com_fraction * length,
+        mass=mass,
+    )
+
+
+def build_system(config: Config, *, dtype=None) -> System:
+    """The :class:`System` pytree of a config, in SI units.
+
+    Args:
+        config: a validated config (see :func:`srl_jax.load_config`).
+        dtype: array dtype; default JAX's default float (float32, or float64 with x64).
+    """
+    body = body_of(config)
+    t10 = t10_height(config)
+    rows = [_limb_numbers(limb, body, t10, config.human.harness_offset_m) for limb in config.limbs]
+    for name, row in zip((limb.name for limb in config.limbs), rows, strict=True):
+        if not all(math.isfinite(x) for x in (*row["pivot"], row["mass"], row["com_distance"])):
+            raise ConfigError(f"{config.source}: limbs[{name}]: derived geometry is not finite")
+    stack = {key: jnp.asarray([row[key] for row in rows], dtype=dtype) for key in rows[0]}
+    return System(**stack, gravity=jnp.asarray(config.gravity_m_s2, dtype=dtype))
+
+
+def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, PlannerParams]:
+    """The static :class:`PlannerConfig` and numeric :class:`PlannerParams` of a config."""
+    p = config.planner
+    static = PlannerConfig(
+        n_candidates=p.n_candidates,
+        horizon=p.horizon,
+        n_steps=p.n_steps,
+        feasibility=p.feasibility,
+        activation=p.activation,
+        compensating=config.compensating_limbs,
+        disturbing=config.disturbing_limb,
+    )
+    params = PlannerParams(
+        alpha_max=jnp.asarray(math.radians(p.alpha_max_deg_s2), dtype=dtype),
+        delta_max=jnp.asarray(math.radians(p.delta_max_deg), dtype=dtype),
+        dt=jnp.asarray(p.control_period_s, dtype=dtype),
+        rate_threshold=jnp.asarray(p.rate_threshold_nm_s, dtype=dtype),
+        disturbance_target=jnp.asarray(math.radians(config.disturbance.target_deg), dtype=dtype),
+        disturbance_duration=jnp.asarray(config.disturbance.duration_s, dtype=dtype),
+    )
+    return static, params

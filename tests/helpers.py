@@ -1,0 +1,38 @@
+"""Independent references for the tests: MuJoCo's sensors and the SPEC formulas in NumPy."""
+
+import mujoco
+import numpy as np
+
+import srl_jax
+
+
+class MujocoReference:
+    """M and F of a system read off MuJoCo's torque and force sensors at T10."""
+
+    def __init__(self, system):
+        self.model = mujoco.MjModel.from_xml_string(srl_jax.to_mjcf(system))
+        self.data = mujoco.MjData(self.model)
+        self.torque = self.model.sensor("t10_torque").adr[0]
+        self.force = self.model.sensor("t10_force").adr[0]
+
+    def __call__(self, theta, omega, alpha):
+        d = self.data
+        d.qpos[:], d.qvel[:], d.qacc[:] = theta, omega, alpha
+        mujoco.mj_inverse(self.model, d)
+        # The sensors report what the parent (trunk) exerts on the harness: -M and -F.
+        return -d.sensordata[self.torque : self.torque + 3].copy(), -d.sensordata[
+            self.force : self.force + 3
+        ].copy()
+
+
+def spec_moment(pivot, u, d, l, m, g, theta, omega, alpha):
+    """SPEC sections 2-3 written out in NumPy, limb by limb (no srl_jax code)."""
+    total = np.zeros(3)
+    for i in range(len(m)):
+        e = np.cross(u[i], d[i])
+        radial = np.cos(theta[i]) * d[i] + np.sin(theta[i]) * e
+        tangent = -np.sin(theta[i]) * d[i] + np.cos(theta[i]) * e
+        r = pivot[i] + l[i] * radial
+        a = l[i] * alpha[i] * tangent - l[i] * omega[i] ** 2 * radial
+        total += np.cross(r, m[i] * (g - a))
+    return total
