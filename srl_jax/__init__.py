@@ -6,7 +6,7 @@ global JAX config changes, no output.
 
 from srl_jax.config import Config, ConfigError, load_config, parse_config
 from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
-from srl_jax.experiments import episode_metrics, paper_study, simulate
+from srl_jax.experiments import episode_metrics, optimum, paper_study, simulate
 from srl_jax.kinematics import com_acceleration, com_position, com_velocity
 from srl_jax.layer import LayerState, Nominal, StepInfo, init_layer, layer_step
 from srl_jax.mjcf import to_mjcf
@@ -41,6 +41,7 @@ __all__ = [
     "moment",
     "moment_about_t10",
     "moment_norm",
+    "optimum",
     "paper_study",
     "parse_config",
     "rollout",

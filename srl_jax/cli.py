@@ -48,23 +48,43 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    import math
-
-    import numpy as np
-
     from srl_jax.config import load_config
     from srl_jax.experiments import simulate
 
     config = load_config(args.config)
     _precision(args)
-    result = simulate(config, args.case, seed=args.seed)
+    _report_episode(f"case {args.case}", simulate(config, args.case, seed=args.seed))
+    return 0
+
+
+def _report_episode(label: str, result) -> None:
+    import math
+
+    import numpy as np
+
     norm = np.asarray(result.moment_norm)
     dev = np.abs(np.asarray(result.theta - result.theta_nominal))
     print(
-        f"case {args.case}: max |M| {norm.max():.3f} N m, mean |M| {norm.mean():.3f} N m, "
+        f"{label}: max |M| {norm.max():.3f} N m, mean |M| {norm.mean():.3f} N m, "
         f"largest deviation {math.degrees(dev.max()):.3f} deg, "
         f"fallback steps {int(np.asarray(result.fallback).sum())}"
     )
+
+
+def _cmd_optimum(args) -> int:
+    from srl_jax.config import load_config
+    from srl_jax.experiments import optimum, simulate
+
+    config = load_config(args.config)
+    _precision(args)
+    start = time.perf_counter()
+    best = optimum(config, args.case, objective=args.objective, seed=args.seed)
+    _report_episode(f"case {args.case}, offline optimum ({args.objective} |M|)", best)
+    _report_episode(
+        f"case {args.case}, online layer (seed {args.seed})",
+        simulate(config, args.case, seed=args.seed),
+    )
+    print(f"in {time.perf_counter() - start:.1f} s")
     return 0
 
 
@@ -104,6 +124,22 @@ def build_parser() -> argparse.ArgumentParser:
     common(simulate)
     simulate.add_argument("--case", default="2-1", help="case label (default: 2-1)")
     simulate.set_defaults(run=_cmd_simulate)
+
+    opt = sub.add_parser(
+        "optimum",
+        help="the offline optimum of one case",
+        description="Optimise the whole episode's accelerations at once "
+        "(the reference the online layer is measured against).",
+    )
+    common(opt)
+    opt.add_argument("--case", default="2-1", help="case label (default: 2-1)")
+    opt.add_argument(
+        "--objective",
+        choices=("mean", "max"),
+        default="mean",
+        help="minimise mean |M| or a smooth max of |M| (default: mean)",
+    )
+    opt.set_defaults(run=_cmd_optimum)
     return parser
 
 

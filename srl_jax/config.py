@@ -24,6 +24,8 @@ __all__ = [
     "HumanConfig",
     "LimbConfig",
     "PlannerSettings",
+    "RefineConfig",
+    "SamplerConfig",
     "load_config",
     "parse_config",
 ]
@@ -137,6 +139,39 @@ class DisturbanceConfig(_Strict):
     duration_s: PositiveReal = 2.5
 
 
+class SamplerConfig(_Strict):
+    """How a step's candidates are drawn (:mod:`srl_jax.samplers`).
+
+    Attributes:
+        kind: ``uniform`` (the paper's random search), ``mppi`` or ``cem``.
+        std_fraction: standard deviation of the Gaussian samplers, fraction of alpha_max.
+        temperature_nm: MPPI's temperature lambda (N m).
+        cem_iterations: CEM rounds per step.
+        cem_elite_fraction: CEM's elite fraction.
+    """
+
+    kind: Literal["uniform", "mppi", "cem"] = "uniform"
+    std_fraction: PositiveReal = 0.3
+    temperature_nm: PositiveReal = 0.05
+    cem_iterations: Annotated[int, Field(strict=True, ge=1, le=100)] = 5
+    cem_elite_fraction: Fraction = 0.1
+
+
+class RefineConfig(_Strict):
+    """Gradient refinement after sampling (:mod:`srl_jax.refine`); 0 steps: off.
+
+    Attributes:
+        steps: projected optimiser steps per control step.
+        optimizer: ``sgd``, ``adam`` or ``rmsprop`` (optax).
+        learning_rate: the optimiser's learning rate (SI; for adam, about the step size in
+            rad/s^2).
+    """
+
+    steps: Annotated[int, Field(strict=True, ge=0, le=1000)] = 0
+    optimizer: Literal["sgd", "adam", "rmsprop"] = "adam"
+    learning_rate: PositiveReal = 0.05
+
+
 class PlannerSettings(_Strict):
     """The compensation layer (SPEC section 6).
 
@@ -153,6 +188,8 @@ class PlannerSettings(_Strict):
             ``rate_threshold_nm_s``).
         rate_threshold_nm_s: the rise rate of the predicted nominal |M| that activates the
             layer in ``rate`` mode (N m/s).
+        sampler: how candidates are drawn (default: the paper's uniform random search).
+        refine: optional gradient refinement (default: off).
     """
 
     n_candidates: Annotated[int, Field(strict=True, ge=2)] = 3000
@@ -164,6 +201,8 @@ class PlannerSettings(_Strict):
     feasibility: Literal["braking", "paper"] = "braking"
     activation: Literal["always", "rate"] = "always"
     rate_threshold_nm_s: Real = 0.0
+    sampler: SamplerConfig = SamplerConfig()
+    refine: RefineConfig = RefineConfig()
 
 
 class CaseConfig(_Strict):

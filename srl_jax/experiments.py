@@ -22,6 +22,7 @@ from srl_jax.system import PlannerConfig, body_of, build_planner, build_system
 __all__ = [
     "BAND_TOLERANCE",
     "episode_metrics",
+    "optimum",
     "paper_study",
     "scenario_of",
     "simulate",
@@ -107,6 +108,60 @@ def simulate(
     static, params = build_planner(config, dtype=dtype)
     system = build_system(config, dtype=dtype)
     return episode(static, system, params, scenario, jax.random.key(seed))
+
+
+def optimum(
+    config: Config,
+    case: str | None = None,
+    *,
+    theta0=None,
+    omega0=None,
+    objective: str = "mean",
+    terminal_braking: bool = True,
+    seed: int = 0,
+) -> Result:
+    """The offline optimum of one episode (:mod:`srl_jax.offline`), in float64.
+
+    The whole acceleration sequence is optimised at once under the box and the band (and,
+    by default, the braking condition at the end), from two starts: no compensation, and
+    the online layer's plan for the same case and seed. The best feasible one is returned.
+
+    Args:
+        config: a validated config.
+        case: a case label of the config (or give ``theta0``/``omega0`` in SI units).
+        theta0: (c,) initial angles of the compensating limbs (rad).
+        omega0: (c,) their constant nominal rates (rad/s).
+        objective: ``mean`` (mean |M|) or ``max`` (a smooth max of |M|).
+        terminal_braking: require the braking condition at the episode's end.
+        seed: seed of the online plan used as a start.
+
+    Returns:
+        A :class:`~srl_jax.rollout.Result` (float64) like :func:`simulate`'s.
+
+    Raises:
+        RuntimeError: if no start converged to a feasible plan.
+    """
+    from srl_jax.offline import VIOLATION_TOLERANCE, OptimumSettings, optimise_episode
+
+    if objective not in ("mean", "max"):
+        raise ValueError(f"objective: value {objective!r} is not allowed; allowed: mean, max")
+    with jax.enable_x64(True):
+        scenario = scenario_of(
+            config, case, theta0=theta0, omega0=omega0, compensate=True, dtype=jnp.float64
+        )
+        static, params = build_planner(config, dtype=jnp.float64)
+        system = build_system(config, dtype=jnp.float64)
+        online = episode(static, system, params, scenario, jax.random.key(seed))
+        comp = jnp.asarray(static.compensating)
+        starts = jnp.stack([jnp.zeros_like(online.alpha[:, comp]), online.alpha[:, comp]])
+        settings = OptimumSettings(objective=objective, terminal_braking=terminal_braking)
+        result, _, violation = optimise_episode(static, system, params, scenario, starts, settings)
+        if float(violation) > VIOLATION_TOLERANCE:
+            raise RuntimeError(
+                f"the offline optimum did not converge to a feasible plan (violation "
+                f"{float(violation):.3g} > {VIOLATION_TOLERANCE:g})"
+            )
+        return jax.tree.map(np.asarray, result)
 
 
 def with_limb_mass(config: Config, system, percent_bm: float):

@@ -1,4 +1,4 @@
-r"""The compensation layer of one control step: the paper's random search (SPEC section 6).
+r"""The compensation layer of one control step (SPEC section 6).
 
 At step k the layer solves, for the accelerations alpha (c,) of the compensating limbs held
 over the horizon tau_j = j dt, j = 1..H,
@@ -9,8 +9,10 @@ over the horizon tau_j = j dt, j = 1..H,
                |dev_H + v |v| / (2 alpha_max)| <= delta_max                (braking)
 
 by scoring N candidates in one vmapped call: candidate 0 is the nominal acceleration,
-candidate 1 the previous choice, the rest uniform in the box. Infeasible or non-finite
-candidates cost +inf; the argmin wins. If none is feasible the limbs brake,
+candidate 1 the previous choice, the rest drawn by the configured sampler
+(:mod:`srl_jax.samplers`: the paper's uniform random search by default, MPPI or CEM).
+Infeasible or non-finite candidates cost +inf. Optionally, K projected optax steps refine the
+choice inside the step's exact feasible box (:mod:`srl_jax.refine`). If none is feasible the limbs brake,
 alpha = alpha_nom - alpha_max sign(omega - omega_nom), projected onto each limb's exact
 feasible interval where that is not empty (so the brake never overshoots relative rest out of
 the band; it equals the SPEC's brake whenever that brake is feasible).
@@ -29,6 +31,8 @@ from jax import Array
 
 from srl_jax.dynamics import moment_about_t10
 from srl_jax.feasibility import band_ok, braking_ok, feasible_interval, predict
+from srl_jax.refine import make_optimizer, refine
+from srl_jax.samplers import make_sampler
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
 __all__ = [
@@ -158,8 +162,7 @@ def layer_step(
     """
     comp_idx = jnp.asarray(config.compensating)
     key, sample_key = jax.random.split(state.key)
-    dtype = theta.dtype
-    tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=dtype)
+    tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=theta.dtype)
     theta_nom = nominal.theta[1:, comp_idx]
     omega_nom_end = nominal.omega[-1, comp_idx]
     alpha_nom = nominal.alpha[0, comp_idx]
@@ -169,11 +172,9 @@ def layer_step(
     comp = select_limbs(system, config.compensating)
     fixed_all = _fixed_moment(config, system, nominal)
     fixed = fixed_all[1:]
-    n, c = config.n_candidates, len(config.compensating)
-    # Drawn in float32 whatever the working precision: one seed, one candidate set.
-    unit = jax.random.uniform(sample_key, (n, c), jnp.float32, -1.0, 1.0)
-    candidates = unit.astype(dtype) * a_max
-    candidates = candidates.at[0].set(alpha_nom).at[1].set(state.previous)
+
+    def cost(alpha: Array) -> Array:
+        return horizon_cost(comp, fixed, theta, omega, alpha, tau)
 
     def score(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
@@ -181,22 +182,32 @@ def layer_step(
         ok = jnp.all(band_ok(dev, delta)) & jnp.all(jnp.abs(alpha) <= a_max)
         if braking:
             ok &= jnp.all(braking_ok(dev[-1], v_end, a_max, delta))
-        cost = horizon_cost(comp, fixed, theta, omega, alpha, tau)
-        return jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
+        value = cost(alpha)
+        return jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
 
-    costs = jax.vmap(score)(candidates)
-    best = jnp.argmin(costs)
-    n_feasible = jnp.sum(jnp.isfinite(costs))
+    sampler = make_sampler(
+        config.sampler, config.n_candidates, config.cem_iterations, config.cem_elite_fraction
+    )
+    incumbents = jnp.stack([alpha_nom, state.previous])
+    sampled, sampled_cost, n_feasible = sampler(sample_key, jax.vmap(score), incumbents, params)
 
     theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
     lo, hi = feasible_interval(
         theta_free - theta_nom, omega_free[-1] - omega_nom_end, tau, a_max, delta, braking=braking
     )
+    nonempty = jnp.all(lo <= hi)
     project = lambda a: jnp.where(lo <= hi, jnp.clip(a, lo, hi), a)  # noqa: E731
     dev0, v0 = theta - nominal.theta[0, comp_idx], omega - nominal.omega[0, comp_idx]
-    brake = project(alpha_nom - a_max * jnp.sign(v0))
     fallback = n_feasible == 0
-    optimised = jnp.where(fallback, brake, candidates[best])
+    brake = project(alpha_nom - a_max * jnp.sign(v0))
+    optimised = jnp.where(fallback, brake, sampled)
+    optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
+    if config.refine_steps > 0:
+        optimizer = make_optimizer(config.refine_optimizer, params.refine_learning_rate)
+        refined, refined_cost = refine(cost, optimised, lo, hi, optimizer, config.refine_steps)
+        keep = nonempty & (refined_cost <= optimised_cost)
+        optimised = jnp.where(keep, refined, optimised)
+        optimised_cost = jnp.where(keep, refined_cost, optimised_cost)
 
     active = jnp.asarray(compensate)
     if config.activation == "rate":
@@ -210,7 +221,7 @@ def layer_step(
     back = jnp.where(jnp.asarray(compensate), back, alpha_nom)
     alpha = jnp.where(active, optimised, back)
     info = StepInfo(
-        cost=jnp.where(active & ~fallback, costs[best], jnp.inf),
+        cost=jnp.where(active, optimised_cost, jnp.inf),
         n_feasible=n_feasible,
         active=active,
         fallback=active & fallback,

@@ -65,6 +65,9 @@ class PlannerParams(NamedTuple):
         delta_max: () deviation band around the nominal trajectories (rad).
         dt: () control period (s).
         rate_threshold: () nominal |M| rise rate that activates ``rate`` mode (N m/s).
+        sampler_std: () std of the Gaussian samplers as a fraction of alpha_max.
+        sampler_temperature: () MPPI temperature lambda (N m).
+        refine_learning_rate: () learning rate of the refinement optimiser.
         disturbance_target: () final angle of the disturbing limb (rad).
         disturbance_duration: () time it takes to get there from rest (s).
     """
@@ -73,6 +76,9 @@ class PlannerParams(NamedTuple):
     delta_max: Array
     dt: Array
     rate_threshold: Array
+    sampler_std: Array
+    sampler_temperature: Array
+    refine_learning_rate: Array
     disturbance_target: Array
     disturbance_duration: Array
 
@@ -89,6 +95,11 @@ class PlannerConfig:
         activation: ``always`` or ``rate``.
         compensating: indices of the limbs the layer may change.
         disturbing: index of the limb whose sudden motion is compensated.
+        sampler: ``uniform`` (the paper), ``mppi`` or ``cem``.
+        cem_iterations: CEM rounds per step (the N candidates are split between them).
+        cem_elite_fraction: CEM's elite fraction of a round.
+        refine_steps: projected optax steps after sampling (0: off).
+        refine_optimizer: ``sgd``, ``adam`` or ``rmsprop``.
     """
 
     n_candidates: int = 3000
@@ -98,6 +109,11 @@ class PlannerConfig:
     activation: Literal["always", "rate"] = "always"
     compensating: tuple[int, ...] = (0, 2, 3)
     disturbing: int = 1
+    sampler: Literal["uniform", "mppi", "cem"] = "uniform"
+    cem_iterations: int = 5
+    cem_elite_fraction: float = 0.1
+    refine_steps: int = 0
+    refine_optimizer: str = "adam"
 
 
 def body_of(config: Config) -> Body:
@@ -167,12 +183,20 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         activation=p.activation,
         compensating=config.compensating_limbs,
         disturbing=config.disturbing_limb,
+        sampler=p.sampler.kind,
+        cem_iterations=p.sampler.cem_iterations,
+        cem_elite_fraction=p.sampler.cem_elite_fraction,
+        refine_steps=p.refine.steps,
+        refine_optimizer=p.refine.optimizer,
     )
     params = PlannerParams(
         alpha_max=jnp.asarray(math.radians(p.alpha_max_deg_s2), dtype=dtype),
         delta_max=jnp.asarray(math.radians(p.delta_max_deg), dtype=dtype),
         dt=jnp.asarray(p.control_period_s, dtype=dtype),
         rate_threshold=jnp.asarray(p.rate_threshold_nm_s, dtype=dtype),
+        sampler_std=jnp.asarray(p.sampler.std_fraction, dtype=dtype),
+        sampler_temperature=jnp.asarray(p.sampler.temperature_nm, dtype=dtype),
+        refine_learning_rate=jnp.asarray(p.refine.learning_rate, dtype=dtype),
         disturbance_target=jnp.asarray(math.radians(config.disturbance.target_deg), dtype=dtype),
         disturbance_duration=jnp.asarray(config.disturbance.duration_s, dtype=dtype),
     )

@@ -1,0 +1,238 @@
+"""Beyond random search: projection, refinement, MPPI, CEM and the offline optimum."""
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+import pytest
+import scipy.optimize
+from conftest import ROOT
+from hypothesis import given
+from hypothesis import strategies as st
+from jax.test_util import check_grads
+
+import srl_jax
+from srl_jax.experiments import BAND_TOLERANCE, scenario_of
+from srl_jax.feasibility import feasible_interval, predict
+from srl_jax.layer import horizon_cost, select_limbs
+from srl_jax.offline import OptimumSettings, deviation_of, evaluate_plan, solve_optimum
+from srl_jax.refine import make_optimizer, refine
+
+DELTA = math.radians(20.0)
+A_MAX = math.radians(20.0)
+
+states = st.tuples(
+    st.lists(st.floats(-0.999, 0.999), min_size=3, max_size=3),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.integers(1, 20),
+)
+
+
+def _state(dev_frac, v_frac):
+    """A state inside the band whose stopping point is inside the band too."""
+    dev = np.asarray(dev_frac) * DELTA
+    room = DELTA - np.abs(dev)
+    v = np.asarray(v_frac) * np.sqrt(2 * A_MAX * room) * 0.999
+    return jnp.asarray(dev), jnp.asarray(v)
+
+
+def _box(dev, v, horizon):
+    tau = 0.01 * jnp.arange(1, horizon + 1, dtype=jnp.float64)
+    th, om = predict(dev, v, jnp.zeros(3), tau)
+    lo, hi = feasible_interval(th, om[-1], tau, A_MAX, DELTA, braking=True)
+    return tau, lo, hi
+
+
+def _feasible(dev, v, alpha, tau, slack=1e-12):
+    th, om = predict(dev, v, alpha, tau)
+    return (
+        bool(jnp.all(jnp.abs(th) <= DELTA + slack))
+        and bool(jnp.all(jnp.abs(alpha) <= A_MAX + slack))
+        and bool(jnp.all(jnp.abs(th[-1] + om[-1] * jnp.abs(om[-1]) / (2 * A_MAX)) <= DELTA + slack))
+    )
+
+
+@given(states, st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3))
+def test_projection_is_feasible_and_keeps_feasible_points(state, raw):
+    dev, v = _state(*state[:2])
+    tau, lo, hi = _box(dev, v, state[2])
+    assert bool(jnp.all(lo <= hi))  # never empty inside the invariant set
+    projected = optax.projections.projection_box(jnp.asarray(raw) * A_MAX, lo, hi)
+    assert _feasible(dev, v, projected, tau)
+    inside = 0.5 * (lo + hi)
+    assert _feasible(dev, v, inside, tau)
+    np.testing.assert_array_equal(
+        np.asarray(optax.projections.projection_box(inside, lo, hi)), np.asarray(inside)
+    )
+
+
+@pytest.fixture(scope="module")
+def paper64(paper_config):
+    static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
+    return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params
+
+
+def _cost_fn(system, static, theta, omega, horizon):
+    tau = 0.01 * jnp.arange(1, horizon + 1, dtype=jnp.float64)
+    comp = select_limbs(system, static.compensating)
+    fixed = jnp.zeros((horizon, 3))
+    return lambda a: horizon_cost(comp, fixed, theta, omega, a, tau)
+
+
+@given(
+    states,
+    st.sampled_from(["sgd", "adam", "rmsprop"]),
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+)
+def test_refinement_never_returns_a_worse_cost(paper64, state, name, start):
+    static, system, _ = paper64
+    dev, v = _state(*state[:2])
+    tau, lo, hi = _box(dev, v, state[2])
+    theta = jnp.asarray([0.5, -1.0, 0.3]) + dev
+    cost = _cost_fn(system, static, theta, v, state[2])
+    incumbent = optax.projections.projection_box(jnp.asarray(start) * A_MAX, lo, hi)
+    best, best_cost = refine(cost, incumbent, lo, hi, make_optimizer(name, 0.05), 10)
+    assert float(best_cost) <= float(cost(incumbent)) + 1e-12
+    np.testing.assert_allclose(float(best_cost), float(cost(best)), rtol=1e-12)
+    assert _feasible(dev, v, best, tau)
+
+
+def test_gradients_of_the_costs(paper64):
+    static, system, params = paper64
+    theta, omega = jnp.asarray([0.4, -1.2, 0.1]), jnp.asarray([0.1, -0.2, 0.3])
+    for horizon in (1, 5):
+        cost = _cost_fn(system, static, theta, omega, horizon)
+        check_grads(cost, (jnp.asarray([0.1, -0.2, 0.05]),), order=2, modes=("fwd", "rev"))
+    short = dataclasses.replace(static, n_steps=20)
+    scenario = srl_jax.Scenario.on_nominal(theta, omega, True, jnp.float64)
+    plan = jnp.full((20, 3), 0.05)
+    check_grads(
+        lambda a: jnp.mean(evaluate_plan(short, system, params, scenario, a).moment_norm),
+        (plan,),
+        order=1,
+        modes=("rev",),
+    )
+    check_grads(
+        lambda th: srl_jax.moment_about_t10(system, th, jnp.ones(4), jnp.ones(4)),
+        (jnp.asarray([0.1, 0.2, 0.3, 0.4]),),
+        order=2,
+    )
+
+
+@pytest.fixture(scope="module")
+def short(paper_config):
+    static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
+    static = dataclasses.replace(static, n_candidates=256, n_steps=100)
+    return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params
+
+
+@pytest.mark.parametrize(
+    ("sampler", "horizon", "refine_steps"),
+    [("mppi", 1, 0), ("cem", 1, 0), ("mppi", 5, 0), ("cem", 5, 0), ("uniform", 5, 5)],
+)
+@given(
+    st.lists(st.floats(-0.99, 0.99), min_size=3, max_size=3),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.integers(0, 100),
+)
+def test_samplers_never_leave_the_band(
+    short, sampler, horizon, refine_steps, dev_frac, v_frac, seed
+):
+    static, system, params = short
+    static = dataclasses.replace(
+        static, sampler=sampler, horizon=horizon, refine_steps=refine_steps
+    )
+    dev, v = _state(dev_frac, v_frac)
+    theta0, omega0 = jnp.asarray([0.3, -1.0, 0.2]), jnp.asarray([0.1, -0.1, 0.2])
+    scenario = srl_jax.Scenario(theta0, omega0, jnp.asarray(True), theta0 + dev, omega0 + v)
+    result = srl_jax.episode(static, system, params, scenario, jax.random.key(seed))
+    devs = np.abs(np.asarray(result.theta - result.theta_nominal))[:, list(static.compensating)]
+    assert devs.max() <= DELTA + BAND_TOLERANCE
+
+
+@pytest.mark.parametrize("sampler", ["mppi", "cem"])
+def test_samplers_lower_the_moment_like_the_paper_planner(paper_config, sampler):
+    static, params = srl_jax.build_planner(paper_config)
+    system = srl_jax.build_system(paper_config)
+    scenario = scenario_of(paper_config, "1-1")
+    off = srl_jax.episode(
+        static, system, params, scenario._replace(compensate=jnp.asarray(False)), jax.random.key(0)
+    )
+    on = srl_jax.episode(
+        dataclasses.replace(static, sampler=sampler), system, params, scenario, jax.random.key(0)
+    )
+    assert float(on.moment_norm.mean()) < 0.7 * float(off.moment_norm.mean())
+
+
+def test_refined_config_runs_and_is_no_worse_on_the_paper_cases():
+    refined = srl_jax.load_config(ROOT / "configs" / "paper_refined.yaml")
+    paper = srl_jax.load_config(ROOT / "configs" / "paper.yaml")
+    assert refined.planner.refine.steps > 0 and paper.planner.refine.steps == 0
+    for case in ("1-1", "2-1"):
+        a = srl_jax.simulate(refined, case=case)
+        b = srl_jax.simulate(paper, case=case)
+        assert float(a.moment_norm.mean()) <= float(b.moment_norm.mean()) * (1 + 1e-3)
+        dev = np.abs(np.asarray(a.theta - a.theta_nominal))
+        assert dev.max() <= DELTA + BAND_TOLERANCE
+
+
+def test_offline_optimum_beats_the_online_layer(paper_config):
+    best = srl_jax.optimum(paper_config, "2-1")
+    online = srl_jax.simulate(paper_config, "2-1")
+    assert best.moment_norm.shape == (250,) and best.theta.shape == (250, 4)
+    assert float(best.moment_norm.mean()) < float(online.moment_norm.mean())
+    dev = np.abs(np.asarray(best.theta - best.theta_nominal))
+    assert dev.max() <= DELTA + BAND_TOLERANCE
+
+
+def test_offline_optimum_agrees_with_slsqp_on_a_short_episode(paper64):
+    # A 30-step episode of case 2-1's initial state: the augmented Lagrangian and SciPy's
+    # SLSQP (box bounds, the band as linear inequalities, no terminal braking) agree.
+    static, system, params = paper64
+    static = dataclasses.replace(static, n_steps=30)
+    theta0 = jnp.radians(jnp.asarray([40.0, -70.0, -20.0]))
+    omega0 = jnp.radians(jnp.asarray([10.0, -10.0, 20.0]))
+    scenario = srl_jax.Scenario.on_nominal(theta0, omega0, True, jnp.float64)
+    # A tighter band so that it binds within 30 steps.
+    params = params._replace(delta_max=jnp.asarray(math.radians(0.5)))
+    settings = OptimumSettings(terminal_braking=False)
+    plan, value, violation = solve_optimum(
+        static, settings, system, params, scenario, jnp.zeros((30, 3))
+    )
+    assert float(violation) < 1e-9
+
+    def objective(x):
+        return jnp.mean(
+            evaluate_plan(static, system, params, scenario, x.reshape(30, 3)).moment_norm
+        )
+
+    f = jax.jit(jax.value_and_grad(objective))
+    A = np.asarray(
+        jax.jacfwd(
+            lambda x: deviation_of(x.reshape(30, 3), jnp.zeros(3), jnp.zeros(3), params.dt)[0][
+                1:
+            ].ravel()
+        )(jnp.zeros(90))
+    )
+    d, a = float(params.delta_max), float(params.alpha_max)
+    ref = scipy.optimize.minimize(
+        lambda x: tuple(np.asarray(v) for v in f(jnp.asarray(x))),
+        np.zeros(90),
+        jac=True,
+        method="SLSQP",
+        bounds=[(-a, a)] * 90,
+        constraints=[
+            {"type": "ineq", "fun": lambda x: d - A @ x, "jac": lambda x: -A},
+            {"type": "ineq", "fun": lambda x: d + A @ x, "jac": lambda x: A},
+        ],
+        options={"maxiter": 500, "ftol": 1e-12},
+    )
+    assert ref.success, ref.message
+    # The augmented Lagrangian is a reference to within a few 1e-4 (a local method on a
+    # non-convex problem, stopped after a fixed number of iterations).
+    assert abs(float(value) - ref.fun) / ref.fun < 5e-4
+    binding = np.abs(A @ ref.x) > d - 1e-6
+    assert binding.any()  # the band really constrains this problem
