@@ -12,7 +12,8 @@ by scoring N candidates in one vmapped call: candidate 0 is the nominal accelera
 candidate 1 the previous choice, the rest drawn by the configured sampler
 (:mod:`srl_jax.samplers`: the paper's uniform random search by default, MPPI or CEM).
 Infeasible or non-finite candidates cost +inf. Optionally, K projected optax steps refine the
-choice inside the step's exact feasible box (:mod:`srl_jax.refine`). If none is feasible the limbs brake,
+choice inside the step's exact feasible box (:mod:`srl_jax.refine`). If none is feasible
+the limbs brake,
 alpha = alpha_nom - alpha_max sign(omega - omega_nom), projected onto each limb's exact
 feasible interval where that is not empty (so the brake never overshoots relative rest out of
 the band; it equals the SPEC's brake whenever that brake is feasible).

@@ -225,13 +225,14 @@ def optimise_episode(
     params: PlannerParams,
     scenario: Scenario,
     starts: Array,
-    settings: OptimumSettings = OptimumSettings(),
+    settings: OptimumSettings | None = None,
 ) -> tuple[Result, Array, Array]:
     """The best feasible solution over several starts (S, T, c).
 
     Returns:
         Its :class:`~srl_jax.rollout.Result`, its objective and its violation.
     """
+    settings = OptimumSettings() if settings is None else settings
     solve = jax.vmap(solve_optimum, in_axes=(None, None, None, None, None, 0))
     plans, values, violations = solve(config, settings, system, params, scenario, starts)
     ranked = jnp.where(violations <= VIOLATION_TOLERANCE, values, jnp.inf)

@@ -55,7 +55,8 @@ def refine(
     Args:
         cost: the step's cost of one candidate, (c,) -> ().
         alpha: (c,) the incumbent, inside [lo, hi].
-        lo, hi: (c,) the feasible box.
+        lo: (c,) lower ends of the feasible box.
+        hi: (c,) upper ends of the feasible box.
         optimizer: any optax gradient transformation.
         steps: K.
     """

@@ -86,8 +86,10 @@ def uniform_search(n_candidates: int) -> Sampler:
 
 
 def mppi(n_candidates: int) -> Sampler:
-    """MPPI around the previous choice (``params.sampler_std`` x alpha_max, temperature
-    ``params.sampler_temperature`` in N m).
+    """MPPI around the previous choice.
+
+    The draws have standard deviation ``params.sampler_std`` x alpha_max, the weights
+    temperature ``params.sampler_temperature`` (N m).
     """
     if n_candidates < 3:
         raise ValueError(f"n_candidates: value {n_candidates} is not allowed; allowed: >= 3")
