@@ -88,6 +88,30 @@ def _cmd_optimum(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    import xarray as xr
+
+    from srl_jax.report import plot_sweep
+    from srl_jax.sweep import load_sweep, run_sweep
+
+    spec, config = load_sweep(args.spec)
+    if args.chunk_size is not None:
+        spec = spec.model_copy(update={"chunk_size": args.chunk_size})
+    _precision(args)
+    start = time.perf_counter()
+    path = run_sweep(spec, config, Path(args.out), progress=not args.quiet)
+    ds = xr.load_dataset(path, engine="h5netcdf")
+    figures = plot_sweep(ds, Path(args.out))
+    print(
+        f"{ds.sizes['episode']} episodes; reduction of max |M|: mean "
+        f"{float(ds.reduction_max_percent.mean()):.2f} %, of mean |M|: mean "
+        f"{float(ds.reduction_mean_percent.mean()):.2f} %; steps outside the band: "
+        f"{int(ds.steps_outside_band.sum())}"
+    )
+    print(f"wrote {path} and {len(figures)} figures in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``srl-jax``."""
     parser = _Parser(prog="srl-jax", description=__doc__.splitlines()[0])
@@ -140,6 +164,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="minimise mean |M| or a smooth max of |M| (default: mean)",
     )
     opt.set_defaults(run=_cmd_optimum)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="a batched sweep of initial states and parameters",
+        description="Run (or resume) the sweep a spec describes: chunks "
+        "sharded over all local devices, each written atomically; a killed "
+        "sweep started again with the same command continues.",
+    )
+    sw.add_argument("spec", help="sweep spec YAML (see configs/sweeps/)")
+    sw.add_argument("--out", required=True, help="output folder (resumed if it holds this sweep)")
+    sw.add_argument(
+        "--chunk-size", type=int, default=None, help="episodes per chunk (default: the spec's)"
+    )
+    sw.add_argument(
+        "--precision",
+        choices=("float32", "float64"),
+        default="float32",
+        help="floating point precision (default: float32)",
+    )
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(run=_cmd_sweep)
     return parser
 
 

@@ -26,8 +26,10 @@ __all__ = [
     "PlannerSettings",
     "RefineConfig",
     "SamplerConfig",
+    "format_validation_error",
     "load_config",
     "parse_config",
+    "read_yaml",
 ]
 
 
@@ -282,7 +284,7 @@ def _location(loc: tuple) -> str:
     return "".join(parts) or "<top level>"
 
 
-def _format_errors(source: str, error: pydantic.ValidationError) -> str:
+def format_validation_error(source: str, error: pydantic.ValidationError) -> str:
     """One line: ``FILE: FIELD: value V is not allowed: WHAT IS ALLOWED`` per bad field."""
     by_field: dict[str, list[dict]] = {}
     for item in error.errors(include_url=False):
@@ -328,7 +330,7 @@ def parse_config(data: object, source: str = "<string>") -> Config:
     try:
         return Config.model_validate({**data, "source": source})
     except pydantic.ValidationError as error:
-        raise ConfigError(_format_errors(source, error)) from None
+        raise ConfigError(format_validation_error(source, error)) from None
 
 
 def load_config(path: str | Path) -> Config:
@@ -344,6 +346,11 @@ def load_config(path: str | Path) -> Config:
         ConfigError: the file is missing, is not valid YAML, or holds a bad value.
     """
     path = Path(path)
+    return parse_config(read_yaml(path), source=str(path))
+
+
+def read_yaml(path: Path):
+    """Read a YAML file with the safe loader; a bad file raises :class:`ConfigError`."""
     try:
         text = path.read_text()
     except OSError as error:
@@ -358,4 +365,4 @@ def load_config(path: str | Path) -> Config:
             f"{path}: not valid (safe) YAML{where}: {problem} (only plain YAML is allowed: "
             "no python/* tags)"
         ) from None
-    return parse_config(data, source=str(path))
+    return data

@@ -10,14 +10,25 @@ acceleration -a_i.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.kinematics import com_acceleration, com_position
+from srl_jax.kinematics import com_acceleration, com_position, swing_frame
 from srl_jax.system import System
 
-__all__ = ["force", "force_at_t10", "moment", "moment_about_t10", "moment_norm"]
+__all__ = [
+    "MomentBasis",
+    "force",
+    "force_at_t10",
+    "moment",
+    "moment_about_t10",
+    "moment_basis",
+    "moment_from_basis",
+    "moment_norm",
+]
 
 
 def _loads(system: System, theta: Array, omega: Array, alpha: Array) -> tuple[Array, Array]:
@@ -50,6 +61,52 @@ def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Ar
 def moment_norm(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
     """|M| (...), the Euclidean norm of :func:`moment_about_t10` (N m)."""
     return jnp.linalg.norm(moment_about_t10(system, theta, omega, alpha), axis=-1)
+
+
+class MomentBasis(NamedTuple):
+    """M as a linear map of per-limb features (see :func:`moment_basis`).
+
+    Attributes:
+        constant: (3,) sum_i m_i p_i x g (N m).
+        basis: (n, 5, 3) the vectors multiplying the features [cos theta, sin theta, A, B,
+            alpha] of each limb.
+    """
+
+    constant: Array
+    basis: Array
+
+
+def moment_basis(system: System) -> MomentBasis:
+    """The moment written as a linear function of five features per limb.
+
+    With c = cos theta, s = sin theta, A = -alpha s - omega^2 c and B = alpha c - omega^2 s
+    (so that a_i = l (A d + B e)), and d x e = u,
+
+        r_i x m_i (g - a_i) = m_i [p x g + c l (d x g) + s l (e x g)
+                                   - A l (p x d) - B l (p x e) - alpha l^2 u].
+
+    Scoring thousands of candidates then costs one sincos and a small matrix product per
+    limb, instead of building each COM vector.
+    """
+    d, e = swing_frame(system)
+    p, g, l, m = system.pivot, system.gravity, system.com_distance[:, None], system.mass[:, None]
+    rows = [
+        l * jnp.cross(d, g),
+        l * jnp.cross(e, g),
+        -l * jnp.cross(p, d),
+        -l * jnp.cross(p, e),
+        -(l**2) * system.axis,
+    ]
+    constant = jnp.sum(m * jnp.cross(p, jnp.broadcast_to(g, p.shape)), axis=0)
+    return MomentBasis(constant=constant, basis=m[:, None, :] * jnp.stack(rows, axis=1))
+
+
+def moment_from_basis(basis: MomentBasis, theta: Array, omega: Array, alpha: Array) -> Array:
+    """M (..., 3) from a :class:`MomentBasis`; equal to :func:`moment_about_t10`."""
+    c, s = jnp.cos(theta), jnp.sin(theta)
+    w2 = omega**2
+    features = jnp.stack([c, s, -alpha * s - w2 * c, alpha * c - w2 * s, alpha], axis=-1)
+    return basis.constant + jnp.einsum("...nf,nfk->...k", features, basis.basis)
 
 
 moment = jax.jit(moment_about_t10)

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from srl_jax.config import Config
-from srl_jax.rollout import Result, Scenario, episode, rollout
+from srl_jax.rollout import Result, Scenario, episode, rollout, uncompensated
 from srl_jax.system import PlannerConfig, body_of, build_planner, build_system
 
 __all__ = [
@@ -206,19 +206,21 @@ def episode_metrics(
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _episodes(config: PlannerConfig, system, params, scenarios: Scenario, key) -> Result:
-    """Episodes of a batch of scenarios (leading axis), one compiled call."""
-    return jax.vmap(rollout, in_axes=(None, None, None, 0, None))(
+def _episodes(config: PlannerConfig, system, params, scenarios: Scenario, key):
+    """Episodes of a batch of scenarios (leading axis) and their uncompensated references."""
+    on = jax.vmap(rollout, in_axes=(None, None, None, 0, None))(
         config, system, params, scenarios, key
     )
+    off = jax.vmap(uncompensated, in_axes=(None, None, None, 0))(config, system, params, scenarios)
+    return on, off
 
 
 def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = True) -> dict:
     """The paper's simulation: every case of the config over the limb-mass sweep.
 
-    Every case runs with its uncompensated twin (same initial state, layer off) as the
-    reference of its reductions. Each mass of ``config.mass_sweep_percent_bm`` is one
-    compiled, vmapped call over the cases.
+    Every case is measured against its uncompensated twin (same initial state, layer off,
+    :func:`srl_jax.rollout.uncompensated`) for its reductions. Each mass of
+    ``config.mass_sweep_percent_bm`` is one compiled, vmapped call over the cases.
 
     Returns:
         ``{"mass_percent_bm": [...], "cases": [...], "results": {pct: {case: Result}},
@@ -230,8 +232,7 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     system = build_system(config, dtype=dtype)
     names = list(config.cases)
     scenarios = [scenario_of(config, name, dtype=dtype) for name in names]
-    twins = [s._replace(compensate=jnp.asarray(False)) for s in scenarios]
-    batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios, *twins)
+    batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios)
     key = jax.random.key(seed)
     limb_names = [limb.name for limb in config.limbs]
     body_mass = body_of(config).body_mass
@@ -248,11 +249,14 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     )
     for pct in masses:
         masses.set_postfix_str(f"{pct:g} %BM")
-        both = _episodes(static, with_limb_mass(config, system, pct), params, batch, key)
-        both = jax.tree.map(np.asarray, both)
-        results = {n: jax.tree.map(lambda x, i=i: x[i], both) for i, n in enumerate(names)}
-        refs = {
-            n: jax.tree.map(lambda x, i=i: x[len(names) + i], both) for i, n in enumerate(names)
+        on, off = jax.tree.map(
+            np.asarray, _episodes(static, with_limb_mass(config, system, pct), params, batch, key)
+        )
+        refs = {n: jax.tree.map(lambda x, i=i: x[i], off) for i, n in enumerate(names)}
+        # A case with the layer off is its own reference (the closed form, exactly).
+        results = {
+            n: jax.tree.map(lambda x, i=i: x[i], on) if config.cases[n].compensate else refs[n]
+            for i, n in enumerate(names)
         }
         out["results"][pct], out["references"][pct] = results, refs
         out["metrics"][pct] = {

@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.dynamics import moment_about_t10
+from srl_jax.dynamics import MomentBasis, moment_about_t10, moment_basis, moment_from_basis
 from srl_jax.feasibility import band_ok, braking_ok, feasible_interval, predict
 from srl_jax.refine import make_optimizer, refine
 from srl_jax.samplers import make_sampler
@@ -107,7 +107,7 @@ def _others(config: PlannerConfig, n: int) -> tuple[int, ...]:
 
 
 def _fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
-    """(H + 1, 3) moment of the limbs the layer does not change (zero gravity: counted once)."""
+    """(H + 1, 3) moment of the limbs the layer does not change, at t_k + j dt."""
     others = _others(config, system.n_limbs)
     if not others:
         return jnp.zeros(nominal.theta.shape[:1] + (3,), nominal.theta.dtype)
@@ -119,12 +119,12 @@ def _fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Ar
 
 
 def horizon_cost(
-    comp: System, fixed: Array, theta: Array, omega: Array, alpha: Array, tau: Array
+    comp: MomentBasis, fixed: Array, theta: Array, omega: Array, alpha: Array, tau: Array
 ) -> Array:
     """Horizon-mean |M| (N m) of one candidate ``alpha`` (c,) from the state (theta, omega).
 
     Args:
-        comp: the compensating limbs' sub-system.
+        comp: the compensating limbs' :class:`~srl_jax.dynamics.MomentBasis`.
         fixed: (H, 3) moment of every other limb at tau_j.
         theta: (c,) current angles of the compensating limbs.
         omega: (c,) their current rates.
@@ -132,7 +132,7 @@ def horizon_cost(
         tau: (H,) prediction times.
     """
     theta_j, omega_j = predict(theta, omega, alpha, tau)
-    m = fixed + moment_about_t10(comp, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
+    m = fixed + moment_from_basis(comp, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
     return jnp.mean(jnp.linalg.norm(m, axis=-1))
 
 
@@ -170,7 +170,7 @@ def layer_step(
     a_max, delta = params.alpha_max, params.delta_max
     braking = config.feasibility == "braking"
 
-    comp = select_limbs(system, config.compensating)
+    comp = moment_basis(select_limbs(system, config.compensating))
     fixed_all = _fixed_moment(config, system, nominal)
     fixed = fixed_all[1:]
 
@@ -237,6 +237,6 @@ def _nominal_rise_rate(comp, fixed_all, theta, omega, alpha_nom, tau) -> Array:
     motion makes the predicted nominal |M| rise faster than that.
     """
     theta_j, omega_j = predict(theta, omega, alpha_nom, tau)
-    m_now = fixed_all[0] + moment_about_t10(comp, theta, omega, alpha_nom)
-    m_end = fixed_all[-1] + moment_about_t10(comp, theta_j[-1], omega_j[-1], alpha_nom)
+    m_now = fixed_all[0] + moment_from_basis(comp, theta, omega, alpha_nom)
+    m_end = fixed_all[-1] + moment_from_basis(comp, theta_j[-1], omega_j[-1], alpha_nom)
     return (jnp.linalg.norm(m_end) - jnp.linalg.norm(m_now)) / tau[-1]

@@ -17,6 +17,7 @@ import numpy as np
 
 __all__ = [
     "format_summary",
+    "plot_sweep",
     "plot_fig2a",
     "plot_fig2b",
     "summary_table",
@@ -262,3 +263,66 @@ def write_paper_outputs(study: dict, config, out: Path) -> dict[str, Path]:
     pct = 10.0 if 10.0 in study["mass_percent_bm"] else study["mass_percent_bm"][0]
     plot_fig2b(study, config, paths["fig2b"], percent_bm=pct)
     return paths
+
+
+def plot_sweep(ds, out: Path) -> list[Path]:
+    """Figures of a sweep; returns the files written.
+
+    The reductions of max and mean |M| over each axis (lines) and over every pair of axes
+    (heat maps), averaged over the other axes; axes with more than 50 distinct values (a
+    random sweep's) are left out.
+    """
+    import json as _json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    axes = [a.replace(".", "_") for a in _json.loads(ds.attrs.get("axes", "[]"))]
+    axes = [a for a in axes if a in ds and np.unique(ds[a].values).size <= 50]
+    frame = ds[axes + ["reduction_max_percent", "reduction_mean_percent"]].to_dataframe()
+    written = []
+    for a in axes:
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        g = frame.groupby(a)[["reduction_max_percent", "reduction_mean_percent"]].mean()
+        ax.plot(g.index, g["reduction_max_percent"], "o-", label="max |M|")
+        ax.plot(g.index, g["reduction_mean_percent"], "s-", label="mean |M|")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set(xlabel=a, ylabel="reduction by compensation (%)")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        path = out / f"reduction_over_{a}.png"
+        write_atomic(path, lambda p, fig=fig: fig.savefig(p, dpi=120, format="png"))
+        plt.close(fig)
+        written.append(path)
+    for i, a in enumerate(axes):
+        for b in axes[i + 1 :]:
+            fig, panels = plt.subplots(1, 2, figsize=(10, 4))
+            for panel, key, title in zip(
+                panels,
+                ("reduction_max_percent", "reduction_mean_percent"),
+                ("max |M|", "mean |M|"),
+                strict=True,
+            ):
+                table = frame.groupby([b, a])[key].mean().unstack()
+                limit = float(np.nanmax(np.abs(table.values))) or 1.0
+                mesh = panel.pcolormesh(
+                    table.columns,
+                    table.index,
+                    table.values,
+                    cmap="RdBu",
+                    vmin=-limit,
+                    vmax=limit,
+                    shading="auto",
+                )
+                fig.colorbar(mesh, ax=panel, label="reduction (%)")
+                panel.set(xlabel=a, ylabel=b, title=f"reduction of {title}")
+            fig.tight_layout()
+            path = out / f"reduction_{a}_vs_{b}.png"
+            write_atomic(path, lambda p, fig=fig: fig.savefig(p, dpi=120, format="png"))
+            plt.close(fig)
+            written.append(path)
+    return written

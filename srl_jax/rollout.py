@@ -21,7 +21,7 @@ from srl_jax.layer import LayerState, Nominal, init_layer, layer_step
 from srl_jax.motion import constant_velocity, disturbance_motion
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
-__all__ = ["Result", "Scenario", "episode", "paper_nominal", "rollout"]
+__all__ = ["Result", "Scenario", "episode", "paper_nominal", "rollout", "uncompensated"]
 
 
 class Scenario(NamedTuple):
@@ -145,3 +145,36 @@ def episode(
 ) -> Result:
     """jit-compiled :func:`rollout`: one compiled call per episode (``config`` is static)."""
     return rollout(config, system, params, scenario, key)
+
+
+def uncompensated(
+    config: PlannerConfig, system: System, params: PlannerParams, scenario: Scenario
+) -> Result:
+    """The episode with the layer off, in closed form (no sampling).
+
+    The compensating limbs keep the nominal acceleration, so their deviation from the
+    nominal is dev_0 + v_0 t: what :func:`rollout` gives with ``compensate=False``.
+    """
+    comp = jnp.asarray(config.compensating)
+    dtype = scenario.theta0.dtype
+    t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
+    nominal = paper_nominal(config, params, scenario, t)
+    dev_rate = scenario.omega_start - scenario.omega0
+    dev = scenario.theta_start - scenario.theta0 + dev_rate * t[:, None]
+    theta = nominal.theta.at[:, comp].add(dev)
+    omega = nominal.omega.at[:, comp].add(dev_rate)
+    m = moment_about_t10(system, theta, omega, nominal.alpha)
+    n = config.n_steps
+    return Result(
+        t=t,
+        theta=theta,
+        omega=omega,
+        alpha=nominal.alpha,
+        theta_nominal=nominal.theta,
+        moment=m,
+        moment_norm=jnp.linalg.norm(m, axis=-1),
+        cost=jnp.full(n, jnp.inf, dtype),
+        n_feasible=jnp.zeros(n, jnp.int32),
+        active=jnp.zeros(n, bool),
+        fallback=jnp.zeros(n, bool),
+    )

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from jax.test_util import check_grads
 
 import srl_jax
+from srl_jax.dynamics import moment_basis
 from srl_jax.experiments import BAND_TOLERANCE, scenario_of
 from srl_jax.feasibility import feasible_interval, predict
 from srl_jax.layer import horizon_cost, select_limbs
@@ -77,7 +78,7 @@ def paper64(paper_config):
 
 def _cost_fn(system, static, theta, omega, horizon):
     tau = 0.01 * jnp.arange(1, horizon + 1, dtype=jnp.float64)
-    comp = select_limbs(system, static.compensating)
+    comp = moment_basis(select_limbs(system, static.compensating))
     fixed = jnp.zeros((horizon, 3))
     return lambda a: horizon_cost(comp, fixed, theta, omega, a, tau)
 

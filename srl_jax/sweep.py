@@ -1,0 +1,471 @@
+"""Batched sweeps: many episodes over initial states and system parameters.
+
+A sweep spec (YAML, validated like a config) names a base config and the axes to vary:
+
+* ``theta0_deg.<limb>``, ``omega0_deg_s.<limb>``: a compensating limb's initial angle/rate;
+* ``mass_percent_bm`` (every limb), ``com_fraction`` (every limb), ``alpha_max_deg_s2``,
+  ``delta_max_deg``, ``body_percentile`` (5, 50, 95) and ``seed``.
+
+``mode: grid`` takes every combination of the axes' ``values``; ``mode: random`` draws
+``episodes`` episodes, each axis uniformly in ``[low, high]`` (or from its ``values``).
+Axes not named keep the base case's value (``base_case``) or the base config's.
+
+Every episode runs with the layer on and is compared with its uncompensated twin (closed
+form). Episode i's draws and PRNG key depend on (seed, i) only, so results do not depend on
+the chunk size or the number of devices. The sweep runs as chunks: one compiled function
+vmapped over a chunk, each chunk sharded over all local devices along a 1-D mesh
+(``jax.sharding.NamedSharding``), each chunk's results written atomically as its own netCDF
+file, so host and device memory stay bounded and a killed sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from srl_jax.config import Config, ConfigError, format_validation_error, load_config, read_yaml
+from srl_jax.rollout import Scenario, rollout, uncompensated
+from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
+
+__all__ = [
+    "AxisSpec",
+    "SweepSpec",
+    "load_sweep",
+    "run_sweep",
+    "sweep",
+    "sweep_chunk",
+]
+
+SCALAR_AXES = (
+    "mass_percent_bm",
+    "com_fraction",
+    "alpha_max_deg_s2",
+    "delta_max_deg",
+    "body_percentile",
+    "seed",
+)
+
+
+class AxisSpec(BaseModel):
+    """One swept quantity: explicit ``values`` (grid, or random choice) or ``[low, high]``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    values: tuple[Annotated[float, Field(strict=True)], ...] | None = None
+    low: Annotated[float, Field(strict=True)] | None = None
+    high: Annotated[float, Field(strict=True)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> AxisSpec:
+        if self.values is None and (self.low is None or self.high is None):
+            raise ValueError("give 'values', or both 'low' and 'high'")
+        if self.values is not None and (self.low is not None or self.high is not None):
+            raise ValueError("give either 'values' or 'low'/'high', not both")
+        if self.values is not None and len(self.values) == 0:
+            raise ValueError("'values' must not be empty")
+        if self.low is not None and not self.low <= self.high:
+            raise ValueError(f"low {self.low} must not exceed high {self.high}")
+        return self
+
+
+class SweepSpec(BaseModel):
+    """A sweep: the base config, the mode, the axes, and how to run it."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    config: str = "configs/paper.yaml"
+    base_case: str | None = None
+    mode: Literal["grid", "random"] = "random"
+    episodes: Annotated[int, Field(strict=True, ge=1)] | None = None
+    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+    chunk_size: Annotated[int, Field(strict=True, ge=1)] = 1024
+    batch: Annotated[int, Field(strict=True, ge=1)] = 64
+    time_series: bool = False
+    axes: dict[str, AxisSpec]
+    source: str = "<string>"
+
+    @model_validator(mode="after")
+    def _check(self) -> SweepSpec:
+        if self.mode == "random" and self.episodes is None:
+            raise ValueError("mode 'random' needs 'episodes'")
+        if self.mode == "grid":
+            if self.episodes is not None:
+                raise ValueError("mode 'grid' takes no 'episodes' (it is the grid's size)")
+            bad = [k for k, a in self.axes.items() if a.values is None]
+            if bad:
+                raise ValueError(f"mode 'grid' needs 'values' on every axis, not on {bad}")
+        return self
+
+    @property
+    def n_episodes(self) -> int:
+        """How many episodes the sweep has."""
+        if self.mode == "random":
+            return self.episodes
+        return math.prod(len(a.values) for a in self.axes.values())
+
+    def fingerprint(self) -> str:
+        """A hash of everything that determines the results (not the chunk size)."""
+        data = self.model_dump(exclude={"chunk_size", "batch", "source"})
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _check_axes(spec: SweepSpec, config: Config) -> None:
+    comp_names = [config.limbs[i].name for i in config.compensating_limbs]
+    allowed = list(SCALAR_AXES) + [
+        f"{q}.{n}" for q in ("theta0_deg", "omega0_deg_s") for n in comp_names
+    ]
+    for name, axis in spec.axes.items():
+        if name not in allowed:
+            raise ConfigError(f"{spec.source}: axes.{name}: unknown axis; allowed: {allowed}")
+        values = axis.values if axis.values is not None else (axis.low, axis.high)
+        if name == "body_percentile" and (
+            axis.values is None or not set(values) <= {5.0, 50.0, 95.0}
+        ):
+            raise ConfigError(
+                f"{spec.source}: axes.body_percentile: values {values} are not "
+                "allowed; allowed: values from 5, 50, 95"
+            )
+        if name == "seed" and (axis.values is None or any(v != int(v) or v < 0 for v in values)):
+            raise ConfigError(
+                f"{spec.source}: axes.seed: values {values} are not allowed; "
+                "allowed: a list of non-negative integers"
+            )
+        positive = ("mass_percent_bm", "com_fraction", "alpha_max_deg_s2", "delta_max_deg")
+        if name in positive and min(values) <= 0:
+            raise ConfigError(
+                f"{spec.source}: axes.{name}: values {values} are not allowed; allowed: > 0"
+            )
+        if name == "com_fraction" and max(values) > 1:
+            raise ConfigError(
+                f"{spec.source}: axes.com_fraction: values {values} are not "
+                "allowed; allowed: in (0, 1]"
+            )
+    if spec.base_case is not None and spec.base_case not in config.cases:
+        raise ConfigError(
+            f"{spec.source}: base_case: value {spec.base_case!r} is not allowed; "
+            f"allowed: {sorted(config.cases)}"
+        )
+
+
+def load_sweep(path: str | Path) -> tuple[SweepSpec, Config]:
+    """Read and validate a sweep spec and its base config.
+
+    The base config's path is taken relative to the working directory, else to the spec's
+    folder.
+    """
+    path = Path(path)
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: <top level>: a sweep spec must be a mapping of fields")
+    try:
+        spec = SweepSpec.model_validate({**data, "source": str(path)})
+    except pydantic.ValidationError as error:
+        raise ConfigError(format_validation_error(str(path), error)) from None
+    config_path = Path(spec.config)
+    if not config_path.is_absolute() and not config_path.exists():
+        config_path = path.parent / spec.config
+    config = load_config(config_path)
+    _check_axes(spec, config)
+    return spec, config
+
+
+# --- episode parameters --------------------------------------------------------------
+
+
+def _episode_columns(spec: SweepSpec, config: Config, index: np.ndarray) -> dict[str, np.ndarray]:
+    """Each axis's value for the episodes ``index`` (pure function of (seed, index))."""
+    names = list(spec.axes)
+    columns: dict[str, np.ndarray] = {}
+    if spec.mode == "grid":
+        shape = [len(spec.axes[n].values) for n in names]
+        multi = np.unravel_index(index, shape) if names else ()
+        for n, m in zip(names, multi, strict=True):
+            columns[n] = np.asarray(spec.axes[n].values, dtype=float)[m]
+        return columns
+    key = jax.random.key(spec.seed)
+    keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.asarray(index, jnp.uint32))
+    u = np.asarray(
+        jax.vmap(lambda k: jax.random.uniform(k, (len(names),), jnp.float32))(keys), dtype=float
+    )
+    for j, n in enumerate(names):
+        axis = spec.axes[n]
+        if axis.values is not None:
+            choice = np.minimum((u[:, j] * len(axis.values)).astype(int), len(axis.values) - 1)
+            columns[n] = np.asarray(axis.values, dtype=float)[choice]
+        else:
+            columns[n] = axis.low + (axis.high - axis.low) * u[:, j]
+    return columns
+
+
+def _at_percentile(config: Config, percentile: int) -> Config:
+    return config.model_copy(
+        update={"human": config.human.model_copy(update={"percentile": percentile})}
+    )
+
+
+def _episode_inputs(spec: SweepSpec, config: Config, columns: dict[str, np.ndarray], dtype):
+    """Batched (System, PlannerParams, Scenario) for the episodes of ``columns``."""
+    size = len(next(iter(columns.values()))) if columns else 0
+    base_case = config.cases[spec.base_case] if spec.base_case else None
+    comp = config.compensating_limbs
+    static, base_params = build_planner(config)
+    pct = columns.get("body_percentile", np.full(size, float(config.human.percentile)))
+    systems = {int(p): build_system(_at_percentile(config, int(p))) for p in np.unique(pct)}
+    stack = {
+        f: np.stack([np.asarray(getattr(systems[int(p)], f)) for p in pct])
+        for f in ("pivot", "axis", "zero_direction", "com_distance", "mass", "gravity")
+    }
+    if "mass_percent_bm" in columns:
+        body_mass = {p: body_of(_at_percentile(config, p)).body_mass for p in systems}
+        bm = np.asarray([body_mass[int(p)] for p in pct])
+        stack["mass"] = np.repeat(
+            (columns["mass_percent_bm"] / 100 * bm)[:, None], len(config.limbs), 1
+        )
+    if "com_fraction" in columns:
+        lengths = stack["com_distance"] / np.asarray([limb.com_fraction for limb in config.limbs])
+        stack["com_distance"] = lengths * columns["com_fraction"][:, None]
+    system = System(**{k: jnp.asarray(v, dtype) for k, v in stack.items()})
+
+    def scalar(name, base):
+        return jnp.asarray(columns[name] if name in columns else np.full(size, float(base)), dtype)
+
+    params = base_params._replace(
+        **{
+            f: jnp.broadcast_to(jnp.asarray(v, dtype), (size,))
+            for f, v in base_params._asdict().items()
+        }
+    )
+    params = params._replace(
+        alpha_max=jnp.deg2rad(scalar("alpha_max_deg_s2", config.planner.alpha_max_deg_s2)),
+        delta_max=jnp.deg2rad(scalar("delta_max_deg", config.planner.delta_max_deg)),
+    )
+
+    def per_limb(quantity, base):
+        cols = []
+        for n, i in enumerate(comp):
+            name = f"{quantity}.{config.limbs[i].name}"
+            cols.append(columns[name] if name in columns else np.full(size, base[n]))
+        return jnp.asarray(np.radians(np.stack(cols, axis=1)), dtype)
+
+    theta0 = per_limb("theta0_deg", base_case.theta0_deg if base_case else [0.0] * len(comp))
+    omega0 = per_limb("omega0_deg_s", base_case.omega0_deg_s if base_case else [0.0] * len(comp))
+    scenario = Scenario(theta0, omega0, jnp.ones(size, bool), theta0, omega0)
+    seeds = columns.get("seed", np.zeros(size))
+    return static, system, params, scenario, seeds
+
+
+# --- the compiled chunk -------------------------------------------------------------------
+
+
+def _summary(config: PlannerConfig, with_series: bool, system, params, scenario, key):
+    on = rollout(config, system, params, scenario, key)
+    off = uncompensated(config, system, params, scenario)
+    comp = jnp.asarray(config.compensating)
+    dev = jnp.abs(on.theta - on.theta_nominal)[:, comp]
+    from srl_jax.experiments import BAND_TOLERANCE
+
+    out = dict(
+        max_moment_nm=on.moment_norm.max(),
+        mean_moment_nm=on.moment_norm.mean(),
+        max_moment_off_nm=off.moment_norm.max(),
+        mean_moment_off_nm=off.moment_norm.mean(),
+        max_deviation_deg=jnp.rad2deg(dev.max()),
+        steps_outside_band=jnp.sum(jnp.any(dev > params.delta_max + BAND_TOLERANCE, axis=1)),
+        fallback_steps=jnp.sum(on.fallback),
+    )
+    if with_series:
+        out["moment_norm"] = on.moment_norm
+        out["moment_norm_off"] = off.moment_norm
+    return out
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1, 2))
+def sweep_chunk(
+    config: PlannerConfig, with_series: bool, batch: int, system, params, scenario, keys
+):
+    """Per-episode summaries of episodes (leading axis of every input, a multiple of batch).
+
+    The episodes are vmapped ``batch`` at a time (``lax.map`` with ``batch_size``), so every
+    episode is computed by the same compiled code whatever the chunk's size: results do not
+    change with the chunk size or the number of devices, to the bit.
+    """
+    summary = functools.partial(_summary, config, with_series)
+    return jax.lax.map(lambda xs: summary(*xs), (system, params, scenario, keys), batch_size=batch)
+
+
+def _shard(tree, mesh):
+    sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("episodes"))
+    return jax.device_put(tree, sharding)
+
+
+def _pad(tree, size: int):
+    def pad(x):
+        extra = size - x.shape[0]
+        return x if extra == 0 else jnp.concatenate([x, jnp.repeat(x[-1:], extra, 0)])
+
+    return jax.tree.map(pad, tree)
+
+
+def _chunk_results(spec, config, index: np.ndarray, devices, dtype) -> dict[str, np.ndarray]:
+    columns = _episode_columns(spec, config, index)
+    static, system, params, scenario, seeds = _episode_inputs(spec, config, columns, dtype)
+    base = jax.random.key(spec.seed)
+    keys = jax.vmap(lambda s, i: jax.random.fold_in(jax.random.fold_in(base, s), i))(
+        jnp.asarray(seeds, jnp.uint32), jnp.asarray(index, jnp.uint32)
+    )
+    n_dev = len(devices)
+    per_device = -(-len(index) // n_dev)
+    batch = spec.batch  # fixed, not the chunk's size: the same code for every episode
+    padded = -(-per_device // batch) * batch * n_dev
+    inputs = _pad((system, params, scenario, keys), padded)
+    if n_dev > 1:
+        mesh = jax.sharding.Mesh(np.asarray(devices), ("episodes",))
+        spec_ = jax.sharding.PartitionSpec("episodes")
+        run = jax.shard_map(
+            functools.partial(sweep_chunk, static, spec.time_series, batch),
+            mesh=mesh,
+            in_specs=spec_,
+            out_specs=spec_,
+            check_vma=False,
+        )
+        out = jax.jit(run)(*_shard(inputs, mesh))
+    else:
+        out = sweep_chunk(static, spec.time_series, batch, *inputs)
+    out = {k: np.asarray(v)[: len(index)] for k, v in out.items()}
+    return {**columns, **out}
+
+
+def _to_dataset(results: dict[str, np.ndarray], index: np.ndarray, spec: SweepSpec):
+    import xarray as xr
+
+    data = {}
+    for name, value in results.items():
+        dims = ("episode", "step") if value.ndim == 2 else ("episode",)
+        data[name.replace(".", "_")] = (dims, value)
+    ds = xr.Dataset(data, coords={"episode": index})
+    ds["reduction_max_percent"] = 100 * (1 - ds.max_moment_nm / ds.max_moment_off_nm)
+    ds["reduction_mean_percent"] = 100 * (1 - ds.mean_moment_nm / ds.mean_moment_off_nm)
+    ds.attrs.update(
+        sweep=spec.source, fingerprint=spec.fingerprint(), axes=json.dumps(list(spec.axes))
+    )
+    return ds
+
+
+def run_sweep(
+    spec: SweepSpec,
+    config: Config,
+    out: str | Path,
+    *,
+    devices=None,
+    progress: bool = True,
+    dtype=None,
+    process_index: int | None = None,
+    process_count: int | None = None,
+) -> Path:
+    """Run (or resume) a sweep into ``out``; returns the merged ``results.nc``.
+
+    Each chunk k covers episodes [k chunk_size, (k + 1) chunk_size) and is written as
+    ``out/chunks/chunk_{k:06d}.nc`` through a temporary file and an atomic rename; chunks
+    already there are skipped. With several processes (``jax.distributed``), process p runs
+    the chunks k with k % process_count == p on its local devices; process 0 merges.
+    """
+    from tqdm.auto import tqdm
+
+    from srl_jax.report import write_atomic
+
+    out = Path(out)
+    chunks_dir = out / "chunks"
+    chunks_dir.mkdir(parents=True, exist_ok=True)
+    manifest = out / "sweep.json"
+    info = dict(
+        fingerprint=spec.fingerprint(),
+        n_episodes=spec.n_episodes,
+        chunk_size=spec.chunk_size,
+        spec=spec.model_dump(exclude={"source"}),
+    )
+    if manifest.exists():
+        old = json.loads(manifest.read_text())
+        if old["fingerprint"] != info["fingerprint"] or old["chunk_size"] != spec.chunk_size:
+            raise ConfigError(
+                f"{out}: holds another sweep (fingerprint {old['fingerprint']}, chunk size "
+                f"{old['chunk_size']}); allowed: the same spec to resume, or a new folder"
+            )
+    else:
+        write_atomic(manifest, lambda p: p.write_text(json.dumps(info, indent=2)))
+    for stale in chunks_dir.glob(".*.tmp"):
+        stale.unlink(missing_ok=True)
+
+    devices = list(jax.local_devices() if devices is None else devices)
+    p_index = jax.process_index() if process_index is None else process_index
+    p_count = jax.process_count() if process_count is None else process_count
+    n_chunks = -(-spec.n_episodes // spec.chunk_size)
+    mine = [k for k in range(n_chunks) if k % p_count == p_index]
+    todo = [k for k in mine if not (chunks_dir / f"chunk_{k:06d}.nc").exists()]
+    done_episodes = sum(
+        min(spec.chunk_size, spec.n_episodes - k * spec.chunk_size) for k in mine if k not in todo
+    )
+    bar = tqdm(
+        total=sum(min(spec.chunk_size, spec.n_episodes - k * spec.chunk_size) for k in mine),
+        initial=done_episodes,
+        unit="episode",
+        desc="sweep",
+        disable=not progress,
+        smoothing=0.1,
+    )
+    for k in todo:
+        index = np.arange(k * spec.chunk_size, min((k + 1) * spec.chunk_size, spec.n_episodes))
+        ds = _to_dataset(_chunk_results(spec, config, index, devices, dtype), index, spec)
+        write_atomic(
+            chunks_dir / f"chunk_{k:06d}.nc", lambda p, ds=ds: ds.to_netcdf(p, engine="h5netcdf")
+        )
+        bar.update(len(index))
+    bar.close()
+    if p_index != 0:
+        return out / "results.nc"
+    return merge_chunks(out, n_chunks)
+
+
+def merge_chunks(out: Path, n_chunks: int) -> Path:
+    """Concatenate the chunk files into ``out/results.nc`` (atomically)."""
+    import xarray as xr
+
+    from srl_jax.report import write_atomic
+
+    paths = [out / "chunks" / f"chunk_{k:06d}.nc" for k in range(n_chunks)]
+    missing = [p.name for p in paths if not p.exists()]
+    if missing:
+        raise RuntimeError(f"{out}: chunks not written yet: {missing[:5]}...")
+    parts = [xr.load_dataset(p, engine="h5netcdf") for p in paths]
+    merged = xr.concat(parts, dim="episode")
+    write_atomic(out / "results.nc", lambda p: merged.to_netcdf(p, engine="h5netcdf"))
+    return out / "results.nc"
+
+
+def sweep(config: Config, spec: SweepSpec | dict, *, devices=None, dtype=None):
+    """Run a sweep in memory and return its :class:`xarray.Dataset` (small sweeps).
+
+    ``spec`` is a :class:`SweepSpec` or a mapping of its fields (``config`` is ignored:
+    the given config is the base).
+    """
+    import xarray as xr
+
+    if isinstance(spec, dict):
+        try:
+            spec = SweepSpec.model_validate({**spec, "source": "<sweep>"})
+        except pydantic.ValidationError as error:
+            raise ConfigError(format_validation_error("<sweep>", error)) from None
+    _check_axes(spec, config)
+    devices = list(jax.local_devices() if devices is None else devices)
+    parts = []
+    for start in range(0, spec.n_episodes, spec.chunk_size):
+        index = np.arange(start, min(start + spec.chunk_size, spec.n_episodes))
+        parts.append(_to_dataset(_chunk_results(spec, config, index, devices, dtype), index, spec))
+    return xr.concat(parts, dim="episode")
