@@ -112,6 +112,26 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _cmd_render(args) -> int:
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
+    from srl_jax.config import load_config
+    from srl_jax.render import render_episode_gif, render_fig1
+
+    config = load_config(args.config)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [render_fig1(config, out, width=args.width, height=args.height)]
+    if args.episode is not None:
+        from srl_jax.experiments import simulate
+
+        result = simulate(config, args.episode, seed=args.seed)
+        written.append(render_episode_gif(config, result, out))
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``srl-jax``."""
     parser = _Parser(prog="srl-jax", description=__doc__.splitlines()[0])
@@ -185,6 +205,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(run=_cmd_sweep)
+
+    render = sub.add_parser(
+        "render",
+        help="draw the paper's Fig. 1 (and an episode's GIF)",
+        description="Render the neutral and the unbalanced posture "
+        "offscreen with MuJoCo (MUJOCO_GL=egl unless set).",
+    )
+    render.add_argument(
+        "--config", default=DEFAULT_CONFIG, help=f"YAML config (default: {DEFAULT_CONFIG})"
+    )
+    render.add_argument("--out", default="out/render", help="output folder")
+    render.add_argument(
+        "--episode", default=None, metavar="CASE", help="also write a GIF of this case's episode"
+    )
+    render.add_argument("--seed", type=int, default=0, help="PRNG seed of the episode")
+    render.add_argument("--width", type=int, default=640)
+    render.add_argument("--height", type=int, default=480)
+    render.set_defaults(run=_cmd_render)
     return parser
 
 

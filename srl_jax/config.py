@@ -220,10 +220,13 @@ class Config(_Strict):
 
     Attributes:
         source: the file the config came from (for error messages), or ``<string>``.
+        backend: how the moment is computed: ``analytic`` (the closed form) or ``mjx``
+            (MuJoCo XLA's torque sensor on the model :func:`srl_jax.to_mjcf` builds).
     """
 
     name: str = "srl"
     source: str = "<string>"
+    backend: Literal["analytic", "mjx"] = "analytic"
     human: HumanConfig = HumanConfig()
     gravity_m_s2: Vector3 = (0.0, 0.0, -9.81)
     limbs: Annotated[tuple[LimbConfig, ...], Field(min_length=1)]

@@ -23,11 +23,14 @@ __all__ = [
     "MomentBasis",
     "force",
     "force_at_t10",
+    "is_analytic",
     "moment",
     "moment_about_t10",
     "moment_basis",
     "moment_from_basis",
     "moment_norm",
+    "system_force",
+    "system_moment",
 ]
 
 
@@ -59,8 +62,8 @@ def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Ar
 
 
 def moment_norm(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
-    """|M| (...), the Euclidean norm of :func:`moment_about_t10` (N m)."""
-    return jnp.linalg.norm(moment_about_t10(system, theta, omega, alpha), axis=-1)
+    """|M| (...), the Euclidean norm of the moment (N m), either backend."""
+    return jnp.linalg.norm(system_moment(system, theta, omega, alpha), axis=-1)
 
 
 class MomentBasis(NamedTuple):
@@ -109,7 +112,30 @@ def moment_from_basis(basis: MomentBasis, theta: Array, omega: Array, alpha: Arr
     return basis.constant + jnp.einsum("...nf,nfk->...k", features, basis.basis)
 
 
-moment = jax.jit(moment_about_t10)
-"""jit-compiled :func:`moment_about_t10`: ``srl_jax.moment(system, theta, omega, alpha)``."""
-force = jax.jit(force_at_t10)
-"""jit-compiled :func:`force_at_t10`: ``srl_jax.force(system, theta, omega, alpha)``."""
+def is_analytic(system) -> bool:
+    """Whether ``system`` is the closed-form :class:`System` (else an MJX backend's)."""
+    return isinstance(system, System)
+
+
+def system_moment(system, theta: Array, omega: Array, alpha: Array) -> Array:
+    """M (..., 3) of either backend: the closed form, or MJX's torque sensor."""
+    if is_analytic(system):
+        return moment_about_t10(system, theta, omega, alpha)
+    from srl_jax.mjx_backend import mjx_moment
+
+    return mjx_moment(system, theta, omega, alpha)
+
+
+def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
+    """F (..., 3) of either backend."""
+    if is_analytic(system):
+        return force_at_t10(system, theta, omega, alpha)
+    from srl_jax.mjx_backend import mjx_force
+
+    return mjx_force(system, theta, omega, alpha)
+
+
+moment = jax.jit(system_moment)
+"""``srl_jax.moment(system, theta, omega, alpha)``: jit-compiled, either backend."""
+force = jax.jit(system_force)
+"""``srl_jax.force(system, theta, omega, alpha)``: jit-compiled, either backend."""

@@ -17,7 +17,13 @@ import numpy as np
 
 from srl_jax.config import Config
 from srl_jax.rollout import Result, Scenario, episode, rollout, uncompensated
-from srl_jax.system import PlannerConfig, body_of, build_planner, build_system
+from srl_jax.system import (
+    PlannerConfig,
+    body_of,
+    build_analytic_system,
+    build_planner,
+    build_system,
+)
 
 __all__ = [
     "BAND_TOLERANCE",
@@ -165,9 +171,19 @@ def optimum(
 
 
 def with_limb_mass(config: Config, system, percent_bm: float):
-    """``system`` with every limb's mass set to ``percent_bm`` % of the body mass."""
+    """``system`` with every limb's mass set to ``percent_bm`` % of the body mass.
+
+    For the MJX backend the model is rebuilt from the analytic system with that mass.
+    """
+    from srl_jax.dynamics import is_analytic
+
     mass = percent_bm / 100.0 * body_of(config).body_mass
-    return system._replace(mass=jnp.full_like(system.mass, mass))
+    if is_analytic(system):
+        return system._replace(mass=jnp.full_like(system.mass, mass))
+    from srl_jax.mjx_backend import mjx_system
+
+    analytic = build_analytic_system(config)
+    return mjx_system(analytic._replace(mass=jnp.full_like(analytic.mass, mass)))
 
 
 def episode_metrics(

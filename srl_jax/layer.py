@@ -30,7 +30,13 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.dynamics import MomentBasis, moment_about_t10, moment_basis, moment_from_basis
+from srl_jax.dynamics import (
+    MomentBasis,
+    is_analytic,
+    moment_about_t10,
+    moment_basis,
+    moment_from_basis,
+)
 from srl_jax.feasibility import band_ok, braking_ok, feasible_interval, predict
 from srl_jax.refine import make_optimizer, refine
 from srl_jax.samplers import make_sampler
@@ -170,12 +176,13 @@ def layer_step(
     a_max, delta = params.alpha_max, params.delta_max
     braking = config.feasibility == "braking"
 
-    comp = moment_basis(select_limbs(system, config.compensating))
-    fixed_all = _fixed_moment(config, system, nominal)
-    fixed = fixed_all[1:]
+    moment_at = _moment_model(config, system, nominal)
+    rows = jnp.arange(1, config.horizon + 1)
 
     def cost(alpha: Array) -> Array:
-        return horizon_cost(comp, fixed, theta, omega, alpha, tau)
+        theta_j, omega_j = predict(theta, omega, alpha, tau)
+        m = moment_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
+        return jnp.mean(jnp.linalg.norm(m, axis=-1))
 
     def score(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
@@ -212,7 +219,7 @@ def layer_step(
 
     active = jnp.asarray(compensate)
     if config.activation == "rate":
-        rate = _nominal_rise_rate(comp, fixed_all, theta, omega, alpha_nom, tau)
+        rate = _nominal_rise_rate(moment_at, theta, omega, alpha_nom, tau)
         active &= rate > params.rate_threshold
         # Inactive: steer back to the nominal, critically damped, within the feasible set.
         gain = a_max / delta
@@ -230,13 +237,48 @@ def layer_step(
     return alpha, LayerState(key=key, previous=alpha), info
 
 
-def _nominal_rise_rate(comp, fixed_all, theta, omega, alpha_nom, tau) -> Array:
+def _nominal_rise_rate(moment_at, theta, omega, alpha_nom, tau) -> Array:
     """d|M|/dt (N m/s) over the horizon if the compensating limbs keep the nominal acceleration.
 
     ``rate`` activation compares it with ``rate_threshold``: the layer runs while a sudden
     motion makes the predicted nominal |M| rise faster than that.
     """
     theta_j, omega_j = predict(theta, omega, alpha_nom, tau)
-    m_now = fixed_all[0] + moment_from_basis(comp, theta, omega, alpha_nom)
-    m_end = fixed_all[-1] + moment_from_basis(comp, theta_j[-1], omega_j[-1], alpha_nom)
-    return (jnp.linalg.norm(m_end) - jnp.linalg.norm(m_now)) / tau[-1]
+    ends = jnp.asarray([0, tau.shape[0]])
+    m = moment_at(
+        ends,
+        jnp.stack([theta, theta_j[-1]]),
+        jnp.stack([omega, omega_j[-1]]),
+        jnp.stack([alpha_nom, alpha_nom]),
+    )
+    return (jnp.linalg.norm(m[1]) - jnp.linalg.norm(m[0])) / tau[-1]
+
+
+def _moment_model(config: PlannerConfig, system, nominal: Nominal):
+    """The step's moment model, ``moment_at(rows, theta_c, omega_c, alpha_c) -> (K, 3)``.
+
+    M at the nominal rows (K,) with the compensating limbs at the given states (K, c) and
+    the other limbs on their nominal.
+
+    Analytic backend: the other limbs' moment once per step plus the compensating limbs'
+    :class:`~srl_jax.dynamics.MomentBasis`. MJX backend: inverse dynamics of the whole
+    model per evaluation.
+    """
+    comp_idx = jnp.asarray(config.compensating)
+    if is_analytic(system):
+        fixed_all = _fixed_moment(config, system, nominal)
+        basis = moment_basis(select_limbs(system, config.compensating))
+
+        def analytic(rows, theta_c, omega_c, alpha_c):
+            return fixed_all[rows] + moment_from_basis(basis, theta_c, omega_c, alpha_c)
+
+        return analytic
+    from srl_jax.mjx_backend import mjx_moment
+
+    def mjx(rows, theta_c, omega_c, alpha_c):
+        theta = nominal.theta[rows].at[:, comp_idx].set(theta_c)
+        omega = nominal.omega[rows].at[:, comp_idx].set(omega_c)
+        alpha = nominal.alpha[rows].at[:, comp_idx].set(alpha_c)
+        return mjx_moment(system, theta, omega, alpha)
+
+    return mjx

@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
-from srl_jax.dynamics import moment_about_t10
+from srl_jax.dynamics import system_moment
 from srl_jax.rollout import Result, Scenario, paper_nominal
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
@@ -107,7 +107,7 @@ def evaluate_plan(
     theta = nominal.theta.at[:, comp].add(dev[:-1])
     omega = nominal.omega.at[:, comp].add(v[:-1])
     alpha = nominal.alpha.at[:, comp].set(alpha_c)
-    m = moment_about_t10(system, theta, omega, alpha)
+    m = system_moment(system, theta, omega, alpha)
     norm = jnp.linalg.norm(m, axis=-1)
     n = config.n_steps
     return Result(

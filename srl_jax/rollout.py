@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.dynamics import moment_about_t10
+from srl_jax.dynamics import system_moment
 from srl_jax.layer import LayerState, Nominal, init_layer, layer_step
 from srl_jax.motion import constant_velocity, disturbance_motion
 from srl_jax.system import PlannerConfig, PlannerParams, System
@@ -121,7 +121,7 @@ def rollout(
         theta = nominal.theta[0].at[comp].set(theta_c)
         omega = nominal.omega[0].at[comp].set(omega_c)
         alpha = nominal.alpha[0].at[comp].set(alpha_c)
-        m = moment_about_t10(system, theta, omega, alpha)
+        m = system_moment(system, theta, omega, alpha)
         # Exact constant-acceleration integration of the deviation from the nominal (whose
         # acceleration is constant over the period): no drift off an unchanged nominal.
         extra, dt = alpha_c - nominal.alpha[0, comp], params.dt
@@ -163,7 +163,7 @@ def uncompensated(
     dev = scenario.theta_start - scenario.theta0 + dev_rate * t[:, None]
     theta = nominal.theta.at[:, comp].add(dev)
     omega = nominal.omega.at[:, comp].add(dev_rate)
-    m = moment_about_t10(system, theta, omega, nominal.alpha)
+    m = system_moment(system, theta, omega, nominal.alpha)
     n = config.n_steps
     return Result(
         t=t,

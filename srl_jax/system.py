@@ -25,6 +25,7 @@ __all__ = [
     "PlannerParams",
     "System",
     "body_of",
+    "build_analytic_system",
     "build_planner",
     "build_system",
     "mount_point",
@@ -155,13 +156,26 @@ def _limb_numbers(limb: LimbConfig, body: Body, t10: float, offset: float) -> di
     )
 
 
-def build_system(config: Config, *, dtype=None) -> System:
-    """The :class:`System` pytree of a config, in SI units.
+def build_system(config: Config, *, dtype=None):
+    """The system of a config, for its backend.
+
+    ``backend: analytic`` gives the :class:`System` pytree (SI units); ``backend: mjx`` the
+    :class:`~srl_jax.mjx_backend.MjxSystem` of the same system's MJCF.
 
     Args:
         config: a validated config (see :func:`srl_jax.load_config`).
         dtype: array dtype; default JAX's default float (float32, or float64 with x64).
     """
+    system = build_analytic_system(config, dtype=dtype)
+    if config.backend == "mjx":
+        from srl_jax.mjx_backend import mjx_system
+
+        return mjx_system(system)
+    return system
+
+
+def build_analytic_system(config: Config, *, dtype=None) -> System:
+    """The closed-form :class:`System` pytree of a config, whatever its backend."""
     body = body_of(config)
     t10 = t10_height(config)
     rows = [_limb_numbers(limb, body, t10, config.human.harness_offset_m) for limb in config.limbs]

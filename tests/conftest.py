@@ -1,10 +1,13 @@
 """Test set-up: float64 available (tests that check float32 ask for it explicitly)."""
 
+import os
 from pathlib import Path
 
-import jax
-import pytest
-from hypothesis import settings
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; read when mujoco is imported
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 

@@ -1,0 +1,78 @@
+"""The MJX backend against the closed form; rendering."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import ROOT
+from helpers import MujocoReference
+from hypothesis import given, settings
+from test_moment import random_systems
+
+import srl_jax
+from srl_jax.mjx_backend import mjx_system, mjx_system_from_xml
+
+
+@pytest.fixture(scope="module")
+def mjx_config():
+    return srl_jax.load_config(ROOT / "configs" / "paper_mjx.yaml")
+
+
+def test_analytic_equals_mjx_float32(paper_config, mjx_config):
+    analytic = srl_jax.build_system(paper_config, dtype=jnp.float32)
+    mjx = srl_jax.build_system(mjx_config)
+    assert not srl_jax.dynamics.is_analytic(mjx) and mjx.n_limbs == 4
+    rng = np.random.default_rng(0)
+    theta, omega, alpha = (jnp.asarray(rng.uniform(-3, 3, (500, 4)), jnp.float32)
+                           for _ in range(3))
+    a = np.asarray(srl_jax.moment(analytic, theta, omega, alpha), float)
+    b = np.asarray(srl_jax.moment(mjx, theta, omega, alpha), float)
+    assert b.shape == (500, 3)
+    assert np.max(np.linalg.norm(a - b, axis=-1) / np.linalg.norm(a, axis=-1)) < 1e-4
+    f_a = np.asarray(srl_jax.force(analytic, theta, omega, alpha), float)
+    f_b = np.asarray(srl_jax.force(mjx, theta, omega, alpha), float)
+    assert np.max(np.linalg.norm(f_a - f_b, axis=-1) / np.linalg.norm(f_a, axis=-1)) < 1e-4
+
+
+@settings(max_examples=5)
+@given(random_systems())
+def test_mjcf_of_random_systems_compiles_and_matches(system):
+    ref = MujocoReference(system)  # compiles in MuJoCo
+    msys = mjx_system(system)
+    rng = np.random.default_rng(1)
+    theta, omega, alpha = (rng.normal(size=(8, system.n_limbs)) for _ in range(3))
+    got = np.asarray(srl_jax.moment(msys, theta, omega, alpha))
+    analytic = np.asarray(srl_jax.moment(system, theta, omega, alpha))
+    expect = np.array([ref(*x)[0] for x in zip(theta, omega, alpha, strict=True)])
+    scale = np.linalg.norm(expect, axis=-1) + 1e-6
+    assert np.max(np.linalg.norm(got - expect, axis=-1) / scale) < 1e-9
+    assert np.max(np.linalg.norm(analytic - expect, axis=-1) / scale) < 1e-9
+
+
+def test_episode_with_mjx_backend_matches_analytic(paper_config, mjx_config):
+    for case in ("1-1", "2-1"):
+        a = srl_jax.simulate(paper_config, case)
+        b = srl_jax.simulate(mjx_config, case)
+        for stat in (np.max, np.mean):
+            x, y = float(stat(np.asarray(a.moment_norm))), float(stat(np.asarray(b.moment_norm)))
+            assert abs(x - y) / x < 1e-2
+        dev = np.abs(np.asarray(b.theta - b.theta_nominal))
+        assert dev.max() <= np.radians(20.0) + 1e-6
+
+
+def test_mjcf_without_sensors_is_refused():
+    xml = ("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body>"
+           "</worldbody></mujoco>")
+    with pytest.raises(ValueError, match="sensor 't10_torque' is missing"):
+        mjx_system_from_xml(xml)
+
+
+def test_render_fig1_has_the_size_and_is_not_blank(paper_config, tmp_path):
+    from srl_jax.render import render_fig1, render_posture
+
+    neutral, unbalanced = render_posture(paper_config, [np.zeros(4), [0, np.pi / 2, 0, 0]],
+                                         width=160, height=120)
+    assert neutral.shape == (120, 160, 3) and neutral.dtype == np.uint8
+    assert neutral.std() > 10  # not one flat colour
+    assert np.abs(neutral.astype(int) - unbalanced.astype(int)).mean() > 0.5  # limb moved
+    path = render_fig1(paper_config, tmp_path, width=160, height=120)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
