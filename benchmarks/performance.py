@@ -23,7 +23,6 @@ The table is printed last; numbers go to --out as JSON.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import platform
 import sys
@@ -94,17 +93,35 @@ def main() -> None:
     # --- 0. the implementations agree on the same candidates ----------------------------
     rng = np.random.default_rng(0)
     cand = rng.uniform(-a_max, a_max, (64, 3))
-    py = np.asarray(ref.python_costs(geo, cand, list(theta), list(omega), dist,
-                                     (list(nom1[0]), list(nom1[1])), a_max, delta, dt))
+    py = np.asarray(
+        ref.python_costs(
+            geo,
+            cand,
+            list(theta),
+            list(omega),
+            dist,
+            (list(nom1[0]), list(nom1[1])),
+            a_max,
+            delta,
+            dt,
+        )
+    )
     th1 = theta + omega * dt + 0.5 * cand * dt**2
     full = lambda x, dv: np.insert(x, 1, dv, axis=1)  # noqa: E731
-    npy = np.linalg.norm(ref.numpy_moment(geo, full(th1, dist[0]), full(omega + cand * dt,
-                                                                      dist[1]),
-                                          full(cand, dist[2])), axis=-1)
-    jx = np.asarray(srl_jax.moment_norm(system, jnp.asarray(full(th1, dist[0]), jnp.float32),
-                                        jnp.asarray(full(omega + cand * dt, dist[1]),
-                                                    jnp.float32),
-                                        jnp.asarray(full(cand, dist[2]), jnp.float32)))
+    npy = np.linalg.norm(
+        ref.numpy_moment(
+            geo, full(th1, dist[0]), full(omega + cand * dt, dist[1]), full(cand, dist[2])
+        ),
+        axis=-1,
+    )
+    jx = np.asarray(
+        srl_jax.moment_norm(
+            system,
+            jnp.asarray(full(th1, dist[0]), jnp.float32),
+            jnp.asarray(full(omega + cand * dt, dist[1]), jnp.float32),
+            jnp.asarray(full(cand, dist[2]), jnp.float32),
+        )
+    )
     ok = np.isfinite(py)
     assert ok.any() and np.allclose(py[ok], npy[ok], rtol=1e-9), "python != numpy"
     assert np.allclose(jx[ok], npy[ok], rtol=1e-5), "jax != numpy"
@@ -112,18 +129,49 @@ def main() -> None:
     # --- 1. one control step -----------------------------------------------------------
     state = srl_jax.LayerState(key=jax.random.key(1), previous=jnp.asarray(previous, jnp.float32))
     th_j, om_j = jnp.asarray(theta, jnp.float32), jnp.asarray(omega, jnp.float32)
-    step = jax.jit(lambda s, th, om, sysm: srl_jax.layer_step(static, sysm, params, s, th, om,
-                                                                nominal))
-    t_jax = median_time(lambda: jax.block_until_ready(step(state, th_j, om_j, system)),
-                        args.repeats)
-    t_mjx = median_time(lambda: jax.block_until_ready(step(state, th_j, om_j, msys)),
-                        max(20, args.repeats // 10))
+    step = jax.jit(
+        lambda s, th, om, sysm: srl_jax.layer_step(static, sysm, params, s, th, om, nominal)
+    )
+    t_jax = median_time(
+        lambda: jax.block_until_ready(step(state, th_j, om_j, system)), args.repeats
+    )
+    t_mjx = median_time(
+        lambda: jax.block_until_ready(step(state, th_j, om_j, msys)), max(20, args.repeats // 10)
+    )
     rng = np.random.default_rng(1)
-    np_step = lambda: ref.numpy_step(geo, rng, n, theta, omega, dist, nom1, previous,  # noqa: E731
-                                     a_max, delta, dt)
+
+    def np_step():
+        return ref.numpy_step(
+            geo,
+            rng,
+            n,
+            theta,
+            omega,
+            dist,
+            nom1,
+            previous,
+            a_max,
+            delta,
+            dt,
+        )
+
     t_np = median_time(np_step, args.repeats)
-    py_step = lambda: ref.python_step(geo, rng, n, theta, omega, dist, nom1, previous,  # noqa: E731
-                                      a_max, delta, dt)
+
+    def py_step():
+        return ref.python_step(
+            geo,
+            rng,
+            n,
+            theta,
+            omega,
+            dist,
+            nom1,
+            previous,
+            a_max,
+            delta,
+            dt,
+        )
+
     t_py = median_time(py_step, args.python_repeats)
     rows += [
         dict(what="control step", impl="srl_jax (analytic, jit)", seconds=t_jax),
@@ -137,16 +185,23 @@ def main() -> None:
 
     # --- 2. one episode ------------------------------------------------------------------
     key = jax.random.key(0)
-    t_ep = median_time(lambda: jax.block_until_ready(
-        srl_jax.episode(static, system, params, scenario, key).moment_norm), 20)
+    t_ep = median_time(
+        lambda: jax.block_until_ready(
+            srl_jax.episode(static, system, params, scenario, key).moment_norm
+        ),
+        20,
+    )
     mjx_static = static
-    t_ep_mjx = median_time(lambda: jax.block_until_ready(
-        srl_jax.episode(mjx_static, msys, params, scenario, key).moment_norm), 3)
+    t_ep_mjx = median_time(
+        lambda: jax.block_until_ready(
+            srl_jax.episode(mjx_static, msys, params, scenario, key).moment_norm
+        ),
+        3,
+    )
     rows += [
         dict(what="episode (250 steps)", impl="srl_jax (analytic, jit)", seconds=t_ep),
         dict(what="episode (250 steps)", impl="srl_jax (mjx, jit)", seconds=t_ep_mjx),
-        dict(what="episode (250 steps)", impl="NumPy vectorised (250 steps)",
-             seconds=250 * t_np),
+        dict(what="episode (250 steps)", impl="NumPy vectorised (250 steps)", seconds=250 * t_np),
         dict(what="episode (250 steps)", impl="Python loop (250 steps)", seconds=250 * t_py),
     ]
     # (The NumPy and Python episodes are 250 of the timed steps: a step's work does not
@@ -166,10 +221,16 @@ def main() -> None:
             rep = lambda x, b=batch: jnp.broadcast_to(x, (b,) + jnp.shape(x))  # noqa: E731
             sys_b = jax.tree.map(rep, sysm) if backend == "analytic" else None
             params_b = jax.tree.map(rep, params)
-            theta0 = jnp.asarray(np.radians(np.random.default_rng(log2).uniform(
-                -40, 40, (batch, 3))), jnp.float32)
-            scen_b = srl_jax.Scenario(theta0, jnp.zeros_like(theta0), jnp.ones(batch, bool),
-                                      theta0, jnp.zeros_like(theta0))
+            theta0 = jnp.asarray(
+                np.radians(np.random.default_rng(log2).uniform(-40, 40, (batch, 3))), jnp.float32
+            )
+            scen_b = srl_jax.Scenario(
+                theta0,
+                jnp.zeros_like(theta0),
+                jnp.ones(batch, bool),
+                theta0,
+                jnp.zeros_like(theta0),
+            )
             keys = jax.random.split(jax.random.key(2), batch)
             micro = min(batch, args.microbatch)
             if backend == "analytic":
@@ -177,47 +238,73 @@ def main() -> None:
                 if batch >= len(devices) and len(devices) > 1:
                     inputs = jax.device_put(inputs, sharding)
                 run = lambda inputs=inputs, micro=micro: jax.block_until_ready(  # noqa: E731
-                    sweep_chunk(static, False, micro, *inputs))
+                    sweep_chunk(static, False, micro, *inputs)
+                )
             else:
-                fn = jax.jit(jax.vmap(lambda p, s, kk: srl_jax.rollout(static, msys, p, s, kk)
-                                      .moment_norm.max()))
+                fn = jax.jit(
+                    jax.vmap(
+                        lambda p, s, kk: srl_jax.rollout(static, msys, p, s, kk).moment_norm.max()
+                    )
+                )
                 run = lambda fn=fn, p=params_b, s=scen_b, kk=keys: jax.block_until_ready(  # noqa: E731
-                    fn(p, s, kk))
+                    fn(p, s, kk)
+                )
             seconds = median_time(run, 3 if batch * 250 * n < 1e10 else 1)
             rate = batch / seconds
             if backend == "analytic":
                 best_rate = max(best_rate, rate)
-            rows.append(dict(what=f"sweep, batch 2^{log2}", impl=f"srl_jax ({backend})",
-                             seconds=seconds, episodes_per_s=rate,
-                             candidates_per_s=rate * 250 * n))
+            rows.append(
+                dict(
+                    what=f"sweep, batch 2^{log2}",
+                    impl=f"srl_jax ({backend})",
+                    seconds=seconds,
+                    episodes_per_s=rate,
+                    candidates_per_s=rate * 250 * n,
+                )
+            )
             print(f"{backend} batch 2^{log2}: {rate:.1f} episodes/s", flush=True)
 
     peak = next((v for k_, v in FP32_PEAK_TFLOPS.items() if k_ in kind), None)
     achieved = best_rate * 250 * n * flops_per_candidate
-    meta = dict(device=kind, n_devices=len(devices), platform=platform.machine(),
-                jax=jax.__version__, candidates=n, flops_per_candidate=flops_per_candidate,
-                best_episodes_per_s=best_rate, achieved_tflops=achieved / 1e12,
-                fp32_peak_tflops=peak,
-                fraction_of_fp32_peak=None if peak is None else achieved / (peak * 1e12))
+    meta = dict(
+        device=kind,
+        n_devices=len(devices),
+        platform=platform.machine(),
+        jax=jax.__version__,
+        candidates=n,
+        flops_per_candidate=flops_per_candidate,
+        best_episodes_per_s=best_rate,
+        achieved_tflops=achieved / 1e12,
+        fp32_peak_tflops=peak,
+        fraction_of_fp32_peak=None if peak is None else achieved / (peak * 1e12),
+    )
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(dict(meta=meta, rows=rows), indent=2) + "\n")
 
     base = {r["what"]: r["seconds"] for r in rows if r["impl"].startswith("srl_jax (analytic")}
-    print(f"\nperformance on {kind} x{len(devices)} ({platform.machine()}), jax {jax.__version__},"
-          f" float32, {n} candidates")
-    print(f"{'what':<22} {'implementation':<30} {'time':>12} {'x srl_jax':>10} "
-          f"{'episodes/s':>12} {'cand. evals/s':>14}")
+    print(
+        f"\nperformance on {kind} x{len(devices)} ({platform.machine()}), jax {jax.__version__},"
+        f" float32, {n} candidates"
+    )
+    print(
+        f"{'what':<22} {'implementation':<30} {'time':>12} {'x srl_jax':>10} "
+        f"{'episodes/s':>12} {'cand. evals/s':>14}"
+    )
     for r in rows:
         ratio = r["seconds"] / base[r["what"]] if r["what"] in base else float("nan")
         eps = f"{r['episodes_per_s']:.1f}" if "episodes_per_s" in r else ""
         cps = f"{r['candidates_per_s']:.3g}" if "candidates_per_s" in r else ""
-        print(f"{r['what']:<22} {r['impl']:<30} {1e3 * r['seconds']:>10.3f}ms {ratio:>10.1f} "
-              f"{eps:>12} {cps:>14}")
+        print(
+            f"{r['what']:<22} {r['impl']:<30} {1e3 * r['seconds']:>10.3f}ms {ratio:>10.1f} "
+            f"{eps:>12} {cps:>14}"
+        )
     frac = meta["fraction_of_fp32_peak"]
-    print(f"XLA FLOPs per candidate: {flops_per_candidate:.0f}; best throughput "
-          f"{best_rate:.0f} episodes/s = {achieved / 1e12:.3f} TFLOP/s"
-          + ("" if frac is None else f" = {100 * frac:.2f} % of the FP32 peak ({peak} TFLOP/s)"))
+    print(
+        f"XLA FLOPs per candidate: {flops_per_candidate:.0f}; best throughput "
+        f"{best_rate:.0f} episodes/s = {achieved / 1e12:.3f} TFLOP/s"
+        + ("" if frac is None else f" = {100 * frac:.2f} % of the FP32 peak ({peak} TFLOP/s)")
+    )
 
 
 if __name__ == "__main__":

@@ -48,8 +48,9 @@ def numpy_step(geo, rng, n, theta, omega, dist_state, nominal, previous, a_max, 
     th1 = theta + omega * dt + 0.5 * cand * dt**2
     om1 = omega + cand * dt
     dev, v = th1 - th_nom1, om1 - om_nom1
-    ok = np.all(np.abs(dev) <= delta, 1) & np.all(np.abs(dev + v * np.abs(v) / (2 * a_max))
-                                                  <= delta, 1)
+    ok = np.all(np.abs(dev) <= delta, 1) & np.all(
+        np.abs(dev + v * np.abs(v) / (2 * a_max)) <= delta, 1
+    )
     full_th = np.empty((n, 4))
     full_om = np.empty((n, 4))
     full_al = np.empty((n, 4))
@@ -87,8 +88,9 @@ def python_costs(geo, cand, theta, omega, dist_state, nominal, a_max, delta, dt)
             c, s = math.cos(t), math.sin(t)
             d, e, p, l, m = geo.d[i], geo.e[i], geo.p[i], geo.l[i], geo.m[i]
             r = [p[k] + l * (c * d[k] + s * e[k]) for k in range(3)]
-            acc = [l * a * (-s * d[k] + c * e[k]) - l * w * w * (c * d[k] + s * e[k])
-                   for k in range(3)]
+            acc = [
+                l * a * (-s * d[k] + c * e[k]) - l * w * w * (c * d[k] + s * e[k]) for k in range(3)
+            ]
             f = [m * (geo.g[k] - acc[k]) for k in range(3)]
             total[0] += r[1] * f[2] - r[2] * f[1]
             total[1] += r[2] * f[0] - r[0] * f[2]
@@ -101,8 +103,17 @@ def python_step(geo, rng, n, theta, omega, dist_state, nominal, previous, a_max,
     """One control step with a plain Python loop over the candidates."""
     cand = rng.uniform(-a_max, a_max, (n, 3))
     cand[0], cand[1] = 0.0, previous
-    costs = python_costs(geo, cand, list(theta), list(omega), dist_state,
-                         (list(nominal[0]), list(nominal[1])), a_max, delta, dt)
+    costs = python_costs(
+        geo,
+        cand,
+        list(theta),
+        list(omega),
+        dist_state,
+        (list(nominal[0]), list(nominal[1])),
+        a_max,
+        delta,
+        dt,
+    )
     best = min(range(n), key=costs.__getitem__)
     if math.isinf(costs[best]):
         return -a_max * np.sign(omega - nominal[1]), costs

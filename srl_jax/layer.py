@@ -24,6 +24,7 @@ any other) are evaluated once per step, not once per candidate.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
@@ -46,9 +47,12 @@ __all__ = [
     "LayerState",
     "Nominal",
     "StepInfo",
+    "StepProblem",
     "init_layer",
     "layer_step",
+    "score_candidates",
     "select_limbs",
+    "step_problem",
 ]
 
 
@@ -142,6 +146,92 @@ def horizon_cost(
     return jnp.mean(jnp.linalg.norm(m, axis=-1))
 
 
+class StepProblem(NamedTuple):
+    """One control step's optimisation problem over a held acceleration alpha (c,).
+
+    Attributes:
+        cost: alpha -> () horizon-mean |M| (N m), ignoring feasibility (differentiable).
+        score: alpha -> () the cost where feasible and finite, +inf elsewhere.
+        lo: (c,) lower ends of the exact feasible box.
+        hi: (c,) upper ends (lo > hi where a limb has no feasible acceleration).
+        tau: (H,) prediction times.
+        moment_at: the step's moment model (see :func:`_moment_model`).
+    """
+
+    cost: Callable[[Array], Array]
+    score: Callable[[Array], Array]
+    lo: Array
+    hi: Array
+    tau: Array
+    moment_at: Callable
+
+
+def step_problem(
+    config: PlannerConfig,
+    system,
+    params: PlannerParams,
+    theta: Array,
+    omega: Array,
+    nominal: Nominal,
+) -> StepProblem:
+    """The cost, the feasibility-aware score and the feasible box of one control step.
+
+    Args:
+        config: static sizes and modes.
+        system: the limbs (either backend).
+        params: limits and period.
+        theta: (c,) measured angles of the compensating limbs (rad).
+        omega: (c,) their measured rates (rad/s).
+        nominal: planned motion of every limb over the horizon.
+    """
+    comp_idx = jnp.asarray(config.compensating)
+    tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=theta.dtype)
+    theta_nom = nominal.theta[1:, comp_idx]
+    omega_nom_end = nominal.omega[-1, comp_idx]
+    a_max, delta = params.alpha_max, params.delta_max
+    braking = config.feasibility == "braking"
+    moment_at = _moment_model(config, system, nominal)
+    rows = jnp.arange(1, config.horizon + 1)
+
+    def cost(alpha: Array) -> Array:
+        theta_j, omega_j = predict(theta, omega, alpha, tau)
+        m = moment_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
+        return jnp.mean(jnp.linalg.norm(m, axis=-1))
+
+    def score(alpha: Array) -> Array:
+        theta_j, omega_j = predict(theta, omega, alpha, tau)
+        dev, v_end = theta_j - theta_nom, omega_j[-1] - omega_nom_end
+        ok = jnp.all(band_ok(dev, delta)) & jnp.all(jnp.abs(alpha) <= a_max)
+        if braking:
+            ok &= jnp.all(braking_ok(dev[-1], v_end, a_max, delta))
+        value = cost(alpha)
+        return jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
+
+    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
+    lo, hi = feasible_interval(
+        theta_free - theta_nom, omega_free[-1] - omega_nom_end, tau, a_max, delta, braking=braking
+    )
+    return StepProblem(cost, score, lo, hi, tau, moment_at)
+
+
+def score_candidates(
+    config: PlannerConfig,
+    system,
+    params: PlannerParams,
+    theta: Array,
+    omega: Array,
+    nominal: Nominal,
+    candidates: Array,
+) -> Array:
+    """Scores (m,) of candidate accelerations (m, c) for one step, in one vmapped call.
+
+    +inf marks an infeasible or non-finite candidate. A candidate's score does not depend
+    on the others or on its place in the batch.
+    """
+    problem = step_problem(config, system, params, theta, omega, nominal)
+    return jax.vmap(problem.score)(candidates)
+
+
 def layer_step(
     config: PlannerConfig,
     system: System,
@@ -169,40 +259,19 @@ def layer_step(
     """
     comp_idx = jnp.asarray(config.compensating)
     key, sample_key = jax.random.split(state.key)
-    tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=theta.dtype)
-    theta_nom = nominal.theta[1:, comp_idx]
-    omega_nom_end = nominal.omega[-1, comp_idx]
+    problem = step_problem(config, system, params, theta, omega, nominal)
+    tau, lo, hi = problem.tau, problem.lo, problem.hi
     alpha_nom = nominal.alpha[0, comp_idx]
     a_max, delta = params.alpha_max, params.delta_max
-    braking = config.feasibility == "braking"
-
-    moment_at = _moment_model(config, system, nominal)
-    rows = jnp.arange(1, config.horizon + 1)
-
-    def cost(alpha: Array) -> Array:
-        theta_j, omega_j = predict(theta, omega, alpha, tau)
-        m = moment_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
-        return jnp.mean(jnp.linalg.norm(m, axis=-1))
-
-    def score(alpha: Array) -> Array:
-        theta_j, omega_j = predict(theta, omega, alpha, tau)
-        dev, v_end = theta_j - theta_nom, omega_j[-1] - omega_nom_end
-        ok = jnp.all(band_ok(dev, delta)) & jnp.all(jnp.abs(alpha) <= a_max)
-        if braking:
-            ok &= jnp.all(braking_ok(dev[-1], v_end, a_max, delta))
-        value = cost(alpha)
-        return jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
 
     sampler = make_sampler(
         config.sampler, config.n_candidates, config.cem_iterations, config.cem_elite_fraction
     )
     incumbents = jnp.stack([alpha_nom, state.previous])
-    sampled, sampled_cost, n_feasible = sampler(sample_key, jax.vmap(score), incumbents, params)
-
-    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
-    lo, hi = feasible_interval(
-        theta_free - theta_nom, omega_free[-1] - omega_nom_end, tau, a_max, delta, braking=braking
+    sampled, sampled_cost, n_feasible = sampler(
+        sample_key, jax.vmap(problem.score), incumbents, params
     )
+
     nonempty = jnp.all(lo <= hi)
     project = lambda a: jnp.where(lo <= hi, jnp.clip(a, lo, hi), a)  # noqa: E731
     dev0, v0 = theta - nominal.theta[0, comp_idx], omega - nominal.omega[0, comp_idx]
@@ -212,14 +281,16 @@ def layer_step(
     optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
     if config.refine_steps > 0:
         optimizer = make_optimizer(config.refine_optimizer, params.refine_learning_rate)
-        refined, refined_cost = refine(cost, optimised, lo, hi, optimizer, config.refine_steps)
+        refined, refined_cost = refine(
+            problem.cost, optimised, lo, hi, optimizer, config.refine_steps
+        )
         keep = nonempty & (refined_cost <= optimised_cost)
         optimised = jnp.where(keep, refined, optimised)
         optimised_cost = jnp.where(keep, refined_cost, optimised_cost)
 
     active = jnp.asarray(compensate)
     if config.activation == "rate":
-        rate = _nominal_rise_rate(moment_at, theta, omega, alpha_nom, tau)
+        rate = _nominal_rise_rate(problem.moment_at, theta, omega, alpha_nom, tau)
         active &= rate > params.rate_threshold
         # Inactive: steer back to the nominal, critically damped, within the feasible set.
         gain = a_max / delta

@@ -22,8 +22,7 @@ def test_analytic_equals_mjx_float32(paper_config, mjx_config):
     mjx = srl_jax.build_system(mjx_config)
     assert not srl_jax.dynamics.is_analytic(mjx) and mjx.n_limbs == 4
     rng = np.random.default_rng(0)
-    theta, omega, alpha = (jnp.asarray(rng.uniform(-3, 3, (500, 4)), jnp.float32)
-                           for _ in range(3))
+    theta, omega, alpha = (jnp.asarray(rng.uniform(-3, 3, (500, 4)), jnp.float32) for _ in range(3))
     a = np.asarray(srl_jax.moment(analytic, theta, omega, alpha), float)
     b = np.asarray(srl_jax.moment(mjx, theta, omega, alpha), float)
     assert b.shape == (500, 3)
@@ -60,8 +59,10 @@ def test_episode_with_mjx_backend_matches_analytic(paper_config, mjx_config):
 
 
 def test_mjcf_without_sensors_is_refused():
-    xml = ("<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body>"
-           "</worldbody></mujoco>")
+    xml = (
+        "<mujoco><worldbody><body><joint type='hinge'/><geom size='0.1'/></body>"
+        "</worldbody></mujoco>"
+    )
     with pytest.raises(ValueError, match="sensor 't10_torque' is missing"):
         mjx_system_from_xml(xml)
 
@@ -69,8 +70,9 @@ def test_mjcf_without_sensors_is_refused():
 def test_render_fig1_has_the_size_and_is_not_blank(paper_config, tmp_path):
     from srl_jax.render import render_fig1, render_posture
 
-    neutral, unbalanced = render_posture(paper_config, [np.zeros(4), [0, np.pi / 2, 0, 0]],
-                                         width=160, height=120)
+    neutral, unbalanced = render_posture(
+        paper_config, [np.zeros(4), [0, np.pi / 2, 0, 0]], width=160, height=120
+    )
     assert neutral.shape == (120, 160, 3) and neutral.dtype == np.uint8
     assert neutral.std() > 10  # not one flat colour
     assert np.abs(neutral.astype(int) - unbalanced.astype(int)).mean() > 0.5  # limb moved
