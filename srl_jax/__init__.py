@@ -8,7 +8,16 @@ from srl_jax.config import Config, ConfigError, load_config, parse_config
 from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
 from srl_jax.experiments import episode_metrics, optimum, paper_study, simulate
 from srl_jax.kinematics import com_acceleration, com_position, com_velocity
-from srl_jax.layer import LayerState, Nominal, StepInfo, init_layer, layer_step
+from srl_jax.layer import (
+    LayerState,
+    Nominal,
+    StepInfo,
+    StepProblem,
+    init_layer,
+    layer_step,
+    score_candidates,
+    step_problem,
+)
 from srl_jax.mjcf import to_mjcf
 from srl_jax.rollout import Result, Scenario, episode, rollout
 from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
@@ -25,6 +34,7 @@ __all__ = [
     "Result",
     "Scenario",
     "StepInfo",
+    "StepProblem",
     "System",
     "build_planner",
     "build_system",
@@ -45,6 +55,8 @@ __all__ = [
     "paper_study",
     "parse_config",
     "rollout",
+    "score_candidates",
     "simulate",
+    "step_problem",
     "to_mjcf",
 ]

@@ -41,6 +41,8 @@ Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 PositiveReal = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
 Fraction = Annotated[float, Field(strict=True, gt=0, le=1, allow_inf_nan=False)]
 Vector3 = tuple[Real, Real, Real]
+Length = Annotated[float, Field(strict=True, gt=0, le=10.0, allow_inf_nan=False)]
+Coordinate = Annotated[float, Field(strict=True, ge=-10.0, le=10.0, allow_inf_nan=False)]
 Mount = Literal["upper_right", "upper_left", "lower_right", "lower_left"]
 BodyQuantity = Literal[
     "body_mass",
@@ -93,12 +95,14 @@ class LimbConfig(_Strict):
 
     name: Annotated[str, Field(min_length=1)]
     mount: Mount | None = None
-    pivot_m: Vector3 | None = None
+    pivot_m: tuple[Coordinate, Coordinate, Coordinate] | None = None
     axis: Vector3 = (0.0, 1.0, 0.0)
     zero_direction: Vector3 = (0.0, 0.0, -1.0)
-    mass_percent_bm: PositiveReal | None = None
-    mass_kg: PositiveReal | None = None
-    length: Literal["thumb_tip_reach"] | PositiveReal = "thumb_tip_reach"
+    mass_percent_bm: (
+        Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] | None
+    ) = None
+    mass_kg: Annotated[float, Field(strict=True, gt=0, le=1e4, allow_inf_nan=False)] | None = None
+    length: Literal["thumb_tip_reach"] | Length = "thumb_tip_reach"
     com_fraction: Fraction = 0.5
 
     @field_validator("axis", "zero_direction")
@@ -194,12 +198,12 @@ class PlannerSettings(_Strict):
         refine: optional gradient refinement (default: off).
     """
 
-    n_candidates: Annotated[int, Field(strict=True, ge=2)] = 3000
-    horizon: Annotated[int, Field(strict=True, ge=1)] = 1
-    control_period_s: PositiveReal = 0.01
-    n_steps: Annotated[int, Field(strict=True, ge=1)] = 250
-    alpha_max_deg_s2: PositiveReal = 20.0
-    delta_max_deg: PositiveReal = 20.0
+    n_candidates: Annotated[int, Field(strict=True, ge=2, le=10_000_000)] = 3000
+    horizon: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 1
+    control_period_s: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.01
+    n_steps: Annotated[int, Field(strict=True, ge=1, le=10_000_000)] = 250
+    alpha_max_deg_s2: Annotated[float, Field(strict=True, gt=0, le=1e6, allow_inf_nan=False)] = 20.0
+    delta_max_deg: Annotated[float, Field(strict=True, gt=0, le=180, allow_inf_nan=False)] = 20.0
     feasibility: Literal["braking", "paper"] = "braking"
     activation: Literal["always", "rate"] = "always"
     rate_threshold_nm_s: Real = 0.0

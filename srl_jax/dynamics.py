@@ -21,6 +21,7 @@ from srl_jax.system import System
 
 __all__ = [
     "MomentBasis",
+    "check_state",
     "force",
     "force_at_t10",
     "is_analytic",
@@ -117,8 +118,39 @@ def is_analytic(system) -> bool:
     return isinstance(system, System)
 
 
+def check_state(system, theta, omega, alpha) -> None:
+    """Trace-time checks of a state's shapes and dtypes against the system (clear errors).
+
+    Raises:
+        ValueError: a last axis that is not the number of limbs, or batch shapes that do
+            not broadcast.
+        TypeError: a non-floating dtype.
+    """
+    n = system.n_limbs
+    shapes = {}
+    for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
+        shape, dtype = jnp.shape(x), jnp.result_type(x)
+        if not jnp.issubdtype(dtype, jnp.floating):
+            raise TypeError(
+                f"{name}: dtype {dtype} is not allowed; allowed: a floating dtype "
+                "(rad, rad/s, rad/s^2)"
+            )
+        if len(shape) == 0 or shape[-1] != n:
+            raise ValueError(
+                f"{name}: shape {shape} is not allowed; allowed: (..., {n}), one value per limb"
+            )
+        shapes[name] = shape
+    try:
+        jnp.broadcast_shapes(*shapes.values())
+    except ValueError:
+        raise ValueError(
+            f"theta, omega, alpha: shapes {tuple(shapes.values())} do not broadcast"
+        ) from None
+
+
 def system_moment(system, theta: Array, omega: Array, alpha: Array) -> Array:
     """M (..., 3) of either backend: the closed form, or MJX's torque sensor."""
+    check_state(system, theta, omega, alpha)
     if is_analytic(system):
         return moment_about_t10(system, theta, omega, alpha)
     from srl_jax.mjx_backend import mjx_moment
@@ -128,6 +160,7 @@ def system_moment(system, theta: Array, omega: Array, alpha: Array) -> Array:
 
 def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
     """F (..., 3) of either backend."""
+    check_state(system, theta, omega, alpha)
     if is_analytic(system):
         return force_at_t10(system, theta, omega, alpha)
     from srl_jax.mjx_backend import mjx_force

@@ -40,7 +40,11 @@ BAND_TOLERANCE = 1e-6
 
 
 def _as_vector(name: str, value: Any, size: int, dtype) -> jax.Array:
-    array = np.asarray(value, dtype=float)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: value {value!r} is not allowed; allowed: ({size},) numbers "
+                         "(rad or rad/s)") from None
     if array.shape != (size,):
         raise ValueError(
             f"{name}: shape {array.shape} is not allowed; expected ({size},), one value per "
@@ -59,8 +63,14 @@ def scenario_of(
     omega0=None,
     compensate: bool = True,
     dtype=None,
+    theta_start=None,
+    omega_start=None,
 ) -> Scenario:
-    """The :class:`Scenario` of a named config case, or of explicit SI initial states."""
+    """The :class:`Scenario` of a named config case, or of explicit SI initial states.
+
+    ``theta_start``/``omega_start`` (c,) start the limbs off their nominal (default: on it);
+    they must lie inside the band and, under the braking rule, be able to stop inside it.
+    """
     c = len(config.compensating_limbs)
     if case is not None:
         if theta0 is not None or omega0 is not None:
@@ -77,7 +87,31 @@ def scenario_of(
     omega0 = _as_vector("omega0", np.zeros(c) if omega0 is None else omega0, c, dtype)
     if not isinstance(compensate, bool | np.bool_):
         raise ValueError(f"compensate: value {compensate!r} is not allowed: must be True or False")
-    return Scenario.on_nominal(theta0, omega0, bool(compensate), dtype=dtype)
+    scenario = Scenario.on_nominal(theta0, omega0, bool(compensate), dtype=dtype)
+    if theta_start is None and omega_start is None:
+        return scenario
+    th = _as_vector("theta_start", theta0 if theta_start is None else theta_start, c, dtype)
+    om = _as_vector("omega_start", omega0 if omega_start is None else omega_start, c, dtype)
+    _check_start(config, np.asarray(th - theta0, float), np.asarray(om - omega0, float))
+    return scenario._replace(theta_start=th, omega_start=om)
+
+
+def _check_start(config: Config, dev: np.ndarray, v: np.ndarray) -> None:
+    delta = math.radians(config.planner.delta_max_deg)
+    a_max = math.radians(config.planner.alpha_max_deg_s2)
+    if np.any(np.abs(dev) > delta):
+        raise ValueError(
+            f"theta_start: deviation {np.degrees(dev).round(3).tolist()} deg from theta0 is "
+            f"outside the band; allowed: within +-{config.planner.delta_max_deg:g} deg"
+        )
+    stop = dev + v * np.abs(v) / (2 * a_max)
+    if config.planner.feasibility == "braking" and np.any(np.abs(stop) > delta):
+        raise ValueError(
+            f"omega_start: relative rate {np.degrees(v).round(3).tolist()} deg/s cannot stop "
+            f"inside the band braking at {config.planner.alpha_max_deg_s2:g} deg/s^2 "
+            f"(stops at {np.degrees(stop).round(3).tolist()} deg); allowed: "
+            f"|dev + v|v|/(2 alpha_max)| <= {config.planner.delta_max_deg:g} deg"
+        )
 
 
 def simulate(
@@ -89,6 +123,8 @@ def simulate(
     compensate: bool = True,
     seed: int = 0,
     dtype=None,
+    theta_start=None,
+    omega_start=None,
 ) -> Result:
     """Simulate one episode of a config.
 
@@ -104,12 +140,21 @@ def simulate(
         compensate: run the compensation layer.
         seed: PRNG seed of the candidate draws.
         dtype: float dtype of the computation (default: JAX's default float).
+        theta_start: (c,) actual initial angles, if not on the nominal (rad).
+        omega_start: (c,) actual initial rates, if not on the nominal (rad/s).
 
     Returns:
         The episode's :class:`~srl_jax.rollout.Result`.
     """
     scenario = scenario_of(
-        config, case, theta0=theta0, omega0=omega0, compensate=compensate, dtype=dtype
+        config,
+        case,
+        theta0=theta0,
+        omega0=omega0,
+        compensate=compensate,
+        dtype=dtype,
+        theta_start=theta_start,
+        omega_start=omega_start,
     )
     static, params = build_planner(config, dtype=dtype)
     system = build_system(config, dtype=dtype)

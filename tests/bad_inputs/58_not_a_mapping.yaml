@@ -1,0 +1,3 @@
+# expect: a config must be a mapping
+- just
+- a list

@@ -1,0 +1,1 @@
+# expect: a config must be a mapping

@@ -1,0 +1,2 @@
+# expect: a config must be a mapping
+42

@@ -1,0 +1,2 @@
+# expect: not valid (safe) YAML
+limbs: [1, 2

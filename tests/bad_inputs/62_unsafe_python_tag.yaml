@@ -1,0 +1,2 @@
+# expect: not valid (safe) YAML
+!!python/object/apply:os.system ['echo pwned']

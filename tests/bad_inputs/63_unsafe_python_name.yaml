@@ -1,0 +1,2 @@
+# expect: not valid (safe) YAML
+limbs: !!python/name:os.system

@@ -1,0 +1,3 @@
+# expect: not valid (safe) YAML
+planner:
+	n_candidates: 3
