@@ -40,7 +40,7 @@ import srl_jax  # noqa: E402
 from srl_jax.experiments import scenario_of  # noqa: E402
 from srl_jax.mjx_backend import mjx_system  # noqa: E402
 from srl_jax.rollout import paper_nominal  # noqa: E402
-from srl_jax.sweep import sweep_chunk  # noqa: E402
+from srl_jax.sweeps import sweep_chunk  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FP32_PEAK_TFLOPS = {"H100": 66.9, "H200": 66.9, "A100": 19.5}  # dense, non-tensor-core
@@ -63,8 +63,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--python-repeats", type=int, default=20)
     parser.add_argument("--microbatch", type=int, default=16384)
+    parser.add_argument("--min-batch-log2", type=int, default=0)
+    parser.add_argument("--prng", choices=("threefry2x32", "rbg", "unsafe_rbg"),
+                        default="threefry2x32",
+                        help="JAX's PRNG implementation (default: JAX's default, threefry)")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
+    jax.config.update("jax_default_prng_impl", args.prng)  # an edge: this script only
 
     device = jax.devices()[0]
     kind = getattr(device, "device_kind", str(device))
@@ -214,7 +219,8 @@ def main() -> None:
     best_rate = 0.0
     for backend, top in (("analytic", args.max_batch_log2), ("mjx", args.mjx_max_batch_log2)):
         sysm = system if backend == "analytic" else msys
-        for log2 in range(0, top + 1):
+        first = args.min_batch_log2 if backend == "analytic" else 0
+        for log2 in range(first, top + 1):
             batch = 2**log2
             if batch % len(devices) and batch >= len(devices):
                 continue
@@ -285,7 +291,7 @@ def main() -> None:
     base = {r["what"]: r["seconds"] for r in rows if r["impl"].startswith("srl_jax (analytic")}
     print(
         f"\nperformance on {kind} x{len(devices)} ({platform.machine()}), jax {jax.__version__},"
-        f" float32, {n} candidates"
+        f" float32, {n} candidates, PRNG {args.prng}"
     )
     print(
         f"{'what':<22} {'implementation':<30} {'time':>12} {'x srl_jax':>10} "

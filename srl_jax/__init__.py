@@ -4,6 +4,7 @@ The public API (see README.md). Importing this package does nothing else: no XLA
 global JAX config changes, no output.
 """
 
+from srl_jax.api import OfflinePlan, nominal_from_samples, nominal_window, plan_offline
 from srl_jax.config import Config, ConfigError, load_config, parse_config
 from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
 from srl_jax.experiments import episode_metrics, optimum, paper_study, simulate
@@ -20,6 +21,7 @@ from srl_jax.layer import (
 )
 from srl_jax.mjcf import to_mjcf
 from srl_jax.rollout import Result, Scenario, episode, rollout
+from srl_jax.sweeps import SweepSpec, load_sweep, run_sweep, sweep
 from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
 
 __version__ = "0.1.0"
@@ -29,12 +31,14 @@ __all__ = [
     "ConfigError",
     "LayerState",
     "Nominal",
+    "OfflinePlan",
     "PlannerConfig",
     "PlannerParams",
     "Result",
     "Scenario",
     "StepInfo",
     "StepProblem",
+    "SweepSpec",
     "System",
     "build_planner",
     "build_system",
@@ -48,15 +52,21 @@ __all__ = [
     "init_layer",
     "layer_step",
     "load_config",
+    "load_sweep",
     "moment",
     "moment_about_t10",
     "moment_norm",
+    "nominal_from_samples",
+    "nominal_window",
     "optimum",
     "paper_study",
     "parse_config",
+    "plan_offline",
     "rollout",
+    "run_sweep",
     "score_candidates",
     "simulate",
     "step_problem",
+    "sweep",
     "to_mjcf",
 ]

@@ -92,7 +92,7 @@ def _cmd_sweep(args) -> int:
     import xarray as xr
 
     from srl_jax.report import plot_sweep
-    from srl_jax.sweep import load_sweep, run_sweep
+    from srl_jax.sweeps import load_sweep, run_sweep
 
     spec, config = load_sweep(args.spec)
     if args.chunk_size is not None:

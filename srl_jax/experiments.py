@@ -43,8 +43,9 @@ def _as_vector(name: str, value: Any, size: int, dtype) -> jax.Array:
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: value {value!r} is not allowed; allowed: ({size},) numbers "
-                         "(rad or rad/s)") from None
+        raise ValueError(
+            f"{name}: value {value!r} is not allowed; allowed: ({size},) numbers (rad or rad/s)"
+        ) from None
     if array.shape != (size,):
         raise ValueError(
             f"{name}: shape {array.shape} is not allowed; expected ({size},), one value per "

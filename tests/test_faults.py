@@ -42,8 +42,9 @@ def test_no_feasible_candidate_takes_the_brake(paper64):
     dev = DELTA - v**2 / (2 * A_MAX)
     theta, omega = jnp.asarray([dev, 0.0, 0.0]), jnp.asarray([v, 0.0, 0.0])
     state = srl_jax.LayerState(jax.random.key(0), jnp.asarray([0.1, 0.1, 0.1]))
-    alpha, _, info = srl_jax.layer_step(static, system, params, state, theta, omega,
-                                        _nominal_at_rest(static))
+    alpha, _, info = srl_jax.layer_step(
+        static, system, params, state, theta, omega, _nominal_at_rest(static)
+    )
     assert bool(info.fallback) and int(info.n_feasible) == 0
     assert float(alpha[0]) == pytest.approx(-A_MAX)
     # Next state stays in the band and keeps its stopping point.
@@ -59,8 +60,9 @@ def test_nan_costs_are_never_chosen(make):
         value = jnp.sum(samples**2, axis=1)
         return jnp.where(samples[:, 0] > 0.25, jnp.nan, value)
 
-    params = srl_jax.PlannerParams(*(jnp.asarray(x) for x in (A_MAX, DELTA, 0.01, 0.0, 0.3,
-                                                              0.05, 0.05, 1.0, 2.5)))
+    params = srl_jax.PlannerParams(
+        *(jnp.asarray(x) for x in (A_MAX, DELTA, 0.01, 0.0, 0.3, 0.05, 0.05, 1.0, 2.5))
+    )
     incumbents = jnp.asarray([[0.3, 0.0], [0.3, 0.1]])  # both NaN
     alpha, cost, n_feasible = sampler(jax.random.key(0), score, incumbents, params)
     assert bool(jnp.isfinite(cost)) and float(alpha[0]) <= 0.25
@@ -74,8 +76,9 @@ def test_a_candidates_score_does_not_depend_on_its_place(paper64, order):
     cands = jax.random.uniform(jax.random.key(1), (16, 3), minval=-A_MAX, maxval=A_MAX)
     nominal = _nominal_at_rest(static)
     scores = srl_jax.score_candidates(static, system, params, theta, omega, nominal, cands)
-    permuted = srl_jax.score_candidates(static, system, params, theta, omega, nominal,
-                                        cands[jnp.asarray(order)])
+    permuted = srl_jax.score_candidates(
+        static, system, params, theta, omega, nominal, cands[jnp.asarray(order)]
+    )
     np.testing.assert_array_equal(np.asarray(permuted), np.asarray(scores)[order])
     assert int(jnp.argmin(permuted)) == order.index(int(jnp.argmin(scores)))
 
@@ -102,9 +105,18 @@ def small_sweep(tmp_path):
     config = tmp_path / "small.yaml"
     config.write_text(yaml.safe_dump(data))
     spec = tmp_path / "spec.yaml"
-    spec.write_text(yaml.safe_dump(dict(config=str(config), mode="random", episodes=24,
-                                        chunk_size=8, batch=8,
-                                        axes={"theta0_deg.1": {"low": -30, "high": 30}})))
+    spec.write_text(
+        yaml.safe_dump(
+            dict(
+                config=str(config),
+                mode="random",
+                episodes=24,
+                chunk_size=8,
+                batch=8,
+                axes={"theta0_deg.1": {"low": -30, "high": 30}},
+            )
+        )
+    )
     return spec
 
 
@@ -119,8 +131,9 @@ def test_stale_temporary_files_are_cleaned_and_the_sweep_completes(tmp_path, sma
     assert not list((out / "chunks").glob(".*.tmp"))
 
 
-def test_full_disk_is_one_line_and_keeps_what_was_written(tmp_path, small_sweep, monkeypatch,
-                                                           capsys):
+def test_full_disk_is_one_line_and_keeps_what_was_written(
+    tmp_path, small_sweep, monkeypatch, capsys
+):
     out = tmp_path / "out"
     real = xr.Dataset.to_netcdf
     calls = {"n": 0}

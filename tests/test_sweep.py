@@ -16,7 +16,7 @@ from conftest import PAPER
 
 import srl_jax
 from srl_jax.config import ConfigError
-from srl_jax.sweep import load_sweep, run_sweep, sweep
+from srl_jax.sweeps import load_sweep, run_sweep, sweep
 
 METRICS = [
     "max_moment_nm",
@@ -94,7 +94,7 @@ def test_devices_do_not_change_results(tmp_path, small_config):
     script = textwrap.dedent(f"""
         import jax
         jax.config.update("jax_enable_x64", True)  # as in this test session (conftest)
-        from srl_jax.sweep import load_sweep, run_sweep
+        from srl_jax.sweeps import load_sweep, run_sweep
         assert len(jax.devices()) == 4, jax.devices()
         spec, config = load_sweep({str(spec_path)!r})
         run_sweep(spec.model_copy(update={{"chunk_size": 12}}), config, {str(tmp_path / "four")!r},
