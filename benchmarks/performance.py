@@ -64,9 +64,12 @@ def main() -> None:
     parser.add_argument("--python-repeats", type=int, default=20)
     parser.add_argument("--microbatch", type=int, default=16384)
     parser.add_argument("--min-batch-log2", type=int, default=0)
-    parser.add_argument("--prng", choices=("threefry2x32", "rbg", "unsafe_rbg"),
-                        default="threefry2x32",
-                        help="JAX's PRNG implementation (default: JAX's default, threefry)")
+    parser.add_argument(
+        "--prng",
+        choices=("threefry2x32", "rbg", "unsafe_rbg"),
+        default="threefry2x32",
+        help="JAX's PRNG implementation (default: JAX's default, threefry)",
+    )
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     jax.config.update("jax_default_prng_impl", args.prng)  # an edge: this script only

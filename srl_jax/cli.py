@@ -22,8 +22,19 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _precision(args) -> None:
+    """Apply --device and --precision (the CLI's edge: global JAX settings live only here)."""
     import jax
 
+    device = getattr(args, "device", "auto")
+    if device != "auto":
+        jax.config.update("jax_platforms", {"cpu": "cpu", "gpu": "cuda"}[device])
+        try:
+            jax.devices()
+        except Exception:  # noqa: BLE001 - JAX raises several kinds here
+            raise ValueError(
+                f"--device {device}: no such device is available to JAX here; "
+                "allowed: auto, or a platform this machine has"
+            ) from None
     if args.precision == "float64":
         jax.config.update("jax_enable_x64", True)
 
@@ -132,6 +143,15 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _device_option(parser) -> None:
+    parser.add_argument(
+        "--device",
+        choices=("auto", "cpu", "gpu"),
+        default="auto",
+        help="where JAX computes (default: auto, JAX's default platform, all its local devices)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``srl-jax``."""
     parser = _Parser(prog="srl-jax", description=__doc__.splitlines()[0])
@@ -148,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
             default="float32",
             help="floating point precision (default: float32)",
         )
+        _device_option(p)
 
     paper = sub.add_parser(
         "paper",
@@ -203,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="float32",
         help="floating point precision (default: float32)",
     )
+    _device_option(sw)
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(run=_cmd_sweep)
 
@@ -238,6 +260,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as error:
         print(f"srl-jax: error: {error}", file=sys.stderr)
+        return 1
+    except Exception as error:  # noqa: BLE001 - one line for the user, never a traceback
+        message = " ".join(str(error).split()) or type(error).__name__
+        print(f"srl-jax: error: {type(error).__name__}: {message[:500]}", file=sys.stderr)
         return 1
 
 
