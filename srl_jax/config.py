@@ -22,7 +22,9 @@ __all__ = [
     "ConfigError",
     "DisturbanceConfig",
     "HumanConfig",
+    "JointConfig",
     "LimbConfig",
+    "ModelConfig",
     "PlannerSettings",
     "RefineConfig",
     "SamplerConfig",
@@ -211,6 +213,37 @@ class PlannerSettings(_Strict):
     refine: RefineConfig = RefineConfig()
 
 
+class JointConfig(_Strict):
+    """One joint of a user's MJCF model (``model.mjcf``), in the model's qpos order.
+
+    Attributes:
+        name: the MJCF joint's name.
+        role: ``compensating`` (the layer may change it) or ``fixed`` (it holds its nominal
+            motion, at rest at 0). The disturbing joint is ``disturbance.limb``.
+        alpha_max_deg_s2: this joint's acceleration box (default: the planner's).
+        delta_max_deg: this joint's deviation band (default: the planner's).
+    """
+
+    name: Annotated[str, Field(min_length=1)]
+    role: Literal["compensating", "fixed"] = "compensating"
+    alpha_max_deg_s2: (
+        Annotated[float, Field(strict=True, gt=0, le=1e6, allow_inf_nan=False)] | None
+    ) = None
+    delta_max_deg: (
+        Annotated[float, Field(strict=True, gt=0, le=180, allow_inf_nan=False)] | None
+    ) = None
+
+
+class ModelConfig(_Strict):
+    """A user's MJCF model of the limbs (MJX backend only).
+
+    It must hold hinge joints only, a site at T10 on a massless harness body with sensors
+    named ``t10_torque`` and ``t10_force``; the path is relative to the config file.
+    """
+
+    mjcf: Annotated[str, Field(min_length=1)]
+
+
 class CaseConfig(_Strict):
     """Initial state of the compensating limbs (config order), and whether to compensate."""
 
@@ -233,7 +266,9 @@ class Config(_Strict):
     backend: Literal["analytic", "mjx"] = "analytic"
     human: HumanConfig = HumanConfig()
     gravity_m_s2: Vector3 = (0.0, 0.0, -9.81)
-    limbs: Annotated[tuple[LimbConfig, ...], Field(min_length=1)]
+    limbs: tuple[LimbConfig, ...] = ()
+    model: ModelConfig | None = None
+    joints: tuple[JointConfig, ...] = ()
     disturbance: DisturbanceConfig
     planner: PlannerSettings = PlannerSettings()
     cases: dict[str, CaseConfig] = Field(default_factory=dict)
@@ -241,14 +276,27 @@ class Config(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> Config:
-        names = [limb.name for limb in self.limbs]
+        if self.model is None and not self.limbs:
+            raise ValueError("limbs: missing: give 'limbs', or 'model' (an MJCF) and 'joints'")
+        if self.model is not None:
+            if self.limbs:
+                raise ValueError("give either 'limbs' or 'model' with 'joints', not both")
+            if not self.joints:
+                raise ValueError("joints: missing: a 'model' needs its 'joints' listed")
+            if self.backend != "mjx":
+                raise ValueError(
+                    f"backend {self.backend!r} is not allowed with an MJCF 'model'; allowed: mjx"
+                )
+        elif self.joints:
+            raise ValueError("'joints' are for an MJCF 'model'; the closed form takes 'limbs'")
+        names = self.limb_names
         if len(set(names)) != len(names):
             raise ValueError(f"limb names {names} are not allowed: names must be unique")
         if self.disturbance.limb not in names:
             raise ValueError(
                 f"disturbance.limb {self.disturbance.limb!r} is not a limb; allowed: {names}"
             )
-        n_comp = len(names) - 1
+        n_comp = len(self.compensating_limbs)
         for case_name, case in self.cases.items():
             for field in ("theta0_deg", "omega0_deg_s"):
                 if len(getattr(case, field)) != n_comp:
@@ -265,14 +313,32 @@ class Config(_Strict):
         return self
 
     @property
+    def limb_names(self) -> list[str]:
+        """The names of the limbs (or of the MJCF model's joints), in order."""
+        return [x.name for x in (self.joints if self.model is not None else self.limbs)]
+
+    @property
     def compensating_limbs(self) -> tuple[int, ...]:
-        """Indices of the limbs the layer may change (every limb but the disturbance)."""
-        return tuple(i for i, limb in enumerate(self.limbs) if limb.name != self.disturbance.limb)
+        """Indices of the limbs (joints) the layer may change."""
+        fixed = {j.name for j in self.joints if j.role == "fixed"}
+        return tuple(
+            i
+            for i, n in enumerate(self.limb_names)
+            if n != self.disturbance.limb and n not in fixed
+        )
+
+    @property
+    def fixed_limbs(self) -> tuple[int, ...]:
+        """Indices of the joints that hold their nominal motion (MJCF models only)."""
+        fixed = {j.name for j in self.joints if j.role == "fixed"}
+        return tuple(
+            i for i, n in enumerate(self.limb_names) if n in fixed and n != self.disturbance.limb
+        )
 
     @property
     def disturbing_limb(self) -> int:
-        """Index of the disturbing limb."""
-        return next(i for i, limb in enumerate(self.limbs) if limb.name == self.disturbance.limb)
+        """Index of the disturbing limb (joint)."""
+        return self.limb_names.index(self.disturbance.limb)
 
 
 _UNION_TAGS = ("constrained-", "literal[", "function-", "tuple[", "dict[", "list[")

@@ -296,7 +296,7 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     scenarios = [scenario_of(config, name, dtype=dtype) for name in names]
     batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios)
     key = jax.random.key(seed)
-    limb_names = [limb.name for limb in config.limbs]
+    limb_names = config.limb_names
     body_mass = body_of(config).body_mass
     delta_max = float(params.delta_max)
     out: dict[str, Any] = {

@@ -14,9 +14,10 @@ jit- and vmap-able; leading batch dimensions are vmapped.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
-import logging
+import io
 import warnings
 
 import jax
@@ -28,16 +29,11 @@ __all__ = ["MjxSystem", "mjx_force", "mjx_moment", "mjx_system", "mjx_system_fro
 
 
 def _import_mjx():
-    # mujoco.mjx logs optional-backend import failures (warp); they are not ours to show.
-    logger = logging.getLogger()
-    level = logger.level
-    logger.setLevel(logging.ERROR)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            from mujoco import mjx
-    finally:
-        logger.setLevel(level)
+    # mujoco.mjx prints a line for each optional backend it cannot import (warp); those
+    # lines are not ours to show, so its first import runs with stdout captured.
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from mujoco import mjx
     return mjx
 
 

@@ -19,6 +19,11 @@ __all__ = ["render_episode_gif", "render_fig1", "render_posture"]
 def _model(config):
     import mujoco
 
+    if config.model is not None:  # a user's MJCF
+        from srl_jax.system import mjcf_path
+
+        return mujoco.MjModel.from_xml_path(str(mjcf_path(config)))
+
     from srl_jax.mjcf import to_mjcf
     from srl_jax.system import body_of, build_analytic_system, t10_height
 
@@ -64,7 +69,7 @@ def render_fig1(config, out: Path, *, width: int = 640, height: int = 480) -> Pa
 
     from srl_jax.report import write_atomic
 
-    n = len(config.limbs)
+    n = len(config.limb_names)
     unbalanced = np.zeros(n)
     unbalanced[config.disturbing_limb] = np.radians(config.disturbance.target_deg)
     images = render_posture(config, [np.zeros(n), unbalanced], width=width, height=height)

@@ -139,7 +139,7 @@ def to_dataset(study: dict, config):
             "case": list(names),
             "step": np.arange(first.t.shape[0]),
             "t": ("step", np.asarray(first.t, dtype=float), {"units": "s"}),
-            "limb": [limb.name for limb in config.limbs],
+            "limb": config.limb_names,
             "axis": ["x", "y", "z"],
         },
         attrs={"config": config.source, "frame": "H: origin T10, x anterior, y left, z up"},
@@ -232,7 +232,7 @@ def plot_fig2b(study: dict, config, path: Path, percent_bm: float = 10.0) -> Non
         ax.fill_between(t, nom - delta, nom + delta, color="0.85", label=f"band +-{delta:g} deg")
         ax.plot(t, nom, "k--", lw=1, label="nominal")
         ax.plot(t, np.degrees(np.asarray(comp_res.theta[:, i])), label="compensated")
-        ax.set(ylabel=f"theta #{config.limbs[i].name} (deg)")
+        ax.set(ylabel=f"theta #{config.limb_names[i]} (deg)")
         ax.grid(alpha=0.3)
     axes[1].legend(fontsize=7, loc="best")
     axes[-1].set(xlabel="t (s)")

@@ -85,7 +85,7 @@ def paper_nominal(
     Compensating limbs at constant velocity from (theta0, omega0); the disturbing limb from
     rest to its target at constant acceleration, then still (SPEC section 5).
     """
-    n = len(config.compensating) + 1
+    n = len(config.compensating) + 1 + len(config.fixed)  # fixed joints rest at 0
     th_c, om_c, al_c = constant_velocity(scenario.theta0, scenario.omega0, t)
     th_d, om_d, al_d = disturbance_motion(params.disturbance_target, params.disturbance_duration, t)
     comp = jnp.asarray(config.compensating)

@@ -118,6 +118,11 @@ class SweepSpec(BaseModel):
 
 
 def _check_axes(spec: SweepSpec, config: Config) -> None:
+    if config.backend != "analytic":
+        raise ConfigError(
+            f"{spec.source}: config: backend {config.backend!r} is not allowed for sweeps yet; "
+            "allowed: analytic (sweeps rebuild the closed-form system per episode)"
+        )
     comp_names = [config.limbs[i].name for i in config.compensating_limbs]
     allowed = list(SCALAR_AXES) + [
         f"{q}.{n}" for q in ("theta0_deg", "omega0_deg_s") for n in comp_names

@@ -96,6 +96,7 @@ class PlannerConfig:
         activation: ``always`` or ``rate``.
         compensating: indices of the limbs the layer may change.
         disturbing: index of the limb whose sudden motion is compensated.
+        fixed: indices of joints that hold their nominal (at rest at 0).
         sampler: ``uniform`` (the paper), ``mppi`` or ``cem``.
         cem_iterations: CEM rounds per step (the N candidates are split between them).
         cem_elite_fraction: CEM's elite fraction of a round.
@@ -110,6 +111,7 @@ class PlannerConfig:
     activation: Literal["always", "rate"] = "always"
     compensating: tuple[int, ...] = (0, 2, 3)
     disturbing: int = 1
+    fixed: tuple[int, ...] = ()
     sampler: Literal["uniform", "mppi", "cem"] = "uniform"
     cem_iterations: int = 5
     cem_elite_fraction: float = 0.1
@@ -166,6 +168,8 @@ def build_system(config: Config, *, dtype=None):
         config: a validated config (see :func:`srl_jax.load_config`).
         dtype: array dtype; default JAX's default float (float32, or float64 with x64).
     """
+    if config.model is not None:
+        return _mjcf_system(config)
     system = build_analytic_system(config, dtype=dtype)
     if config.backend == "mjx":
         from srl_jax.mjx_backend import mjx_system
@@ -174,8 +178,45 @@ def build_system(config: Config, *, dtype=None):
     return system
 
 
+def mjcf_path(config: Config):
+    """The path of a config's MJCF model (relative to the config file's folder)."""
+    from pathlib import Path
+
+    path = Path(config.model.mjcf)
+    if not path.is_absolute() and config.source != "<string>":
+        path = Path(config.source).parent / path
+    return path
+
+
+def _mjcf_system(config: Config):
+    from srl_jax.mjx_backend import mjx_system_from_xml
+
+    path = mjcf_path(config)
+    try:
+        xml = path.read_text()
+    except OSError as error:
+        raise ConfigError(
+            f"{config.source}: model.mjcf: {path} cannot be read: {error.strerror}"
+        ) from None
+    try:
+        system = mjx_system_from_xml(xml)
+    except ValueError as error:
+        raise ConfigError(f"{config.source}: model.mjcf: {path}: {error}") from None
+    if list(system.joint_names) != config.limb_names:
+        raise ConfigError(
+            f"{config.source}: joints: names {config.limb_names} are not allowed; allowed: "
+            f"the model's joints in qpos order, {list(system.joint_names)}"
+        )
+    return system
+
+
 def build_analytic_system(config: Config, *, dtype=None) -> System:
     """The closed-form :class:`System` pytree of a config, whatever its backend."""
+    if config.model is not None:
+        raise ConfigError(
+            f"{config.source}: model: an MJCF model has no closed form; "
+            "allowed: a config with 'limbs'"
+        )
     body = body_of(config)
     t10 = t10_height(config)
     rows = [_limb_numbers(limb, body, t10, config.human.harness_offset_m) for limb in config.limbs]
@@ -197,15 +238,22 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         activation=p.activation,
         compensating=config.compensating_limbs,
         disturbing=config.disturbing_limb,
+        fixed=config.fixed_limbs,
         sampler=p.sampler.kind,
         cem_iterations=p.sampler.cem_iterations,
         cem_elite_fraction=p.sampler.cem_elite_fraction,
         refine_steps=p.refine.steps,
         refine_optimizer=p.refine.optimizer,
     )
+    alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
+    if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in config.joints):
+        # Per-joint limits of an MJCF model: (c,) arrays, compensating joints in order.
+        comp = [config.joints[i] for i in config.compensating_limbs]
+        alpha_max = [j.alpha_max_deg_s2 or p.alpha_max_deg_s2 for j in comp]
+        delta_max = [j.delta_max_deg or p.delta_max_deg for j in comp]
     params = PlannerParams(
-        alpha_max=jnp.asarray(math.radians(p.alpha_max_deg_s2), dtype=dtype),
-        delta_max=jnp.asarray(math.radians(p.delta_max_deg), dtype=dtype),
+        alpha_max=jnp.deg2rad(jnp.asarray(alpha_max, dtype=dtype)),
+        delta_max=jnp.deg2rad(jnp.asarray(delta_max, dtype=dtype)),
         dt=jnp.asarray(p.control_period_s, dtype=dtype),
         rate_threshold=jnp.asarray(p.rate_threshold_nm_s, dtype=dtype),
         sampler_std=jnp.asarray(p.sampler.std_fraction, dtype=dtype),

@@ -78,3 +78,43 @@ def test_render_fig1_has_the_size_and_is_not_blank(paper_config, tmp_path):
     assert np.abs(neutral.astype(int) - unbalanced.astype(int)).mean() > 0.5  # limb moved
     path = render_fig1(paper_config, tmp_path, width=160, height=120)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def two_joint():
+    config = srl_jax.load_config(ROOT / "configs" / "two_joint.yaml")
+    planner = config.planner.model_copy(update={"n_candidates": 500, "n_steps": 120})
+    return config.model_copy(update={"planner": planner})
+
+
+def test_two_joint_model_plans_inside_its_per_joint_bands(two_joint):
+    system = srl_jax.build_system(two_joint)
+    assert system.n_limbs == 8 and system.joint_names[2] == "limb2_shoulder"
+    static, params = srl_jax.build_planner(two_joint)
+    assert static.compensating == (0, 1, 4, 5, 6, 7) and static.fixed == (3,)
+    np.testing.assert_allclose(
+        np.degrees(np.asarray(params.delta_max)), [20, 30, 20, 30, 20, 30], rtol=1e-6
+    )
+    for on, off in (("1-1", "1-2"), ("2-1", "2-2")):
+        a = srl_jax.simulate(two_joint, on)
+        b = srl_jax.simulate(two_joint, off)
+        assert float(a.moment_norm.mean()) < 0.9 * float(b.moment_norm.mean())
+        dev = np.degrees(np.abs(np.asarray(a.theta - a.theta_nominal)))
+        limits = np.array([20, 30, 0, 0, 20, 30, 20, 30])
+        assert np.all(dev.max(axis=0) <= limits + 1e-4), dev.max(axis=0)
+        assert np.all(np.asarray(a.theta[:, 3]) == 0.0)  # the fixed elbow holds
+        # The disturbing shoulder follows its own motion exactly.
+        np.testing.assert_array_equal(np.asarray(a.theta[:, 2]), np.asarray(b.theta[:, 2]))
+
+
+def test_joint_names_must_match_the_model(tmp_path):
+    text = (
+        (ROOT / "configs" / "two_joint.yaml")
+        .read_text()
+        .replace("{name: limb1_elbow,", "{name: limb1_wrist,")
+    )
+    (tmp_path / "two_joint.yaml").write_text(text)
+    (tmp_path / "two_joint.xml").write_text((ROOT / "configs" / "two_joint.xml").read_text())
+    config = srl_jax.load_config(tmp_path / "two_joint.yaml")
+    with pytest.raises(srl_jax.ConfigError, match="joints: names .* are not allowed"):
+        srl_jax.build_system(config)
