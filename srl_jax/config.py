@@ -44,6 +44,8 @@ PositiveReal = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
 Fraction = Annotated[float, Field(strict=True, gt=0, le=1, allow_inf_nan=False)]
 Vector3 = tuple[Real, Real, Real]
 Length = Annotated[float, Field(strict=True, gt=0, le=10.0, allow_inf_nan=False)]
+AccelLimit = Annotated[float, Field(strict=True, gt=0, le=1e6, allow_inf_nan=False)]
+BandLimit = Annotated[float, Field(strict=True, gt=0, le=180, allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(strict=True, ge=-10.0, le=10.0, allow_inf_nan=False)]
 Mount = Literal["upper_right", "upper_left", "lower_right", "lower_left"]
 BodyQuantity = Literal[
