@@ -34,6 +34,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from srl_jax.config import Config, ConfigError, format_validation_error, load_config, read_yaml
+from srl_jax.dynamics import is_analytic
 from srl_jax.rollout import Scenario, rollout, uncompensated
 from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
 
@@ -118,12 +119,14 @@ class SweepSpec(BaseModel):
 
 
 def _check_axes(spec: SweepSpec, config: Config) -> None:
-    if config.backend != "analytic":
+    system_axes = {"mass_percent_bm", "com_fraction", "body_percentile"} & set(spec.axes)
+    if config.backend != "analytic" and system_axes:
         raise ConfigError(
-            f"{spec.source}: config: backend {config.backend!r} is not allowed for sweeps yet; "
-            "allowed: analytic (sweeps rebuild the closed-form system per episode)"
+            f"{spec.source}: axes: {sorted(system_axes)} are not allowed with backend "
+            f"{config.backend!r} (its model is fixed); allowed: initial states, "
+            "alpha_max_deg_s2, delta_max_deg, seed"
         )
-    comp_names = [config.limbs[i].name for i in config.compensating_limbs]
+    comp_names = [config.limb_names[i] for i in config.compensating_limbs]
     allowed = list(SCALAR_AXES) + [
         f"{q}.{n}" for q in ("theta0_deg", "omega0_deg_s") for n in comp_names
     ]
@@ -222,6 +225,13 @@ def _episode_inputs(spec: SweepSpec, config: Config, columns: dict[str, np.ndarr
     base_case = config.cases[spec.base_case] if spec.base_case else None
     comp = config.compensating_limbs
     static, base_params = build_planner(config)
+    if config.backend != "analytic":
+        system = build_system(config)  # one model, shared by every episode
+        return (
+            static,
+            system,
+            *_numeric_inputs(spec, config, columns, size, base_params, base_case, comp, dtype),
+        )
     pct = columns.get("body_percentile", np.full(size, float(config.human.percentile)))
     systems = {int(p): build_system(_at_percentile(config, int(p))) for p in np.unique(pct)}
     stack = {
@@ -238,6 +248,16 @@ def _episode_inputs(spec: SweepSpec, config: Config, columns: dict[str, np.ndarr
         lengths = stack["com_distance"] / np.asarray([limb.com_fraction for limb in config.limbs])
         stack["com_distance"] = lengths * columns["com_fraction"][:, None]
     system = System(**{k: jnp.asarray(v, dtype) for k, v in stack.items()})
+
+    return (
+        static,
+        system,
+        *_numeric_inputs(spec, config, columns, size, base_params, base_case, comp, dtype),
+    )
+
+
+def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, dtype):
+    """Batched PlannerParams and Scenario, and the seeds, of the episodes of ``columns``."""
 
     def scalar(name, base):
         return jnp.asarray(columns[name] if name in columns else np.full(size, float(base)), dtype)
@@ -256,7 +276,7 @@ def _episode_inputs(spec: SweepSpec, config: Config, columns: dict[str, np.ndarr
     def per_limb(quantity, base):
         cols = []
         for n, i in enumerate(comp):
-            name = f"{quantity}.{config.limbs[i].name}"
+            name = f"{quantity}.{config.limb_names[i]}"
             cols.append(columns[name] if name in columns else np.full(size, base[n]))
         return jnp.asarray(np.radians(np.stack(cols, axis=1)), dtype)
 
@@ -264,7 +284,7 @@ def _episode_inputs(spec: SweepSpec, config: Config, columns: dict[str, np.ndarr
     omega0 = per_limb("omega0_deg_s", base_case.omega0_deg_s if base_case else [0.0] * len(comp))
     scenario = Scenario(theta0, omega0, jnp.ones(size, bool), theta0, omega0)
     seeds = columns.get("seed", np.zeros(size))
-    return static, system, params, scenario, seeds
+    return params, scenario, seeds
 
 
 # --- the compiled chunk -------------------------------------------------------------------
@@ -302,6 +322,9 @@ def sweep_chunk(
     episode is computed by the same compiled code whatever the chunk's size: results do not
     change with the chunk size or the number of devices, to the bit.
     """
+    if not is_analytic(system):  # one MJX model for every episode: closed over, not mapped
+        summary = functools.partial(_summary, config, with_series, system)
+        return jax.lax.map(lambda xs: summary(*xs), (params, scenario, keys), batch_size=batch)
     summary = functools.partial(_summary, config, with_series)
     return jax.lax.map(lambda xs: summary(*xs), (system, params, scenario, keys), batch_size=batch)
 
@@ -330,20 +353,32 @@ def _chunk_results(spec, config, index: np.ndarray, devices, dtype) -> dict[str,
     per_device = -(-len(index) // n_dev)
     batch = spec.batch  # fixed, not the chunk's size: the same code for every episode
     padded = -(-per_device // batch) * batch * n_dev
-    inputs = _pad((system, params, scenario, keys), padded)
+    shared = not is_analytic(system)
+    batched = _pad((params, scenario, keys) if shared else (system, params, scenario, keys), padded)
     if n_dev > 1:
         mesh = jax.sharding.Mesh(np.asarray(devices), ("episodes",))
         spec_ = jax.sharding.PartitionSpec("episodes")
-        run = jax.shard_map(
-            functools.partial(sweep_chunk, static, spec.time_series, batch),
-            mesh=mesh,
-            in_specs=spec_,
-            out_specs=spec_,
-            check_vma=False,
-        )
-        out = jax.jit(run)(*_shard(inputs, mesh))
+        if shared:
+            run = jax.shard_map(
+                lambda *xs: sweep_chunk(static, spec.time_series, batch, system, *xs),
+                mesh=mesh,
+                in_specs=spec_,
+                out_specs=spec_,
+                check_vma=False,
+            )
+        else:
+            run = jax.shard_map(
+                functools.partial(sweep_chunk, static, spec.time_series, batch),
+                mesh=mesh,
+                in_specs=spec_,
+                out_specs=spec_,
+                check_vma=False,
+            )
+        out = jax.jit(run)(*_shard(batched, mesh))
+    elif shared:
+        out = sweep_chunk(static, spec.time_series, batch, system, *batched)
     else:
-        out = sweep_chunk(static, spec.time_series, batch, *inputs)
+        out = sweep_chunk(static, spec.time_series, batch, *batched)
     out = {k: np.asarray(v)[: len(index)] for k, v in out.items()}
     return {**columns, **out}
 

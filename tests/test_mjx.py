@@ -118,3 +118,25 @@ def test_joint_names_must_match_the_model(tmp_path):
     config = srl_jax.load_config(tmp_path / "two_joint.yaml")
     with pytest.raises(srl_jax.ConfigError, match="joints: names .* are not allowed"):
         srl_jax.build_system(config)
+
+
+def test_sweep_with_the_mjx_backend_matches_analytic(paper_config, mjx_config):
+    from srl_jax.sweeps import SweepSpec, sweep
+
+    small = {"planner": paper_config.planner.model_copy(update={"n_candidates": 64, "n_steps": 30})}
+    spec = SweepSpec.model_validate(
+        dict(
+            mode="random",
+            episodes=4,
+            seed=1,
+            chunk_size=4,
+            batch=2,
+            axes={"theta0_deg.1": {"low": -30, "high": 30}, "delta_max_deg": {"values": [10, 20]}},
+        )
+    )
+    a = sweep(paper_config.model_copy(update=small), spec)
+    b = sweep(mjx_config.model_copy(update=small), spec)
+    np.testing.assert_allclose(b.mean_moment_nm.values, a.mean_moment_nm.values, rtol=1e-3)
+    np.testing.assert_allclose(b.max_moment_off_nm.values, a.max_moment_off_nm.values, rtol=1e-6)
+    with pytest.raises(srl_jax.ConfigError, match="not allowed with backend 'mjx'"):
+        sweep(mjx_config, dict(mode="grid", axes={"mass_percent_bm": {"values": [5]}}))
