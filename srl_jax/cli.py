@@ -108,6 +108,8 @@ def _cmd_sweep(args) -> int:
     spec, config = load_sweep(args.spec)
     if args.chunk_size is not None:
         spec = spec.model_copy(update={"chunk_size": args.chunk_size})
+    if args.batch is not None:
+        spec = spec.model_copy(update={"batch": args.batch})
     _precision(args)
     start = time.perf_counter()
     path = run_sweep(spec, config, Path(args.out), progress=not args.quiet)
@@ -217,6 +219,12 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", required=True, help="output folder (resumed if it holds this sweep)")
     sw.add_argument(
         "--chunk-size", type=int, default=None, help="episodes per chunk (default: the spec's)"
+    )
+    sw.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        help="episodes vmapped at once on a device (default: the spec's; large on a GPU)",
     )
     sw.add_argument(
         "--precision",
