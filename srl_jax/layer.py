@@ -32,7 +32,6 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.dynamics import (
-    MomentBasis,
     is_analytic,
     moment_about_t10,
     moment_basis,
@@ -126,24 +125,6 @@ def _fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Ar
     return moment_about_t10(
         sub, nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx]
     )
-
-
-def horizon_cost(
-    comp: MomentBasis, fixed: Array, theta: Array, omega: Array, alpha: Array, tau: Array
-) -> Array:
-    """Horizon-mean |M| (N m) of one candidate ``alpha`` (c,) from the state (theta, omega).
-
-    Args:
-        comp: the compensating limbs' :class:`~srl_jax.dynamics.MomentBasis`.
-        fixed: (H, 3) moment of every other limb at tau_j.
-        theta: (c,) current angles of the compensating limbs.
-        omega: (c,) their current rates.
-        alpha: (c,) the candidate, held over the horizon.
-        tau: (H,) prediction times.
-    """
-    theta_j, omega_j = predict(theta, omega, alpha, tau)
-    m = fixed + moment_from_basis(comp, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
-    return jnp.mean(jnp.linalg.norm(m, axis=-1))
 
 
 class StepProblem(NamedTuple):

@@ -38,8 +38,7 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
-from srl_jax.dynamics import system_moment
-from srl_jax.rollout import Result, Scenario, paper_nominal
+from srl_jax.rollout import Result, Scenario, deviation_of, evaluate_plan, paper_nominal
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
 __all__ = [
@@ -75,54 +74,6 @@ class OptimumSettings(NamedTuple):
     rho_growth: float = 2.0
     shrink: float = 0.5
     smooth_max_nm: float = 0.5
-
-
-def deviation_of(alpha_extra: Array, dev0: Array, v0: Array, dt: Array) -> tuple[Array, Array]:
-    """Deviation and its rate at t_k, k = 0..T, from the extra accelerations (T, c)."""
-    v = v0 + dt * jnp.concatenate([jnp.zeros_like(alpha_extra[:1]), jnp.cumsum(alpha_extra, 0)])
-    step = v[:-1] * dt + 0.5 * alpha_extra * dt**2
-    dev = dev0 + jnp.concatenate([jnp.zeros_like(step[:1]), jnp.cumsum(step, 0)])
-    return dev, v
-
-
-def evaluate_plan(
-    config: PlannerConfig,
-    system: System,
-    params: PlannerParams,
-    scenario: Scenario,
-    alpha_c: Array,
-) -> Result:
-    """The :class:`~srl_jax.rollout.Result` of a given acceleration plan (T, c)."""
-    comp = jnp.asarray(config.compensating)
-    dtype = scenario.theta0.dtype
-    t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
-    nominal = paper_nominal(config, params, scenario, t)
-    extra = alpha_c - nominal.alpha[:, comp]
-    dev, v = deviation_of(
-        extra,
-        scenario.theta_start - scenario.theta0,
-        scenario.omega_start - scenario.omega0,
-        params.dt,
-    )
-    theta = nominal.theta.at[:, comp].add(dev[:-1])
-    omega = nominal.omega.at[:, comp].add(v[:-1])
-    alpha = nominal.alpha.at[:, comp].set(alpha_c)
-    m = system_moment(system, theta, omega, alpha)
-    norm = jnp.linalg.norm(m, axis=-1)
-    n = config.n_steps
-    return Result(
-        t=t,
-        theta=theta,
-        omega=omega,
-        alpha=alpha,
-        theta_nominal=nominal.theta,
-        moment=m,
-        moment_norm=norm,
-        cost=norm,
-        n_feasible=jnp.zeros(n, jnp.int32),
-        active=jnp.ones(n, bool),
-        fallback=jnp.zeros(n, bool),
-    )
 
 
 def _objective(settings: OptimumSettings, norm: Array) -> Array:

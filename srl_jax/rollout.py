@@ -21,7 +21,16 @@ from srl_jax.layer import LayerState, Nominal, init_layer, layer_step
 from srl_jax.motion import constant_velocity, disturbance_motion
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
-__all__ = ["Result", "Scenario", "episode", "paper_nominal", "rollout", "uncompensated"]
+__all__ = [
+    "Result",
+    "Scenario",
+    "deviation_of",
+    "episode",
+    "evaluate_plan",
+    "paper_nominal",
+    "rollout",
+    "uncompensated",
+]
 
 
 class Scenario(NamedTuple):
@@ -147,34 +156,64 @@ def episode(
     return rollout(config, system, params, scenario, key)
 
 
+def deviation_of(alpha_extra: Array, dev0: Array, v0: Array, dt: Array) -> tuple[Array, Array]:
+    """Deviation and its rate at t_k, k = 0..T, from the extra accelerations (T, c)."""
+    v = v0 + dt * jnp.concatenate([jnp.zeros_like(alpha_extra[:1]), jnp.cumsum(alpha_extra, 0)])
+    step = v[:-1] * dt + 0.5 * alpha_extra * dt**2
+    dev = dev0 + jnp.concatenate([jnp.zeros_like(step[:1]), jnp.cumsum(step, 0)])
+    return dev, v
+
+
+def evaluate_plan(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    alpha_c: Array | None = None,
+) -> Result:
+    """The :class:`Result` of an acceleration plan (T, c) of the compensating limbs.
+
+    ``alpha_c=None`` is the nominal acceleration: the episode with the layer off.
+    """
+    comp = jnp.asarray(config.compensating)
+    dtype = scenario.theta0.dtype
+    t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
+    nominal = paper_nominal(config, params, scenario, t)
+    planned = alpha_c is not None
+    alpha_c = nominal.alpha[:, comp] if alpha_c is None else alpha_c
+    dev, v = deviation_of(
+        alpha_c - nominal.alpha[:, comp],
+        scenario.theta_start - scenario.theta0,
+        scenario.omega_start - scenario.omega0,
+        params.dt,
+    )
+    theta = nominal.theta.at[:, comp].add(dev[:-1])
+    omega = nominal.omega.at[:, comp].add(v[:-1])
+    alpha = nominal.alpha.at[:, comp].set(alpha_c)
+    m = system_moment(system, theta, omega, alpha)
+    norm = jnp.linalg.norm(m, axis=-1)
+    n = config.n_steps
+    return Result(
+        t=t,
+        theta=theta,
+        omega=omega,
+        alpha=alpha,
+        theta_nominal=nominal.theta,
+        moment=m,
+        moment_norm=norm,
+        cost=norm if planned else jnp.full(n, jnp.inf, dtype),
+        n_feasible=jnp.zeros(n, jnp.int32),
+        active=jnp.full(n, planned),
+        fallback=jnp.zeros(n, bool),
+    )
+
+
 def uncompensated(
     config: PlannerConfig, system: System, params: PlannerParams, scenario: Scenario
 ) -> Result:
     """The episode with the layer off, in closed form (no sampling).
 
     The compensating limbs keep the nominal acceleration, so their deviation from the
-    nominal is dev_0 + v_0 t: what :func:`rollout` gives with ``compensate=False``.
+    nominal stays dev_0 + v_0 t: what :func:`rollout` gives with ``compensate=False``.
     """
-    comp = jnp.asarray(config.compensating)
-    dtype = scenario.theta0.dtype
-    t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
-    nominal = paper_nominal(config, params, scenario, t)
-    dev_rate = scenario.omega_start - scenario.omega0
-    dev = scenario.theta_start - scenario.theta0 + dev_rate * t[:, None]
-    theta = nominal.theta.at[:, comp].add(dev)
-    omega = nominal.omega.at[:, comp].add(dev_rate)
-    m = system_moment(system, theta, omega, nominal.alpha)
-    n = config.n_steps
-    return Result(
-        t=t,
-        theta=theta,
-        omega=omega,
-        alpha=nominal.alpha,
-        theta_nominal=nominal.theta,
-        moment=m,
-        moment_norm=jnp.linalg.norm(m, axis=-1),
-        cost=jnp.full(n, jnp.inf, dtype),
-        n_feasible=jnp.zeros(n, jnp.int32),
-        active=jnp.zeros(n, bool),
-        fallback=jnp.zeros(n, bool),
-    )
+    return evaluate_plan(config, system, params, scenario)

@@ -15,10 +15,8 @@ from hypothesis import strategies as st
 from jax.test_util import check_grads
 
 import srl_jax
-from srl_jax.dynamics import moment_basis
 from srl_jax.experiments import BAND_TOLERANCE, scenario_of
 from srl_jax.feasibility import feasible_interval, predict
-from srl_jax.layer import horizon_cost, select_limbs
 from srl_jax.offline import OptimumSettings, deviation_of, evaluate_plan, solve_optimum
 from srl_jax.refine import make_optimizer, refine
 
@@ -77,10 +75,14 @@ def paper64(paper_config):
 
 
 def _cost_fn(system, static, theta, omega, horizon):
-    tau = 0.01 * jnp.arange(1, horizon + 1, dtype=jnp.float64)
-    comp = moment_basis(select_limbs(system, static.compensating))
-    fixed = jnp.zeros((horizon, 3))
-    return lambda a: horizon_cost(comp, fixed, theta, omega, a, tau)
+    static = dataclasses.replace(static, horizon=horizon)
+    rest = jnp.zeros((horizon + 1, 4))
+    params = srl_jax.build_planner(
+        srl_jax.load_config(ROOT / "configs" / "paper.yaml"), dtype=jnp.float64
+    )[1]
+    return srl_jax.step_problem(
+        static, system, params, theta, omega, srl_jax.Nominal(rest, rest, rest)
+    ).cost
 
 
 @given(

@@ -1,4 +1,4 @@
-# expect: limbs: value []
+# expect: limbs: missing: give 'limbs', or 'model'
 name: paper
 human:
   table: ansur2_male
