@@ -156,7 +156,11 @@ def _device_option(parser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``srl-jax``."""
-    parser = _Parser(prog="srl-jax", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="srl-jax",
+        description="Moment-minimising motion planning for wearable robotic limbs (srl_jax). "
+        "Exit codes: 0 success, 1 failure, 2 bad usage or input.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(p):
