@@ -23,6 +23,7 @@ The table is printed last; numbers go to --out as JSON.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import platform
 import sys
@@ -148,39 +149,9 @@ def main() -> None:
     )
     rng = np.random.default_rng(1)
 
-    def np_step():
-        return ref.numpy_step(
-            geo,
-            rng,
-            n,
-            theta,
-            omega,
-            dist,
-            nom1,
-            previous,
-            a_max,
-            delta,
-            dt,
-        )
-
-    t_np = median_time(np_step, args.repeats)
-
-    def py_step():
-        return ref.python_step(
-            geo,
-            rng,
-            n,
-            theta,
-            omega,
-            dist,
-            nom1,
-            previous,
-            a_max,
-            delta,
-            dt,
-        )
-
-    t_py = median_time(py_step, args.python_repeats)
+    step_args = (geo, rng, n, theta, omega, dist, nom1, previous, a_max, delta, dt)
+    t_np = median_time(functools.partial(ref.numpy_step, *step_args), args.repeats)
+    t_py = median_time(functools.partial(ref.python_step, *step_args), args.python_repeats)
     rows += [
         dict(what="control step", impl="srl_jax (analytic, jit)", seconds=t_jax),
         dict(what="control step", impl="srl_jax (mjx, jit)", seconds=t_mjx),

@@ -145,7 +145,23 @@ def _cmd_render(args) -> int:
     return 0
 
 
-def _device_option(parser) -> None:
+def _config_option(parser) -> None:
+    parser.add_argument(
+        "--config", default=DEFAULT_CONFIG, help=f"YAML config (default: {DEFAULT_CONFIG})"
+    )
+
+
+def _seed_option(parser) -> None:
+    parser.add_argument("--seed", type=int, default=0, help="PRNG seed (default: 0)")
+
+
+def _compute_options(parser) -> None:
+    parser.add_argument(
+        "--precision",
+        choices=("float32", "float64"),
+        default="float32",
+        help="floating point precision (default: float32)",
+    )
     parser.add_argument(
         "--device",
         choices=("auto", "cpu", "gpu"),
@@ -164,17 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(p):
-        p.add_argument(
-            "--config", default=DEFAULT_CONFIG, help=f"YAML config (default: {DEFAULT_CONFIG})"
-        )
-        p.add_argument("--seed", type=int, default=0, help="PRNG seed (default: 0)")
-        p.add_argument(
-            "--precision",
-            choices=("float32", "float64"),
-            default="float32",
-            help="floating point precision (default: float32)",
-        )
-        _device_option(p)
+        _config_option(p)
+        _seed_option(p)
+        _compute_options(p)
 
     paper = sub.add_parser(
         "paper",
@@ -230,13 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="episodes vmapped at once on a device (default: the spec's; large on a GPU)",
     )
-    sw.add_argument(
-        "--precision",
-        choices=("float32", "float64"),
-        default="float32",
-        help="floating point precision (default: float32)",
-    )
-    _device_option(sw)
+    _compute_options(sw)
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.set_defaults(run=_cmd_sweep)
 
@@ -246,14 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Render the neutral and the unbalanced posture "
         "offscreen with MuJoCo (MUJOCO_GL=egl unless set).",
     )
-    render.add_argument(
-        "--config", default=DEFAULT_CONFIG, help=f"YAML config (default: {DEFAULT_CONFIG})"
-    )
+    _config_option(render)
     render.add_argument("--out", default="out/render", help="output folder")
     render.add_argument(
         "--episode", default=None, metavar="CASE", help="also write a GIF of this case's episode"
     )
-    render.add_argument("--seed", type=int, default=0, help="PRNG seed of the episode")
+    _seed_option(render)
     render.add_argument("--width", type=int, default=640)
     render.add_argument("--height", type=int, default=480)
     render.set_defaults(run=_cmd_render)
