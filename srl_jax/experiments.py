@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from srl_jax.config import Config
+from srl_jax.feasibility import stopping_point
 from srl_jax.rollout import Result, Scenario, episode, rollout, uncompensated
 from srl_jax.system import (
     PlannerConfig,
@@ -105,7 +106,7 @@ def _check_start(config: Config, dev: np.ndarray, v: np.ndarray) -> None:
             f"theta_start: deviation {np.degrees(dev).round(3).tolist()} deg from theta0 is "
             f"outside the band; allowed: within +-{config.planner.delta_max_deg:g} deg"
         )
-    stop = dev + v * np.abs(v) / (2 * a_max)
+    stop = np.asarray(stopping_point(dev, v, a_max))
     if config.planner.feasibility == "braking" and np.any(np.abs(stop) > delta):
         raise ValueError(
             f"omega_start: relative rate {np.degrees(v).round(3).tolist()} deg/s cannot stop "

@@ -24,3 +24,14 @@ def paper_config():
     import srl_jax
 
     return srl_jax.load_config(PAPER)
+
+
+@pytest.fixture(scope="module")
+def paper64(paper_config):
+    """The paper's planner settings, system and limits in float64."""
+    import jax.numpy as jnp
+
+    import srl_jax
+
+    static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
+    return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params

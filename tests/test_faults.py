@@ -22,12 +22,6 @@ DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)
 
 
-@pytest.fixture(scope="module")
-def paper64(paper_config):
-    static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
-    return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params
-
-
 def _nominal_at_rest(static):
     zeros = jnp.zeros((static.horizon + 1, 4))
     return srl_jax.Nominal(zeros, zeros, zeros)

@@ -19,12 +19,6 @@ DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)
 
 
-@pytest.fixture(scope="module")
-def paper64(paper_config):
-    static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
-    return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params
-
-
 @pytest.mark.parametrize(("on", "off"), [("1-1", "1-2"), ("2-1", "2-2")])
 def test_compensation_lowers_max_and_mean_inside_the_band(paper_config, on, off):
     comp = srl_jax.simulate(paper_config, on, seed=0)

@@ -68,12 +68,6 @@ def test_projection_is_feasible_and_keeps_feasible_points(state, raw):
     )
 
 
-@pytest.fixture(scope="module")
-def paper64(paper_config):
-    static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
-    return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params
-
-
 def _cost_fn(system, static, theta, omega, horizon):
     static = dataclasses.replace(static, horizon=horizon)
     rest = jnp.zeros((horizon + 1, 4))
