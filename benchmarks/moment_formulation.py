@@ -1,11 +1,13 @@
-"""Which formulation of the moment's hot loop is faster on this device (an experiment).
+"""Which formulation of the moment's hot loop is fastest on this device (an experiment).
 
-    python benchmarks/moment_formulation.py [--batch-log2 14]
+    python benchmarks/moment_formulation.py [--batch-log2 14] [--repeats 500]
 
-srl_jax evaluates the compensating limbs' moment as features x basis
-(``srl_jax.dynamics.moment_from_basis``, an einsum, i.e. a dot). This times the paper-episode
-sweep throughput with that and with the same sum written as broadcast products and one
-small reduction (which XLA can fuse into a single loop), in one run on one device.
+srl_jax scores candidates with the compensating limbs' moment written component by
+component as sums of products (``srl_jax.dynamics.moment_components``). This times, in one
+run on one device, that and two alternatives for the same features x basis sum: an einsum
+(a batched dot) and broadcast products with one small reduction. For each: the median
+latency of one control step (3,000 candidates, the paper system, jitted ``layer_step``)
+and the paper-episode sweep throughput at batch 2^--batch-log2 (best of 3).
 """
 
 from __future__ import annotations
@@ -15,19 +17,58 @@ import time
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 import srl_jax
 import srl_jax.layer
-from srl_jax.dynamics import moment_from_basis as dot_form
+from srl_jax.dynamics import moment_components
+from srl_jax.experiments import scenario_of
+from srl_jax.rollout import paper_nominal
 from srl_jax.sweeps import sweep_chunk
 
 
-def fused_form(basis, theta, omega, alpha):
+def _features(theta, omega, alpha):
     c, s = jnp.cos(theta), jnp.sin(theta)
     w2 = omega**2
-    features = (c, s, -alpha * s - w2 * c, alpha * c - w2 * s, alpha)
-    terms = sum(f[..., None] * basis.basis[:, q, :] for q, f in enumerate(features))
-    return basis.constant + jnp.sum(terms, axis=-2)
+    return c, s, -alpha * s - w2 * c, alpha * c - w2 * s, alpha
+
+
+def dot_form(basis, theta, omega, alpha):
+    features = jnp.stack(_features(theta, omega, alpha), axis=-1)
+    m = basis.constant + jnp.einsum("...nf,nfk->...k", features, basis.basis)
+    return tuple(jnp.moveaxis(m, -1, 0))
+
+
+def reduce_form(basis, theta, omega, alpha):
+    terms = sum(
+        f[..., None] * basis.basis[:, q, :] for q, f in enumerate(_features(theta, omega, alpha))
+    )
+    m = basis.constant + jnp.sum(terms, axis=-2)
+    return tuple(jnp.moveaxis(m, -1, 0))
+
+
+FORMS = {
+    "components (srl_jax)": moment_components,
+    "dot (einsum)": dot_form,
+    "products + reduce": reduce_form,
+}
+
+
+def step_latency(static, system, params, repeats: int) -> float:
+    config = srl_jax.load_config("configs/paper.yaml")
+    scenario = scenario_of(config, "2-1")
+    comp = jnp.asarray(static.compensating)
+    nominal = paper_nominal(static, params, scenario, 1.0 + jnp.arange(2.0) * params.dt)
+    theta, omega = nominal.theta[0, comp] + 0.1, nominal.omega[0, comp]
+    state = srl_jax.LayerState(key=jax.random.key(1), previous=jnp.zeros(3))
+    step = jax.jit(lambda s, th, om: srl_jax.layer_step(static, system, params, s, th, om, nominal))
+    jax.block_until_ready(step(state, theta, omega))
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        jax.block_until_ready(step(state, theta, omega))
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
 
 
 def throughput(static, system, params, batch: int) -> float:
@@ -55,18 +96,27 @@ def throughput(static, system, params, batch: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch-log2", type=int, default=14)
+    parser.add_argument("--repeats", type=int, default=500)
     args = parser.parse_args()
     config = srl_jax.load_config("configs/paper.yaml")
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
     rows = []
-    for name, form in (("dot (einsum)", dot_form), ("fused (products + reduce)", fused_form)):
-        srl_jax.layer.moment_from_basis = form
-        rows.append((name, throughput(static, system, params, 2**args.batch_log2)))
-    srl_jax.layer.moment_from_basis = dot_form
-    print(f"{jax.devices()[0].device_kind}, batch 2^{args.batch_log2}, best of 3:")
-    for name, rate in rows:
-        print(f"  {name:<28} {rate:10.0f} episodes/s")
+    for name, form in FORMS.items():
+        srl_jax.layer.moment_components = form
+        rows.append(
+            (
+                name,
+                step_latency(static, system, params, args.repeats),
+                throughput(static, system, params, 2**args.batch_log2),
+            )
+        )
+    srl_jax.layer.moment_components = moment_components
+    print(f"{jax.devices()[0].device_kind}, jax {jax.__version__}, one run:")
+    rate_label = f"episodes/s at 2^{args.batch_log2}"
+    print(f"  {'formulation':<24} {'step (ms, median)':>18} {rate_label:>22}")
+    for name, latency, rate in rows:
+        print(f"  {name:<24} {latency * 1e3:18.3f} {rate:22.0f}")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Performance of srl_jax against what a user would otherwise write (issues 4 and 5).
 
     python benchmarks/performance.py [--max-batch-log2 6] [--repeats 200]
-                                     [--python-repeats 20] [--out FILE]
+                                     [--python-repeats 20] [--cores N] [--out FILE]
 
 On the paper system (configs/paper.yaml, 3,000 candidates, float32), in one run:
 
@@ -18,6 +18,10 @@ On the paper system (configs/paper.yaml, 3,000 candidates, float32), in one run:
    its FP32 peak that the best throughput represents.
 
 The table is printed last; numbers go to --out as JSON.
+
+``--cores N`` pins the process to its first N CPU cores before JAX starts (JAX sizes its
+CPU thread pool then), as a 1 kHz control loop pins its thread: at one step's size, waking
+XLA's second thread costs more than it saves.
 """
 
 from __future__ import annotations
@@ -25,14 +29,29 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import os
 import platform
 import sys
 import time
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
-import numpy as np
+
+def _cores_from_argv(argv: list[str]) -> int | None:
+    for i, arg in enumerate(argv):
+        if arg == "--cores" and i + 1 < len(argv):
+            return int(argv[i + 1])
+        if arg.startswith("--cores="):
+            return int(arg.split("=", 1)[1])
+    return None
+
+
+CORES = _cores_from_argv(sys.argv)
+if CORES is not None:  # before JAX starts: it sizes its CPU thread pool from the affinity
+    os.sched_setaffinity(0, sorted(os.sched_getaffinity(0))[:CORES])
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import reference_impl as ref  # noqa: E402
@@ -70,6 +89,9 @@ def main() -> None:
         choices=("threefry2x32", "rbg", "unsafe_rbg"),
         default="threefry2x32",
         help="JAX's PRNG implementation (default: JAX's default, threefry)",
+    )
+    parser.add_argument(
+        "--cores", type=int, default=None, help="pin the process to this many CPU cores"
     )
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
@@ -248,6 +270,7 @@ def main() -> None:
     achieved = best_rate * 250 * n * flops_per_candidate
     meta = dict(
         device=kind,
+        cpu_cores=len(os.sched_getaffinity(0)),
         n_devices=len(devices),
         platform=platform.machine(),
         jax=jax.__version__,
@@ -264,8 +287,9 @@ def main() -> None:
 
     base = {r["what"]: r["seconds"] for r in rows if r["impl"].startswith("srl_jax (analytic")}
     print(
-        f"\nperformance on {kind} x{len(devices)} ({platform.machine()}), jax {jax.__version__},"
-        f" float32, {n} candidates, PRNG {args.prng}"
+        f"\nperformance on {kind} x{len(devices)} ({platform.machine()}, "
+        f"{meta['cpu_cores']} CPU cores), jax {jax.__version__}, float32, {n} candidates, "
+        f"PRNG {args.prng}"
     )
     print(
         f"{'what':<22} {'implementation':<30} {'time':>12} {'x srl_jax':>10} "

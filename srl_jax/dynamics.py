@@ -28,6 +28,7 @@ __all__ = [
     "moment",
     "moment_about_t10",
     "moment_basis",
+    "moment_components",
     "moment_from_basis",
     "moment_norm",
     "system_force",
@@ -105,12 +106,31 @@ def moment_basis(system: System) -> MomentBasis:
     return MomentBasis(constant=constant, basis=m[:, None, :] * jnp.stack(rows, axis=1))
 
 
-def moment_from_basis(basis: MomentBasis, theta: Array, omega: Array, alpha: Array) -> Array:
-    """M (..., 3) from a :class:`MomentBasis`; equal to :func:`moment_about_t10`."""
+def moment_components(
+    basis: MomentBasis, theta: Array, omega: Array, alpha: Array
+) -> tuple[Array, Array, Array]:
+    """The three components (Mx, My, Mz) of M, each (...), from a :class:`MomentBasis`.
+
+    The sum over limbs and features is written out as products of batch-shaped arrays with
+    scalars, so the whole evaluation is one elementwise loop over the batch. An einsum over
+    the small limb and feature axes instead becomes a batched dot that XLA's CPU backend
+    does not vectorise: scoring a control step's candidates this way is about 3x faster
+    on the CPU, and no slower on a GPU (``benchmarks/moment_formulation.py``).
+    """
     c, s = jnp.cos(theta), jnp.sin(theta)
     w2 = omega**2
-    features = jnp.stack([c, s, -alpha * s - w2 * c, alpha * c - w2 * s, alpha], axis=-1)
-    return basis.constant + jnp.einsum("...nf,nfk->...k", features, basis.basis)
+    features = (c, s, -alpha * s - w2 * c, alpha * c - w2 * s, alpha)
+    n = basis.basis.shape[0]
+    return tuple(
+        basis.constant[k]
+        + sum(x[..., i] * basis.basis[i, f, k] for f, x in enumerate(features) for i in range(n))
+        for k in range(3)
+    )
+
+
+def moment_from_basis(basis: MomentBasis, theta: Array, omega: Array, alpha: Array) -> Array:
+    """M (..., 3) from a :class:`MomentBasis`; equal to :func:`moment_about_t10`."""
+    return jnp.stack(moment_components(basis, theta, omega, alpha), axis=-1)
 
 
 def is_analytic(system) -> bool:

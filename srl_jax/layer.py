@@ -35,9 +35,9 @@ from srl_jax.dynamics import (
     is_analytic,
     moment_about_t10,
     moment_basis,
-    moment_from_basis,
+    moment_components,
 )
-from srl_jax.feasibility import band_ok, braking_ok, feasible_interval, predict
+from srl_jax.feasibility import feasible_interval, predict
 from srl_jax.refine import make_optimizer, refine
 from srl_jax.samplers import make_sampler
 from srl_jax.system import PlannerConfig, PlannerParams, System
@@ -136,7 +136,7 @@ class StepProblem(NamedTuple):
         lo: (c,) lower ends of the exact feasible box.
         hi: (c,) upper ends (lo > hi where a limb has no feasible acceleration).
         tau: (H,) prediction times.
-        moment_at: the step's moment model (see :func:`_moment_model`).
+        norm_at: the step's moment model, |M| at given states (see :func:`_norm_model`).
     """
 
     cost: Callable[[Array], Array]
@@ -144,7 +144,7 @@ class StepProblem(NamedTuple):
     lo: Array
     hi: Array
     tau: Array
-    moment_at: Callable
+    norm_at: Callable
 
 
 def step_problem(
@@ -169,30 +169,30 @@ def step_problem(
     tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=theta.dtype)
     theta_nom = nominal.theta[1:, comp_idx]
     omega_nom_end = nominal.omega[-1, comp_idx]
-    a_max, delta = params.alpha_max, params.delta_max
-    braking = config.feasibility == "braking"
-    moment_at = _moment_model(config, system, nominal)
+    norm_at = _norm_model(config, system, nominal)
     rows = jnp.arange(1, config.horizon + 1)
+    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
+    lo, hi = feasible_interval(
+        theta_free - theta_nom,
+        omega_free[-1] - omega_nom_end,
+        tau,
+        params.alpha_max,
+        params.delta_max,
+        braking=config.feasibility == "braking",
+    )
 
     def cost(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
-        m = moment_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape))
-        return jnp.mean(jnp.linalg.norm(m, axis=-1))
+        return jnp.mean(norm_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)))
 
     def score(alpha: Array) -> Array:
-        theta_j, omega_j = predict(theta, omega, alpha, tau)
-        dev, v_end = theta_j - theta_nom, omega_j[-1] - omega_nom_end
-        ok = jnp.all(band_ok(dev, delta)) & jnp.all(jnp.abs(alpha) <= a_max)
-        if braking:
-            ok &= jnp.all(braking_ok(dev[-1], v_end, a_max, delta))
+        # The feasible set is the box [lo, hi] (srl_jax.feasibility): testing a candidate
+        # against it is the band and braking conditions at every predicted state, solved.
+        ok = jnp.all((lo <= alpha) & (alpha <= hi))
         value = cost(alpha)
         return jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
 
-    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
-    lo, hi = feasible_interval(
-        theta_free - theta_nom, omega_free[-1] - omega_nom_end, tau, a_max, delta, braking=braking
-    )
-    return StepProblem(cost, score, lo, hi, tau, moment_at)
+    return StepProblem(cost, score, lo, hi, tau, norm_at)
 
 
 def score_candidates(
@@ -271,7 +271,7 @@ def layer_step(
 
     active = jnp.asarray(compensate)
     if config.activation == "rate":
-        rate = _nominal_rise_rate(problem.moment_at, theta, omega, alpha_nom, tau)
+        rate = _nominal_rise_rate(problem.norm_at, theta, omega, alpha_nom, tau)
         active &= rate > params.rate_threshold
         # Inactive: steer back to the nominal, critically damped, within the feasible set.
         gain = a_max / delta
@@ -289,7 +289,7 @@ def layer_step(
     return alpha, LayerState(key=key, previous=alpha), info
 
 
-def _nominal_rise_rate(moment_at, theta, omega, alpha_nom, tau) -> Array:
+def _nominal_rise_rate(norm_at, theta, omega, alpha_nom, tau) -> Array:
     """d|M|/dt (N m/s) over the horizon if the compensating limbs keep the nominal acceleration.
 
     ``rate`` activation compares it with ``rate_threshold``: the layer runs while a sudden
@@ -297,24 +297,24 @@ def _nominal_rise_rate(moment_at, theta, omega, alpha_nom, tau) -> Array:
     """
     theta_j, omega_j = predict(theta, omega, alpha_nom, tau)
     ends = jnp.asarray([0, tau.shape[0]])
-    m = moment_at(
+    norm = norm_at(
         ends,
         jnp.stack([theta, theta_j[-1]]),
         jnp.stack([omega, omega_j[-1]]),
         jnp.stack([alpha_nom, alpha_nom]),
     )
-    return (jnp.linalg.norm(m[1]) - jnp.linalg.norm(m[0])) / tau[-1]
+    return (norm[1] - norm[0]) / tau[-1]
 
 
-def _moment_model(config: PlannerConfig, system, nominal: Nominal):
-    """The step's moment model, ``moment_at(rows, theta_c, omega_c, alpha_c) -> (K, 3)``.
+def _norm_model(config: PlannerConfig, system, nominal: Nominal):
+    """The step's moment model, ``norm_at(rows, theta_c, omega_c, alpha_c) -> (K,)``.
 
-    M at the nominal rows (K,) with the compensating limbs at the given states (K, c) and
+    |M| at the nominal rows (K,) with the compensating limbs at the given states (K, c) and
     the other limbs on their nominal.
 
     Analytic backend: the other limbs' moment once per step plus the compensating limbs'
-    :class:`~srl_jax.dynamics.MomentBasis`. MJX backend: inverse dynamics of the whole
-    model per evaluation.
+    :class:`~srl_jax.dynamics.MomentBasis`, component by component. MJX backend: inverse
+    dynamics of the whole model per evaluation.
     """
     comp_idx = jnp.asarray(config.compensating)
     if is_analytic(system):
@@ -322,7 +322,9 @@ def _moment_model(config: PlannerConfig, system, nominal: Nominal):
         basis = moment_basis(select_limbs(system, config.compensating))
 
         def analytic(rows, theta_c, omega_c, alpha_c):
-            return fixed_all[rows] + moment_from_basis(basis, theta_c, omega_c, alpha_c)
+            parts = moment_components(basis, theta_c, omega_c, alpha_c)
+            fixed = fixed_all[rows]
+            return jnp.sqrt(sum((fixed[:, k] + part) ** 2 for k, part in enumerate(parts)))
 
         return analytic
     from srl_jax.mjx_backend import mjx_moment
@@ -331,6 +333,6 @@ def _moment_model(config: PlannerConfig, system, nominal: Nominal):
         theta = nominal.theta[rows].at[:, comp_idx].set(theta_c)
         omega = nominal.omega[rows].at[:, comp_idx].set(omega_c)
         alpha = nominal.alpha[rows].at[:, comp_idx].set(alpha_c)
-        return mjx_moment(system, theta, omega, alpha)
+        return jnp.linalg.norm(mjx_moment(system, theta, omega, alpha), axis=-1)
 
     return mjx

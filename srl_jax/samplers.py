@@ -29,6 +29,7 @@ infeasible. Non-finite costs never win an argmin.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import jax
@@ -54,9 +55,50 @@ def _safe(costs: Array) -> Array:
     return jnp.where(jnp.isfinite(costs), costs, jnp.inf)
 
 
+_ROTATIONS = ((13, 15, 26, 6), (17, 29, 16, 24))
+
+
+def _threefry2x32(key: Array, x1: Array, x2: Array) -> tuple[Array, Array]:
+    """Threefry-2x32 with 20 rounds (Salmon et al., 2011), the hash behind JAX's default PRNG.
+
+    The same function as JAX's ``threefry2x32`` primitive, written out: JAX lowers that
+    primitive on the CPU as a loop of five kernels, which at a control step's 9,000 draws
+    costs more than scoring the candidates; unrolled, XLA fuses the 20 rounds into one loop
+    (about 3x faster there; bit-identical, see tests/test_samplers.py).
+    """
+    k1, k2 = key[0], key[1]
+    ks = (k1, k2, k1 ^ k2 ^ jnp.uint32(0x1BD11BDA))
+    x1, x2 = x1 + ks[0], x2 + ks[1]
+    for i in range(5):
+        for r in _ROTATIONS[i % 2]:
+            x1 = x1 + x2
+            x2 = ((x2 << jnp.uint32(r)) | (x2 >> jnp.uint32(32 - r))) ^ x1
+        x1, x2 = x1 + ks[(i + 1) % 3], x2 + ks[(i + 2) % 3] + jnp.uint32(i + 1)
+    return x1, x2
+
+
+def _unit_uniform(key: Array, shape: tuple[int, ...]) -> Array:
+    """float32 draws in [-1, 1): ``jax.random.uniform(key, shape, float32, -1, 1)``, faster.
+
+    For JAX's default threefry keys the bits are JAX's own (its partitionable counter
+    layout, the default): the hash on the flat index, the two words xor-ed, 23 bits of
+    mantissa. Other key implementations go through ``jax.random.uniform``.
+    """
+    typed = jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key)
+    impl = str(jax.random.key_impl(key)) if typed else jax.config.jax_default_prng_impl
+    if impl != "threefry2x32" or math.prod(shape) >= 2**32:
+        return jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0)
+    data = jax.random.key_data(key) if typed else key
+    count = jax.lax.iota(jnp.uint32, math.prod(shape)).reshape(shape)
+    b1, b2 = _threefry2x32(data, jnp.zeros_like(count), count)
+    mantissa = ((b1 ^ b2) >> jnp.uint32(9)) | jnp.uint32(0x3F800000)
+    unit = jax.lax.bitcast_convert_type(mantissa, jnp.float32) - 1.0
+    return jnp.maximum(-1.0, unit * 2.0 - 1.0)
+
+
 def _uniform(key: Array, shape: tuple[int, int], a_max: Array, dtype) -> Array:
     # Drawn in float32 whatever the working precision: one seed, one candidate set.
-    return jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0).astype(dtype) * a_max
+    return _unit_uniform(key, shape).astype(dtype) * a_max
 
 
 def _gaussian(key, mean, std, shape, a_max) -> Array:

@@ -194,6 +194,44 @@ def test_feasible_interval_is_exact(dev_frac, v_frac, alpha_frac, horizon, braki
     del alpha_frac
 
 
+@given(
+    st.lists(st.floats(-0.999, 0.999), min_size=3, max_size=3),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.integers(1, 4),
+    st.sampled_from(["braking", "paper"]),
+    st.integers(0, 2**31 - 1),
+)
+def test_scores_apply_the_band_and_braking_conditions(
+    paper64, dev_frac, v_frac, horizon, rule, seed
+):
+    # The layer tests each candidate against the step's feasible box; that must be the
+    # SPEC's conditions at every predicted state, candidate by candidate.
+    static, system, params = paper64
+    static = dataclasses.replace(static, horizon=horizon, feasibility=rule)
+    dev = jnp.asarray(dev_frac) * DELTA
+    v = jnp.asarray(v_frac) * jnp.sqrt(2 * A_MAX * (DELTA - jnp.abs(dev)))
+    zeros = jnp.zeros((horizon + 1, 4))
+    nominal = srl_jax.Nominal(theta=zeros, omega=zeros, alpha=zeros)
+    alpha = jax.random.uniform(jax.random.key(seed), (400, 3), jnp.float64, -1.1, 1.1) * A_MAX
+    scores = srl_jax.score_candidates(static, system, params, dev, v, nominal, alpha)
+    tau = params.dt * jnp.arange(1, horizon + 1)
+    th, om = jax.vmap(lambda a: predict(dev, v, a, tau))(alpha)  # (m, H, c)
+    band = jnp.all(band_ok(th, DELTA), axis=(1, 2)) & jnp.all(jnp.abs(alpha) <= A_MAX, axis=1)
+    stop = jnp.all(braking_ok(th[:, -1], om[:, -1], A_MAX, DELTA), axis=1)
+    expected = band & stop if rule == "braking" else band
+    # Candidates within round-off of a boundary may go either way.
+    margin = jnp.minimum(
+        jnp.min(DELTA - jnp.abs(th), axis=(1, 2)), jnp.min(A_MAX - jnp.abs(alpha), axis=1)
+    )
+    if rule == "braking":
+        stop_gap = DELTA - jnp.abs(th[:, -1] + om[:, -1] * jnp.abs(om[:, -1]) / (2 * A_MAX))
+        margin = jnp.minimum(margin, jnp.min(stop_gap, axis=1))
+    clear = jnp.abs(margin) > 1e-12
+    np.testing.assert_array_equal(
+        np.asarray(jnp.isfinite(scores))[np.asarray(clear)], np.asarray(expected)[np.asarray(clear)]
+    )
+
+
 def _edge_scenario(dev_frac, speed_frac, sign):
     """Start each compensating limb at a deviation whose stopping point is inside the band."""
     dev = np.asarray(dev_frac) * DELTA

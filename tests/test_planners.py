@@ -233,3 +233,19 @@ def test_offline_optimum_agrees_with_slsqp_on_a_short_episode(paper64):
     assert abs(float(value) - ref.fun) / ref.fun < 5e-4
     binding = np.abs(A @ ref.x) > d - 1e-6
     assert binding.any()  # the band really constrains this problem
+
+
+@pytest.mark.parametrize("shape", [(2998, 3), (7,), (5, 2, 3)])
+def test_candidate_draws_are_jax_uniform_bit_for_bit(shape):
+    # srl_jax unrolls JAX's threefry for speed on the CPU; the draws must stay JAX's own.
+    from srl_jax.samplers import _unit_uniform
+
+    for key in (jax.random.key(0), jax.random.key(12345), jax.random.PRNGKey(7)):
+        ours = jax.jit(_unit_uniform, static_argnums=1)(key, shape)
+        theirs = jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0)
+        np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
+    other = jax.random.key(3, impl="rbg")
+    np.testing.assert_array_equal(
+        np.asarray(_unit_uniform(other, shape)),
+        np.asarray(jax.random.uniform(other, shape, jnp.float32, -1.0, 1.0)),
+    )
