@@ -47,6 +47,8 @@ def _cores_from_argv(argv: list[str]) -> int | None:
 
 CORES = _cores_from_argv(sys.argv)
 if CORES is not None:  # before JAX starts: it sizes its CPU thread pool from the affinity
+    if not hasattr(os, "sched_setaffinity"):
+        sys.exit("--cores: not supported on this platform (needs os.sched_setaffinity, Linux)")
     os.sched_setaffinity(0, sorted(os.sched_getaffinity(0))[:CORES])
 
 import jax  # noqa: E402
@@ -270,7 +272,9 @@ def main() -> None:
     achieved = best_rate * 250 * n * flops_per_candidate
     meta = dict(
         device=kind,
-        cpu_cores=len(os.sched_getaffinity(0)),
+        cpu_cores=len(os.sched_getaffinity(0))
+        if hasattr(os, "sched_getaffinity")
+        else os.cpu_count(),
         n_devices=len(devices),
         platform=platform.machine(),
         jax=jax.__version__,

@@ -20,7 +20,7 @@ from srl_jax.layer import (
     step_problem,
 )
 from srl_jax.mjcf import to_mjcf
-from srl_jax.rollout import Result, Scenario, episode, rollout
+from srl_jax.rollout import Result, Scenario, Summary, episode, rollout, summarize
 from srl_jax.sweeps import SweepSpec, load_sweep, run_sweep, sweep
 from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
 
@@ -36,6 +36,7 @@ __all__ = [
     "PlannerParams",
     "Result",
     "Scenario",
+    "Summary",
     "StepInfo",
     "StepProblem",
     "SweepSpec",
@@ -67,6 +68,7 @@ __all__ = [
     "score_candidates",
     "simulate",
     "step_problem",
+    "summarize",
     "sweep",
     "to_mjcf",
 ]

@@ -17,7 +17,15 @@ import numpy as np
 
 from srl_jax.config import Config
 from srl_jax.feasibility import stopping_point
-from srl_jax.rollout import Result, Scenario, episode, rollout, uncompensated
+from srl_jax.rollout import (
+    BAND_TOLERANCE,
+    Result,
+    Scenario,
+    episode,
+    rollout,
+    summarize,
+    uncompensated,
+)
 from srl_jax.system import (
     PlannerConfig,
     body_of,
@@ -35,9 +43,6 @@ __all__ = [
     "simulate",
     "with_limb_mass",
 ]
-
-BAND_TOLERANCE = 1e-6
-"""Slack (rad) above delta_max before a sample counts as outside the band (round-off)."""
 
 
 def _as_vector(name: str, value: Any, size: int, dtype) -> jax.Array:
@@ -247,24 +252,21 @@ def episode_metrics(
     Returns a JSON-ready dict: max and mean |M| (N m and N m/kg), largest deviation of each
     compensating limb (deg), steps outside the band, and the reductions (percent).
     """
-    norm = np.asarray(result.moment_norm, dtype=float)
-    ref = np.asarray(reference.moment_norm, dtype=float)
-    comp = list(compensating)
-    dev = np.abs(np.asarray(result.theta - result.theta_nominal, dtype=float)[:, comp])
-    outside = np.any(dev > delta_max + BAND_TOLERANCE, axis=1)
-    max_m, mean_m = float(norm.max()), float(norm.mean())
+    summary = summarize(result, reference, tuple(compensating), delta_max)
+    max_m, mean_m = float(summary.max_moment), float(summary.mean_moment)
     return {
         "max_moment_nm": max_m,
         "mean_moment_nm": mean_m,
         "max_moment_nm_per_kg": max_m / body_mass,
         "mean_moment_nm_per_kg": mean_m / body_mass,
         "max_deviation_deg": {
-            limb_names[i]: math.degrees(float(dev[:, n].max())) for n, i in enumerate(comp)
+            limb_names[i]: math.degrees(float(summary.max_deviation[n]))
+            for n, i in enumerate(compensating)
         },
-        "steps_outside_band": int(outside.sum()),
-        "fallback_steps": int(np.asarray(result.fallback).sum()),
-        "reduction_max_percent": 100.0 * (1.0 - max_m / float(ref.max())),
-        "reduction_mean_percent": 100.0 * (1.0 - mean_m / float(ref.mean())),
+        "steps_outside_band": int(summary.steps_outside_band),
+        "fallback_steps": int(summary.fallback_steps),
+        "reduction_max_percent": 100.0 * (1.0 - max_m / float(summary.max_moment_off)),
+        "reduction_mean_percent": 100.0 * (1.0 - mean_m / float(summary.mean_moment_off)),
     }
 
 

@@ -11,9 +11,11 @@ over the horizon tau_j = j dt, j = 1..H,
 by scoring N candidates in one vmapped call: candidate 0 is the nominal acceleration,
 candidate 1 the previous choice, the rest drawn by the configured sampler
 (:mod:`srl_jax.samplers`: the paper's uniform random search by default, MPPI or CEM).
-Infeasible or non-finite candidates cost +inf. Optionally, K projected optax steps refine the
-choice inside the step's exact feasible box (:mod:`srl_jax.refine`). If none is feasible
-the limbs brake,
+The constraints are monotone in each limb's acceleration, so the feasible set is a box
+[lo, hi] solved once per step (:func:`srl_jax.feasibility.feasible_interval`); each
+candidate is tested against it. Infeasible or non-finite candidates cost +inf.
+Optionally, K projected optax steps refine the choice inside that box
+(:mod:`srl_jax.refine`). If none is feasible the limbs brake,
 alpha = alpha_nom - alpha_max sign(omega - omega_nom), projected onto each limb's exact
 feasible interval where that is not empty (so the brake never overshoots relative rest out of
 the band; it equals the SPEC's brake whenever that brake is feasible).

@@ -22,15 +22,21 @@ from srl_jax.motion import constant_velocity, disturbance_motion
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
 __all__ = [
+    "BAND_TOLERANCE",
     "Result",
     "Scenario",
+    "Summary",
     "deviation_of",
     "episode",
     "evaluate_plan",
     "paper_nominal",
     "rollout",
+    "summarize",
     "uncompensated",
 ]
+
+BAND_TOLERANCE = 1e-6
+"""Slack (rad) above delta_max before a sample counts as outside the band (round-off)."""
 
 
 class Scenario(NamedTuple):
@@ -217,3 +223,46 @@ def uncompensated(
     nominal stays dev_0 + v_0 t: what :func:`rollout` gives with ``compensate=False``.
     """
     return evaluate_plan(config, system, params, scenario)
+
+
+class Summary(NamedTuple):
+    """SPEC section 7's figures of one episode against its uncompensated twin.
+
+    Attributes:
+        max_moment: () max over k of |M(t_k)| (N m).
+        mean_moment: () mean over k of |M(t_k)| (N m).
+        max_moment_off: () the uncompensated twin's max |M| (N m).
+        mean_moment_off: () the uncompensated twin's mean |M| (N m).
+        max_deviation: (c,) largest |theta - theta_nom| of each compensating limb (rad).
+        steps_outside_band: () steps with a compensating limb more than delta_max +
+            :data:`BAND_TOLERANCE` off its nominal.
+        fallback_steps: () steps where no candidate was feasible and the limbs braked.
+    """
+
+    max_moment: Array
+    mean_moment: Array
+    max_moment_off: Array
+    mean_moment_off: Array
+    max_deviation: Array
+    steps_outside_band: Array
+    fallback_steps: Array
+
+
+def summarize(
+    result: Result, reference: Result, compensating: tuple[int, ...], delta_max: Array
+) -> Summary:
+    """The :class:`Summary` of an episode ``result`` against its uncompensated ``reference``.
+
+    Pure JAX (jit and vmap it): ``srl-jax paper`` and sweeps report the same figures from it.
+    """
+    comp = jnp.asarray(compensating)
+    dev = jnp.abs(result.theta - result.theta_nominal)[..., comp]
+    return Summary(
+        max_moment=jnp.max(result.moment_norm, axis=-1),
+        mean_moment=jnp.mean(result.moment_norm, axis=-1),
+        max_moment_off=jnp.max(reference.moment_norm, axis=-1),
+        mean_moment_off=jnp.mean(reference.moment_norm, axis=-1),
+        max_deviation=jnp.max(dev, axis=-2),
+        steps_outside_band=jnp.sum(jnp.any(dev > delta_max + BAND_TOLERANCE, axis=-1), axis=-1),
+        fallback_steps=jnp.sum(result.fallback, axis=-1),
+    )

@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from srl_jax.config import Config, ConfigError, format_validation_error, load_config, read_yaml
 from srl_jax.dynamics import is_analytic
-from srl_jax.rollout import Scenario, rollout, uncompensated
+from srl_jax.rollout import Scenario, rollout, summarize, uncompensated
 from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
 
 __all__ = [
@@ -293,18 +293,15 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
 def _summary(config: PlannerConfig, with_series: bool, system, params, scenario, key):
     on = rollout(config, system, params, scenario, key)
     off = uncompensated(config, system, params, scenario)
-    comp = jnp.asarray(config.compensating)
-    dev = jnp.abs(on.theta - on.theta_nominal)[:, comp]
-    from srl_jax.experiments import BAND_TOLERANCE
-
+    s = summarize(on, off, config.compensating, params.delta_max)
     out = dict(
-        max_moment_nm=on.moment_norm.max(),
-        mean_moment_nm=on.moment_norm.mean(),
-        max_moment_off_nm=off.moment_norm.max(),
-        mean_moment_off_nm=off.moment_norm.mean(),
-        max_deviation_deg=jnp.rad2deg(dev.max()),
-        steps_outside_band=jnp.sum(jnp.any(dev > params.delta_max + BAND_TOLERANCE, axis=1)),
-        fallback_steps=jnp.sum(on.fallback),
+        max_moment_nm=s.max_moment,
+        mean_moment_nm=s.mean_moment,
+        max_moment_off_nm=s.max_moment_off,
+        mean_moment_off_nm=s.mean_moment_off,
+        max_deviation_deg=jnp.rad2deg(jnp.max(s.max_deviation)),
+        steps_outside_band=s.steps_outside_band,
+        fallback_steps=s.fallback_steps,
     )
     if with_series:
         out["moment_norm"] = on.moment_norm

@@ -311,8 +311,9 @@ def test_rate_activation(paper_config):
 
 def test_float32_and_float64_agree_on_the_paper_cases(paper_config):
     # Both precisions draw the same candidates (drawn in float32, then cast). The mean |M|
-    # agrees to 1e-3; the max is set by single fallback (braking) steps, whose timing moves
-    # with near-ties in the argmin, so it only agrees to a few percent.
+    # agrees to 1e-3; the compensated max is set by single fallback (braking) steps and is
+    # ill-conditioned: in float64 a 1e-7 rad change of the start state moves it by as much
+    # as float32 does (benchmarks/precision.py, docs/reliability.md).
     for case, max_tol in (("1-1", 5e-2), ("1-2", 1e-5), ("2-1", 5e-2), ("2-2", 1e-5)):
         a = srl_jax.simulate(paper_config, case, dtype=jnp.float32)
         b = srl_jax.simulate(paper_config, case, dtype=jnp.float64)
