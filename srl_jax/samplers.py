@@ -34,6 +34,7 @@ from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 __all__ = [
@@ -77,23 +78,35 @@ def _threefry2x32(key: Array, x1: Array, x2: Array) -> tuple[Array, Array]:
     return x1, x2
 
 
-def _unit_uniform(key: Array, shape: tuple[int, ...]) -> Array:
-    """float32 draws in [-1, 1): ``jax.random.uniform(key, shape, float32, -1, 1)``, faster.
+def _float32_uniform(key: Array, shape: tuple[int, ...], minval, maxval) -> Array:
+    """``jax.random.uniform(key, shape, float32, minval, maxval)``, the same bits, faster.
 
-    For JAX's default threefry keys the bits are JAX's own (its partitionable counter
-    layout, the default): the hash on the flat index, the two words xor-ed, 23 bits of
-    mantissa. Other key implementations go through ``jax.random.uniform``.
+    For JAX's default threefry keys the draws are computed here, as JAX does (its
+    partitionable counter layout, the default): the hash on the flat index, the two words
+    xor-ed, 23 bits of mantissa. Other key implementations go through ``jax.random``.
     """
     typed = jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key)
     impl = str(jax.random.key_impl(key)) if typed else jax.config.jax_default_prng_impl
     if impl != "threefry2x32" or math.prod(shape) >= 2**32:
-        return jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0)
+        return jax.random.uniform(key, shape, jnp.float32, minval, maxval)
     data = jax.random.key_data(key) if typed else key
     count = jax.lax.iota(jnp.uint32, math.prod(shape)).reshape(shape)
     b1, b2 = _threefry2x32(data, jnp.zeros_like(count), count)
     mantissa = ((b1 ^ b2) >> jnp.uint32(9)) | jnp.uint32(0x3F800000)
     unit = jax.lax.bitcast_convert_type(mantissa, jnp.float32) - 1.0
-    return jnp.maximum(-1.0, unit * 2.0 - 1.0)
+    minval, maxval = jnp.float32(minval), jnp.float32(maxval)
+    return jnp.maximum(minval, unit * (maxval - minval) + minval)
+
+
+def _unit_uniform(key: Array, shape: tuple[int, ...]) -> Array:
+    """float32 draws in [-1, 1), as ``jax.random.uniform(key, shape, float32, -1, 1)``."""
+    return _float32_uniform(key, shape, -1.0, 1.0)
+
+
+def _standard_normal(key: Array, shape: tuple[int, ...]) -> Array:
+    """float32 standard normal draws, as ``jax.random.normal(key, shape, float32)``."""
+    low = np.nextafter(np.float32(-1.0), np.float32(0.0))
+    return np.float32(np.sqrt(2.0)) * jax.lax.erf_inv(_float32_uniform(key, shape, low, 1.0))
 
 
 def _uniform(key: Array, shape: tuple[int, int], a_max: Array, dtype) -> Array:
@@ -102,7 +115,7 @@ def _uniform(key: Array, shape: tuple[int, int], a_max: Array, dtype) -> Array:
 
 
 def _gaussian(key, mean, std, shape, a_max) -> Array:
-    eps = jax.random.normal(key, shape, jnp.float32).astype(mean.dtype)
+    eps = _standard_normal(key, shape).astype(mean.dtype)
     return jnp.clip(mean + std * eps, -a_max, a_max)
 
 

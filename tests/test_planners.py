@@ -236,16 +236,15 @@ def test_offline_optimum_agrees_with_slsqp_on_a_short_episode(paper64):
 
 
 @pytest.mark.parametrize("shape", [(2998, 3), (7,), (5, 2, 3)])
-def test_candidate_draws_are_jax_uniform_bit_for_bit(shape):
+def test_candidate_draws_are_jax_random_bit_for_bit(shape):
     # srl_jax unrolls JAX's threefry for speed on the CPU; the draws must stay JAX's own.
-    from srl_jax.samplers import _unit_uniform
+    from srl_jax.samplers import _standard_normal, _unit_uniform
 
-    for key in (jax.random.key(0), jax.random.key(12345), jax.random.PRNGKey(7)):
+    keys = (jax.random.key(0), jax.random.key(12345), jax.random.PRNGKey(7))
+    for key in keys + (jax.random.key(3, impl="rbg"),):
         ours = jax.jit(_unit_uniform, static_argnums=1)(key, shape)
         theirs = jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0)
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
-    other = jax.random.key(3, impl="rbg")
-    np.testing.assert_array_equal(
-        np.asarray(_unit_uniform(other, shape)),
-        np.asarray(jax.random.uniform(other, shape, jnp.float32, -1.0, 1.0)),
-    )
+        ours = jax.jit(_standard_normal, static_argnums=1)(key, shape)
+        theirs = jax.random.normal(key, shape, jnp.float32)
+        np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
