@@ -65,7 +65,7 @@ def _threefry2x32(key: Array, x1: Array, x2: Array) -> tuple[Array, Array]:
     The same function as JAX's ``threefry2x32`` primitive, written out: JAX lowers that
     primitive on the CPU as a loop of five kernels, which at a control step's 9,000 draws
     costs more than scoring the candidates; unrolled, XLA fuses the 20 rounds into one loop
-    (about 3x faster there; bit-identical, see tests/test_samplers.py).
+    (about 3x faster there; bit-identical, see tests/test_planners.py).
     """
     k1, k2 = key[0], key[1]
     ks = (k1, k2, k1 ^ k2 ^ jnp.uint32(0x1BD11BDA))
@@ -85,11 +85,11 @@ def _float32_uniform(key: Array, shape: tuple[int, ...], minval, maxval) -> Arra
     partitionable counter layout, the default): the hash on the flat index, the two words
     xor-ed, 23 bits of mantissa. Other key implementations go through ``jax.random``.
     """
-    typed = jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key)
-    impl = str(jax.random.key_impl(key)) if typed else jax.config.jax_default_prng_impl
-    if impl != "threefry2x32" or math.prod(shape) >= 2**32:
+    if not jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.wrap_key_data(key)  # a raw uint32 key of the default implementation
+    if str(jax.random.key_impl(key)) != "threefry2x32" or math.prod(shape) >= 2**32:
         return jax.random.uniform(key, shape, jnp.float32, minval, maxval)
-    data = jax.random.key_data(key) if typed else key
+    data = jax.random.key_data(key)
     count = jax.lax.iota(jnp.uint32, math.prod(shape)).reshape(shape)
     b1, b2 = _threefry2x32(data, jnp.zeros_like(count), count)
     mantissa = ((b1 ^ b2) >> jnp.uint32(9)) | jnp.uint32(0x3F800000)
