@@ -38,10 +38,14 @@ from pathlib import Path
 
 def _cores_from_argv(argv: list[str]) -> int | None:
     for i, arg in enumerate(argv):
-        if arg == "--cores" and i + 1 < len(argv):
-            return int(argv[i + 1])
+        value = argv[i + 1] if arg == "--cores" and i + 1 < len(argv) else None
         if arg.startswith("--cores="):
-            return int(arg.split("=", 1)[1])
+            value = arg.split("=", 1)[1]
+        if value is not None:
+            try:
+                return int(value)
+            except ValueError:
+                sys.exit(f"--cores: value {value!r} is not allowed; allowed: a whole number")
     return None
 
 
@@ -49,7 +53,10 @@ CORES = _cores_from_argv(sys.argv)
 if CORES is not None:  # before JAX starts: it sizes its CPU thread pool from the affinity
     if not hasattr(os, "sched_setaffinity"):
         sys.exit("--cores: not supported on this platform (needs os.sched_setaffinity, Linux)")
-    os.sched_setaffinity(0, sorted(os.sched_getaffinity(0))[:CORES])
+    available = sorted(os.sched_getaffinity(0))
+    if not 1 <= CORES <= len(available):
+        sys.exit(f"--cores: value {CORES} is not allowed; allowed: 1 to {len(available)}")
+    os.sched_setaffinity(0, available[:CORES])
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
