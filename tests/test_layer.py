@@ -321,3 +321,24 @@ def test_float32_and_float64_agree_on_the_paper_cases(paper_config):
         na, nb = np.asarray(a.moment_norm, float), np.asarray(b.moment_norm)
         assert abs(na.mean() - nb.mean()) / nb.mean() < 1e-3
         assert abs(na.max() - nb.max()) / nb.max() < max_tol
+
+
+def test_summarize_reports_spec_section_7_batched_or_not(paper_config):
+    static, params = srl_jax.build_planner(paper_config)
+    on = srl_jax.simulate(paper_config, "2-1")
+    off = srl_jax.simulate(paper_config, "2-2")
+    s = srl_jax.summarize(on, off, static.compensating, params.delta_max)
+    norm, ref = np.asarray(on.moment_norm, float), np.asarray(off.moment_norm, float)
+    dev = np.abs(np.asarray(on.theta - on.theta_nominal, float))[:, list(static.compensating)]
+    np.testing.assert_allclose(float(s.max_moment), norm.max(), rtol=1e-6)
+    np.testing.assert_allclose(float(s.mean_moment), norm.mean(), rtol=1e-6)
+    np.testing.assert_allclose(float(s.max_moment_off), ref.max(), rtol=1e-6)
+    np.testing.assert_allclose(float(s.mean_moment_off), ref.mean(), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(s.max_deviation), dev.max(axis=0), rtol=1e-6)
+    assert int(s.steps_outside_band) == 0 and int(s.fallback_steps) == int(on.fallback.sum())
+    # With a leading batch axis, each episode's figures are its own.
+    both = jax.tree.map(lambda a, b: jnp.stack([a, b]), on, off)
+    twice = jax.tree.map(lambda a: jnp.stack([a, a]), off)
+    batched = srl_jax.summarize(both, twice, static.compensating, params.delta_max)
+    np.testing.assert_allclose(np.asarray(batched.max_moment), [norm.max(), ref.max()], rtol=1e-6)
+    assert np.asarray(batched.max_deviation).shape == (2, 3)
