@@ -54,9 +54,7 @@ FORMS = {
 }
 
 
-def step_latency(static, system, params, repeats: int) -> float:
-    config = srl_jax.load_config("configs/paper.yaml")
-    scenario = scenario_of(config, "2-1")
+def step_latency(static, system, params, scenario, repeats: int) -> float:
     comp = jnp.asarray(static.compensating)
     nominal = paper_nominal(static, params, scenario, 1.0 + jnp.arange(2.0) * params.dt)
     theta, omega = nominal.theta[0, comp] + 0.1, nominal.omega[0, comp]
@@ -101,13 +99,14 @@ def main() -> None:
     config = srl_jax.load_config("configs/paper.yaml")
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
+    scenario = scenario_of(config, "2-1")
     rows = []
     for name, form in FORMS.items():
         srl_jax.layer.moment_components = form
         rows.append(
             (
                 name,
-                step_latency(static, system, params, args.repeats),
+                step_latency(static, system, params, scenario, args.repeats),
                 throughput(static, system, params, 2**args.batch_log2),
             )
         )
