@@ -1,12 +1,26 @@
-"""Planner comparison (issue 3): random search, + refinement, MPPI and CEM at horizons 1, 5
-and 20, against the offline optimum, on cases 1-1 and 2-1 of configs/paper.yaml.
+"""Online planners against the offline optimum (issue 12): one command, one table.
 
-    python benchmarks/planners.py [--repeats 200] [--out benchmarks/results/planners.json]
+    python benchmarks/planners.py [--states 200] [--seed 0] [--out benchmarks/results/planners.json]
 
-For each planner and horizon: mean and max |M| of one episode (seed 0, float32) and the
-median wall time of one jit-compiled control step (3,000 candidate evaluations; refinement
-adds its gradient steps), measured over ``--repeats`` calls after warm-up, blocking on the
-outputs. The last lines printed are the table.
+The evaluation set: ``--states`` random start states drawn (seeded) as in
+configs/sweeps/random_100k.yaml (angles of limbs #1, #3, #4 in [-60, 60], [-90, 30],
+[-60, 60] deg, rates in +-20 deg/s, limbs at 10 %BM), the paper's cases 1-1 and 2-1, and
+(``--two-joint``) configs/two_joint.yaml's compensated cases through the MJX backend.
+
+``--throughput LOG2`` measures only episodes/s of the paper and the recommended planner
+on the default device (a GPU where there is one), batches of 2^10 .. 2^LOG2 episodes.
+
+For every planner (float32, seed 0): mean |M| over the offline optimum's (mean, median,
+95th percentile, worst over the random set; the paper's cases apart), the share of episodes
+whose mean or max |M| is above the uncompensated episode's, the largest deviation from the
+nominal, steps outside the band, fallback steps, the latency of one control step on one CPU
+core (median and 99th percentile over every step of a few episodes, each jitted step
+blocked on; measured in a child process pinned to one core before JAX starts), and
+episodes/s of the whole set as one vmapped, jitted call (second call, blocked on).
+
+The offline optimum (float64, :mod:`srl_jax.offline`) starts from no compensation and from
+the best online plan of any planner here, so no online plan can beat it unless the
+optimiser fails; the table reports the smallest ratio so that such a failure shows.
 """
 
 from __future__ import annotations
@@ -14,129 +28,428 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import platform
+import subprocess
+import sys
 import time
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
-import numpy as np
-
-import srl_jax
-from srl_jax.experiments import scenario_of
-from srl_jax.rollout import paper_nominal
-
 ROOT = Path(__file__).resolve().parents[1]
-PLANNERS = {
-    "random (paper)": dict(sampler="uniform"),
-    "random + refine (adam)": dict(sampler="uniform", refine_steps=10, refine_optimizer="adam"),
-    "random + refine (sgd)": dict(sampler="uniform", refine_steps=10, refine_optimizer="sgd"),
-    "random + refine (rmsprop)": dict(
-        sampler="uniform", refine_steps=10, refine_optimizer="rmsprop"
-    ),
-    "mppi": dict(sampler="mppi"),
-    "cem": dict(sampler="cem"),
-}
-OPTIMIZER_ROWS_AT_H1_ONLY = ("random + refine (sgd)", "random + refine (rmsprop)")
+
+if "--latency-child" in sys.argv:  # pinned before JAX starts (it sizes its thread pool)
+    os.sched_setaffinity(0, sorted(os.sched_getaffinity(0))[:1])
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import srl_jax  # noqa: E402
+from srl_jax.experiments import scenario_of  # noqa: E402
+from srl_jax.rollout import Scenario, paper_nominal, rollout, uncompensated  # noqa: E402
+
+CONFIGS = ROOT / "configs"
+RECOMMENDED = "rh_hybrid (recommended)"
 
 
-def step_time(static, system, params, scenario, state_from, repeats: int) -> float:
-    """Median seconds of one jitted control step, from the state at step 100."""
+def planners(paper_static, recommended_static) -> dict:
+    """Name -> static PlannerConfig of every planner compared."""
+    rec = recommended_static
+    rh = lambda **kw: dataclasses.replace(rec, **kw)  # noqa: E731
+    return {
+        "paper (held, random)": paper_static,
+        "held + refine (adam)": dataclasses.replace(paper_static, refine_steps=10),
+        "held mppi": dataclasses.replace(paper_static, sampler="mppi"),
+        "held cem": dataclasses.replace(paper_static, sampler="cem"),
+        "rh_sampling": rh(kind="rh_sampling", n_candidates=32),
+        "rh_mppi": rh(kind="rh_mppi", n_candidates=32),
+        "rh_cem": rh(kind="rh_cem", n_candidates=32),
+        "rh_gradient": rh(kind="rh_gradient"),
+        RECOMMENDED: rec,
+        "rh_hybrid, linear knots": rh(interpolation="linear"),
+        "rh_hybrid, cubic knots": rh(interpolation="cubic"),
+        "rh_hybrid, horizon 1 s": rh(horizon=100),
+        "rh_hybrid, horizon 0.25 s": rh(horizon=25),
+    }
+
+
+def random_states(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Start angles and rates (rad, rad/s), (n, 3) each, as random_100k.yaml draws them."""
+    rng = np.random.default_rng(seed)
+    theta = np.stack(
+        [rng.uniform(-60, 60, n), rng.uniform(-90, 30, n), rng.uniform(-60, 60, n)], axis=1
+    )
+    omega = rng.uniform(-20, 20, (n, 3))
+    return np.radians(theta), np.radians(omega)
+
+
+def scenarios(config, theta, omega, dtype) -> Scenario:
+    """The random states and the paper's cases 1-1 and 2-1, stacked."""
+    cases = [scenario_of(config, c, dtype=dtype) for c in ("1-1", "2-1")]
+    th = np.concatenate([theta, [np.asarray(c.theta0) for c in cases]])
+    om = np.concatenate([omega, [np.asarray(c.omega0) for c in cases]])
+    return jax.vmap(lambda a, b: Scenario.on_nominal(a, b, True))(
+        jnp.asarray(th, dtype), jnp.asarray(om, dtype)
+    )
+
+
+@jax.jit
+def _noop(x):
+    return x
+
+
+def run_planner(static, system, params, batch: Scenario, key):
+    """Every episode of the batch (vmapped, one jitted call) and its episodes/s."""
+    fn = jax.jit(
+        jax.vmap(lambda s: rollout(static, system, params, s, key)),
+    )
+    result = jax.block_until_ready(fn(batch))  # compile and run
+    start = time.perf_counter()
+    result = jax.block_until_ready(fn(batch))
+    seconds = time.perf_counter() - start
+    return jax.tree.map(np.asarray, result), batch.theta0.shape[0] / seconds
+
+
+_OPTIMUM_CACHE: dict = {}
+
+
+def optimum_of(args) -> tuple[float, float, float]:
+    """Mean and max |M| and violation of the offline optimum (float64) of one scenario.
+
+    ``args``: (config path, theta0, omega0, starts (S, T, c)). Each start is solved on its
+    own (vmapping the line-searched solver over starts is slower on a CPU) and the best
+    feasible one is kept.
+    """
+    from srl_jax.offline import VIOLATION_TOLERANCE, OptimumSettings, solve_optimum
+    from srl_jax.rollout import evaluate_plan
+
+    path, theta0, omega0, starts = args
+    with jax.enable_x64(True):
+        if path not in _OPTIMUM_CACHE:
+            config = srl_jax.load_config(path)
+            static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+            _OPTIMUM_CACHE[path] = static, params, srl_jax.build_system(config, dtype=jnp.float64)
+        static, params, system = _OPTIMUM_CACHE[path]
+        scenario = Scenario.on_nominal(theta0, omega0, True, dtype=jnp.float64)
+        best = None
+        for start in starts:
+            plan, value, violation = solve_optimum(
+                static, OptimumSettings(), system, params, scenario, jnp.asarray(start)
+            )
+            ok = float(violation) <= VIOLATION_TOLERANCE
+            key = (not ok, float(value) if ok else float(violation))
+            if best is None or key < best[0]:
+                best = key, plan, float(violation)
+        norm = np.asarray(evaluate_plan(static, system, params, scenario, best[1]).moment_norm)
+        return float(norm.mean()), float(norm.max()), best[2]
+
+
+def _pinned_worker_init() -> None:
+    cores = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, [cores[os.getpid() % len(cores)]])
+
+
+def optima(path, theta0, omega0, starts, workers: int) -> np.ndarray:
+    """(n, 3): mean, max |M| and violation of the optimum of every scenario, in parallel."""
+    import concurrent.futures
+    import multiprocessing
+
+    jobs = [(str(path), theta0[i], omega0[i], starts[i]) for i in range(len(theta0))]
+    context = multiprocessing.get_context("spawn")
+    out = []
+    start = time.perf_counter()
+    with concurrent.futures.ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_pinned_worker_init
+    ) as pool:
+        for i, row in enumerate(pool.map(optimum_of, jobs)):
+            out.append(row)
+            if (i + 1) % 20 == 0 or i + 1 == len(jobs):
+                print(
+                    f"optimum {i + 1}/{len(jobs)} ({time.perf_counter() - start:.0f} s)", flush=True
+                )
+    return np.asarray(out)
+
+
+def latency(static_name: str, n_episodes: int = 3) -> dict:
+    """Median and 99th percentile (ms) of one control step, every step of a few episodes."""
+    config = srl_jax.load_config(CONFIGS / "recommended.yaml")
+    base, params = srl_jax.build_planner(config)
+    paper_static, _ = srl_jax.build_planner(srl_jax.load_config(CONFIGS / "paper.yaml"))
+    static = planners(paper_static, base)[static_name]
+    system = srl_jax.build_system(config)
     comp = jnp.asarray(static.compensating)
-    k = 100
-    t_k = k * params.dt
-    j = jnp.arange(static.horizon + 1, dtype=params.dt.dtype)
-    nominal = paper_nominal(static, params, scenario, t_k + j * params.dt)
-    theta = state_from.theta[k, comp]
-    omega = state_from.omega[k, comp]
-    state = srl_jax.LayerState(key=jax.random.key(1), previous=state_from.alpha[k - 1, comp])
-    step = jax.jit(lambda s, th, om: srl_jax.layer_step(static, system, params, s, th, om, nominal))
-    jax.block_until_ready(step(state, theta, omega))
+    theta, omega = random_states(n_episodes, 1)
+    j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
+
+    @jax.jit
+    def step(state, k, dev, v, scenario):
+        t_k = k.astype(jnp.float32) * params.dt
+        nominal = paper_nominal(static, params, scenario, t_k + j * params.dt)
+        th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
+        alpha, state, _ = srl_jax.layer_step(
+            static, system, params, state, th, om, nominal, True, static.n_steps - k
+        )
+        extra = alpha - nominal.alpha[0, comp]
+        dt = params.dt
+        return state, dev + v * dt + 0.5 * extra * dt**2, v + extra * dt
+
     times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        alpha, state, _ = step(state, theta, omega)
-        jax.block_until_ready(alpha)
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+    for e in range(n_episodes):
+        scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
+        state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=params)
+        dev = v = jnp.zeros(3, jnp.float32)
+        jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario))  # compile
+        for k in range(static.n_steps):
+            start = time.perf_counter()
+            state, dev, v = jax.block_until_ready(step(state, jnp.asarray(k), dev, v, scenario))
+            times.append(time.perf_counter() - start)
+    ms = 1e3 * np.asarray(times)
+    return dict(median_ms=float(np.median(ms)), p99_ms=float(np.percentile(ms, 99)))
+
+
+def latency_in_child(name: str) -> dict:
+    """:func:`latency` in a child process pinned to one CPU core."""
+    out = subprocess.run(
+        [sys.executable, __file__, "--latency-child", name],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"latency of {name!r} failed: {out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def two_joint_rows(names_statics_fn) -> list[dict]:
+    """The MJX two-joint config's compensated cases: paper planner vs recommended."""
+    config = srl_jax.load_config(CONFIGS / "two_joint.yaml")
+    base, params = srl_jax.build_planner(config)
+    system = srl_jax.build_system(config)
+    rec_cfg = srl_jax.load_config(CONFIGS / "recommended.yaml")
+    rec, _ = srl_jax.build_planner(rec_cfg)
+    rec = dataclasses.replace(
+        base,
+        kind=rec.kind,
+        horizon=rec.horizon,
+        knot_periods=rec.knot_periods,
+        n_candidates=rec.n_candidates,
+        refine_steps=rec.refine_steps,
+        refine_optimizer=rec.refine_optimizer,
+        interpolation=rec.interpolation,
+    )
+    params_rec = params._replace(
+        sampler_std=srl_jax.build_planner(rec_cfg)[1].sampler_std,
+        refine_learning_rate=srl_jax.build_planner(rec_cfg)[1].refine_learning_rate,
+    )
+    rows = []
+    for case, spec in config.cases.items():
+        if not spec.compensate:
+            continue
+        scenario = scenario_of(config, case)
+        off = uncompensated(base, system, params, scenario)
+        best = srl_jax.optimum(config, case)
+        for name, static, prm in (
+            ("paper (held, random)", base, params),
+            (RECOMMENDED, rec, params_rec),
+        ):
+            r = srl_jax.episode(static, system, prm, scenario, jax.random.key(0))
+            norm = np.asarray(r.moment_norm)
+            rows.append(
+                dict(
+                    case=f"two_joint {case}",
+                    planner=name,
+                    mean=float(norm.mean()),
+                    max=float(norm.max()),
+                    mean_off=float(np.mean(off.moment_norm)),
+                    max_off=float(np.max(off.moment_norm)),
+                    optimum_mean=float(np.mean(best.moment_norm)),
+                    fallback=int(np.sum(r.fallback)),
+                )
+            )
+            print(f"two_joint {case} {name}: mean {norm.mean():.3f}", flush=True)
+    return rows
+
+
+def throughput(max_log2: int) -> None:
+    """Episodes/s of the paper and the recommended planner on the default device."""
+    paper_cfg = srl_jax.load_config(CONFIGS / "paper.yaml")
+    rec_cfg = srl_jax.load_config(CONFIGS / "recommended.yaml")
+    system = srl_jax.build_system(paper_cfg)
+    rows = []
+    for name, cfg in (("paper (held, random)", paper_cfg), (RECOMMENDED, rec_cfg)):
+        static, prm = srl_jax.build_planner(cfg)
+        for log2 in range(10, max_log2 + 1):
+            theta, omega = random_states(2**log2, log2)
+            batch = jax.vmap(lambda a, b: Scenario.on_nominal(a, b, True))(
+                jnp.asarray(theta, jnp.float32), jnp.asarray(omega, jnp.float32)
+            )
+            _, eps = run_planner(static, system, prm, batch, jax.random.key(0))
+            rows.append(dict(planner=name, batch=2**log2, episodes_per_s=eps))
+            print(
+                f"{jax.devices()[0]} {name:<26} batch 2^{log2}: {eps:,.0f} episodes/s", flush=True
+            )
+    print(json.dumps(dict(device=str(jax.devices()[0]), jax=jax.__version__, rows=rows)))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--states", type=int, default=200, help="random start states")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random states")
+    parser.add_argument("--two-joint", action="store_true", help="add configs/two_joint.yaml")
+    parser.add_argument("--no-latency", action="store_true", help="skip the one-core latency")
+    parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "planners.json"))
+    parser.add_argument("--latency-child", default=None, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--throughput",
+        type=int,
+        default=None,
+        metavar="LOG2",
+        help="only episodes/s of the paper and recommended planners, batches 2^10..2^LOG2",
+    )
     args = parser.parse_args()
+    if args.throughput is not None:
+        throughput(args.throughput)
+        return
+    if args.latency_child is not None:
+        print(json.dumps(latency(args.latency_child)))
+        return
 
-    config = srl_jax.load_config(ROOT / "configs" / "paper.yaml")
-    base, params = srl_jax.build_planner(config)
-    system = srl_jax.build_system(config)
+    paper_cfg = srl_jax.load_config(CONFIGS / "paper.yaml")
+    rec_cfg = srl_jax.load_config(CONFIGS / "recommended.yaml")
+    paper_static, params = srl_jax.build_planner(paper_cfg)
+    rec_static, rec_params = srl_jax.build_planner(rec_cfg)
+    system = srl_jax.build_system(paper_cfg)
+    theta, omega = random_states(args.states, args.seed)
+    batch = scenarios(paper_cfg, theta, omega, jnp.float32)
+    n = batch.theta0.shape[0]
+    labels = [f"random {i}" for i in range(args.states)] + ["case 1-1", "case 2-1"]
+    key = jax.random.key(0)
+    off = jax.tree.map(
+        np.asarray,
+        jax.jit(jax.vmap(lambda s: uncompensated(paper_static, system, params, s)))(batch),
+    )
+    mean_off, max_off = off.moment_norm.mean(1), off.moment_norm.max(1)
+    comp = np.asarray(paper_static.compensating)
+
+    results = {}
+    for name, static in planners(paper_static, rec_static).items():
+        prm = params if static.kind == "held" else rec_params
+        res, eps = run_planner(static, system, prm, batch, key)
+        dev = np.abs(res.theta - res.theta_nominal)[..., comp]
+        results[name] = dict(
+            mean=res.moment_norm.mean(1),
+            max=res.moment_norm.max(1),
+            max_dev_deg=float(np.degrees(dev.max())),
+            outside=int(np.sum(np.any(dev > float(params.delta_max) + 1e-6, -1))),
+            fallback=int(res.fallback.sum()),
+            episodes_per_s=eps,
+            alpha=res.alpha[..., comp],
+        )
+        print(
+            f"{name}: median mean|M| {np.median(results[name]['mean']):.3f}, {eps:.1f} episodes/s",
+            flush=True,
+        )
+
+    # The offline optimum from no compensation and from the best online plan of any planner.
+    means = np.stack([r["mean"] for r in results.values()])
+    best_online = means.argmin(0)
+    names = list(results)
+    plans = np.stack([results[names[best_online[i]]]["alpha"][i] for i in range(n)])
+    starts = np.stack([np.zeros_like(plans), plans], axis=1).astype(np.float64)
+    table = optima(
+        CONFIGS / "paper.yaml",
+        np.asarray(batch.theta0, np.float64),
+        np.asarray(batch.omega0, np.float64),
+        starts,
+        args.workers,
+    )
+    opt_mean = table[:, 0]
+    for i in np.flatnonzero(table[:, 2] > 1e-7):
+        print(f"warning: optimum of {labels[i]} has violation {table[i, 2]:.3g}", flush=True)
+
     rows = []
-    for case in ("1-1", "2-1"):
-        scenario = scenario_of(config, case)
-        best = srl_jax.optimum(config, case)  # float64, two starts
-        norm = np.asarray(best.moment_norm)
+    rand = slice(0, args.states)
+    for name, r in results.items():
+        ratio = r["mean"] / opt_mean
+        lat = None if args.no_latency else latency_in_child(name)
         rows.append(
             dict(
-                case=case,
-                planner="offline optimum",
-                horizon="all",
-                mean=float(norm.mean()),
-                max=float(norm.max()),
-                step_ms=None,
+                planner=name,
+                ratio_mean=float(ratio[rand].mean()),
+                ratio_median=float(np.median(ratio[rand])),
+                ratio_p95=float(np.percentile(ratio[rand], 95)),
+                ratio_worst=float(ratio[rand].max()),
+                ratio_min=float(ratio[rand].min()),
+                ratio_case_1_1=float(ratio[-2]),
+                ratio_case_2_1=float(ratio[-1]),
+                above_off_mean=float(np.mean(r["mean"][rand] > mean_off[rand])),
+                above_off_max=float(np.mean(r["max"][rand] > max_off[rand])),
+                above_off_cases=int(np.sum(r["mean"][-2:] > mean_off[-2:])),
+                reduction_mean_percent=float(100 * np.mean(1 - r["mean"][rand] / mean_off[rand])),
+                max_dev_deg=r["max_dev_deg"],
+                outside=r["outside"],
+                fallback=r["fallback"],
+                episodes_per_s=r["episodes_per_s"],
+                latency_median_ms=None if lat is None else lat["median_ms"],
+                latency_p99_ms=None if lat is None else lat["p99_ms"],
             )
         )
-        for name, overrides in PLANNERS.items():
-            for horizon in (1, 5, 20):
-                if name in OPTIMIZER_ROWS_AT_H1_ONLY and horizon != 1:
-                    continue
-                static = dataclasses.replace(base, horizon=horizon, **overrides)
-                result = srl_jax.episode(static, system, params, scenario, jax.random.key(0))
-                norm = np.asarray(result.moment_norm)
-                dev = np.abs(np.asarray(result.theta - result.theta_nominal))
-                rows.append(
-                    dict(
-                        case=case,
-                        planner=name,
-                        horizon=horizon,
-                        mean=float(norm.mean()),
-                        max=float(norm.max()),
-                        max_dev_deg=float(np.degrees(dev.max())),
-                        step_ms=1e3
-                        * step_time(static, system, params, scenario, result, args.repeats),
-                    )
-                )
-                print(f"{case} {name} H={horizon}: mean {norm.mean():.3f}", flush=True)
+    optimum_reduction = float(100 * np.mean(1 - opt_mean[rand] / mean_off[rand]))
+    extra = two_joint_rows(None) if args.two_joint else []
 
-    for row in rows:
-        ref = next(r for r in rows if r["case"] == row["case"] and r["horizon"] == "all")
-        paper = next(
-            r
-            for r in rows
-            if r["case"] == row["case"] and r["horizon"] == 1 and r["planner"] == "random (paper)"
-        )
-        row["gap_percent"] = 100.0 * (row["mean"] / ref["mean"] - 1.0)
-        row["time_vs_paper"] = None if row["step_ms"] is None else row["step_ms"] / paper["step_ms"]
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     meta = dict(
         device=str(jax.devices()[0]),
         cpu=platform.processor() or platform.machine(),
         jax=jax.__version__,
-        repeats=args.repeats,
+        states=args.states,
+        seed=args.seed,
+        cpu_cores=len(os.sched_getaffinity(0)),
+        optimum_reduction_mean_percent=optimum_reduction,
     )
-    out.write_text(json.dumps(dict(meta=meta, rows=rows), indent=2) + "\n")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(dict(meta=meta, rows=rows, two_joint=extra), indent=2) + "\n")
+    print_table(meta, rows, extra)
 
-    print(f"\nplanners on {meta['device']} ({meta['cpu']}), jax {meta['jax']}, float32, seed 0")
+
+def print_table(meta, rows, extra) -> None:
+    """The comparison, one line a planner."""
     print(
-        f"{'case':<5} {'planner':<27} {'H':>4} {'mean|M|':>9} {'max|M|':>9} "
-        f"{'gap %':>7} {'ms/step':>9} {'x paper':>8}"
+        f"\nplanners on {meta['device']} ({meta['cpu']}, {meta['cpu_cores']} cores), jax "
+        f"{meta['jax']}, float32, seed 0; {meta['states']} random start states (seed "
+        f"{meta['seed']}) + cases 1-1, 2-1; optimum: float64, mean reduction "
+        f"{meta['optimum_reduction_mean_percent']:.1f} %"
     )
+    print(
+        "mean|M| / optimum's over the random set (mean, median, p95, worst, min); cases "
+        "1-1, 2-1; share of random episodes above uncompensated (mean, max |M|)"
+    )
+    head = (
+        f"{'planner':<27} {'mean':>6} {'med':>6} {'p95':>6} {'worst':>6} {'min':>6} "
+        f"{'1-1':>6} {'2-1':>6} {'>off':>5} {'>offmx':>6} {'red%':>5} {'dev':>6} "
+        f"{'out':>3} {'fb':>4} {'ms med':>6} {'ms p99':>6} {'eps/s':>7}"
+    )
+    print(head)
     for r in rows:
-        ms = "" if r["step_ms"] is None else f"{r['step_ms']:.3f}"
-        ratio = "" if r["time_vs_paper"] is None else f"{r['time_vs_paper']:.2f}"
+        lat = (
+            ("", "")
+            if r["latency_median_ms"] is None
+            else (f"{r['latency_median_ms']:.3f}", f"{r['latency_p99_ms']:.3f}")
+        )
         print(
-            f"{r['case']:<5} {r['planner']:<27} {r['horizon']!s:>4} {r['mean']:>9.3f} "
-            f"{r['max']:>9.3f} {r['gap_percent']:>7.2f} {ms:>9} {ratio:>8}"
+            f"{r['planner']:<27} {r['ratio_mean']:>6.3f} {r['ratio_median']:>6.3f} "
+            f"{r['ratio_p95']:>6.3f} {r['ratio_worst']:>6.3f} {r['ratio_min']:>6.3f} "
+            f"{r['ratio_case_1_1']:>6.3f} {r['ratio_case_2_1']:>6.3f} "
+            f"{100 * r['above_off_mean']:>4.1f}% {100 * r['above_off_max']:>5.1f}% "
+            f"{r['reduction_mean_percent']:>5.1f} {r['max_dev_deg']:>6.3f} {r['outside']:>3} "
+            f"{r['fallback']:>4} {lat[0]:>6} {lat[1]:>6} {r['episodes_per_s']:>7.1f}"
+        )
+    for r in extra:
+        print(
+            f"{r['case']:<16} {r['planner']:<27} mean {r['mean']:.3f} (off {r['mean_off']:.3f}, "
+            f"optimum {r['optimum_mean']:.3f}) max {r['max']:.3f} (off {r['max_off']:.3f}) "
+            f"fallback {r['fallback']}"
         )
 
 

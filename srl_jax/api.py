@@ -79,7 +79,10 @@ def _plan(config: PlannerConfig, system, params: PlannerParams, nominal: Nominal
     def step(carry, k):
         theta_c, omega_c, state = carry
         window = nominal_window(nominal, k, config.horizon, params.dt)
-        alpha_c, state, info = layer_step(config, system, params, state, theta_c, omega_c, window)
+        remaining = nominal.theta.shape[0] - k
+        alpha_c, state, info = layer_step(
+            config, system, params, state, theta_c, omega_c, window, True, remaining
+        )
         theta = window.theta[0].at[comp].set(theta_c)
         omega = window.omega[0].at[comp].set(omega_c)
         alpha = window.alpha[0].at[comp].set(alpha_c)
@@ -91,7 +94,9 @@ def _plan(config: PlannerConfig, system, params: PlannerParams, nominal: Nominal
         carry = (theta_c + omega_c * dt + 0.5 * alpha_c * dt**2, omega_c + alpha_c * dt, state)
         return carry, (theta, omega, alpha, m, m0, info)
 
-    state: LayerState = init_layer(key, len(config.compensating), nominal.theta.dtype)
+    state: LayerState = init_layer(
+        key, len(config.compensating), nominal.theta.dtype, config=config, params=params
+    )
     init = (start[0], start[1], state)
     _, (theta, omega, alpha, m, m0, info) = jax.lax.scan(
         step, init, jnp.arange(nominal.theta.shape[0])

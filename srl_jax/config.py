@@ -25,6 +25,7 @@ __all__ = [
     "JointConfig",
     "LimbConfig",
     "ModelConfig",
+    "PlanConfig",
     "PlannerSettings",
     "RefineConfig",
     "SamplerConfig",
@@ -182,6 +183,21 @@ class RefineConfig(_Strict):
     learning_rate: PositiveReal = 0.05
 
 
+class PlanConfig(_Strict):
+    """A receding-horizon planner's plan (:mod:`srl_jax.plans`; ``kind: rh_*`` only).
+
+    Attributes:
+        horizon_s: how far ahead each step plans (s); the window stops counting at the
+            episode's end, so a horizon of the whole episode plans the rest of it.
+        knot_period_s: time between the plan's knots (s).
+        interpolation: ``zoh`` (zero-order hold), ``linear`` or ``cubic`` (Catmull-Rom).
+    """
+
+    horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
+    knot_period_s: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.1
+    interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
+
+
 class PlannerSettings(_Strict):
     """The compensation layer (SPEC section 6).
 
@@ -200,6 +216,12 @@ class PlannerSettings(_Strict):
             layer in ``rate`` mode (N m/s).
         sampler: how candidates are drawn (default: the paper's uniform random search).
         refine: optional gradient refinement (default: off).
+        kind: the planner (:data:`srl_jax.planners.PLANNERS`): ``held`` (the paper's layer,
+            default) or a receding-horizon planner ``rh_sampling``, ``rh_mppi``, ``rh_cem``,
+            ``rh_gradient``, ``rh_hybrid``. These plan over ``plan`` (not ``horizon``); they
+            use ``n_candidates`` plans per step and ``sampler.std_fraction``,
+            ``sampler.temperature_nm``, ``sampler.cem_elite_fraction`` and ``refine``.
+        plan: the receding-horizon plan (horizon, knots, interpolation).
     """
 
     n_candidates: Annotated[int, Field(strict=True, ge=2, le=10_000_000)] = 3000
@@ -213,6 +235,33 @@ class PlannerSettings(_Strict):
     rate_threshold_nm_s: Real = 0.0
     sampler: SamplerConfig = SamplerConfig()
     refine: RefineConfig = RefineConfig()
+    kind: str = "held"
+    plan: PlanConfig = PlanConfig()
+
+    @field_validator("kind")
+    @classmethod
+    def _known_planner(cls, value: str) -> str:
+        from srl_jax.planners import PLANNERS
+
+        if value not in PLANNERS:
+            raise ValueError(f"a planner of the registry: {', '.join(PLANNERS)}")
+        return value
+
+    @model_validator(mode="after")
+    def _check_plan(self) -> PlannerSettings:
+        if self.kind != "held":
+            periods = self.plan.horizon_s / self.control_period_s
+            if not 1 <= round(periods) <= 10_000:
+                raise ValueError(
+                    f"plan.horizon_s {self.plan.horizon_s:g} s is {periods:g} control periods "
+                    f"of {self.control_period_s:g} s; allowed: 1 to 10000 periods"
+                )
+            if round(self.plan.knot_period_s / self.control_period_s) < 1:
+                raise ValueError(
+                    f"plan.knot_period_s {self.plan.knot_period_s:g} s is shorter than the "
+                    f"control period {self.control_period_s:g} s; allowed: >= one period"
+                )
+        return self
 
 
 class JointConfig(_Strict):

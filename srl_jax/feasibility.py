@@ -24,6 +24,7 @@ v = 2K / (sqrt(tau^2/4 + 2|K|/a) + tau/2) (the cancellation-free root).
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jax import Array
 
@@ -31,6 +32,8 @@ __all__ = [
     "band_ok",
     "braking_ok",
     "feasible_interval",
+    "filter_plan",
+    "period_interval",
     "predict",
     "stopping_point",
 ]
@@ -96,3 +99,115 @@ def feasible_interval(
         lo = jnp.maximum(lo, (_rate_reaching(k_lo, tau_h, alpha_max) - v_free) / tau_h)
         hi = jnp.minimum(hi, (_rate_reaching(k_hi, tau_h, alpha_max) - v_free) / tau_h)
     return lo, hi
+
+
+def _band_upper(dev: Array, v: Array, duration: Array, delta_max: Array) -> Array:
+    """Largest relative acceleration that keeps dev(s) <= delta_max for s in [0, duration].
+
+    dev(s) = dev + v s + r s^2 / 2. Its maximum over the period is monotone in r: at the
+    period's end while the rate keeps its sign (r >= -v / duration), else the parabola's
+    peak dev + v^2 / (2 |r|) where the rate crosses zero inside the period.
+    """
+    gap = delta_max - dev
+    at_end = 2.0 * (gap - v * duration) / duration**2
+    safe_gap = jnp.where(gap > 0, gap, 1.0)
+    at_peak = jnp.where(gap > 0, -(v**2) / (2.0 * safe_gap), -jnp.inf)
+    return jnp.where(gap >= 0.5 * v * duration, at_end, at_peak)
+
+
+def period_interval(
+    dev: Array,
+    v: Array,
+    duration: Array,
+    box_lo: Array,
+    box_hi: Array,
+    alpha_max: Array,
+    delta_max: Array,
+) -> tuple[Array, Array]:
+    """The exact feasible relative accelerations [lo, hi] of one period.
+
+    A limb at deviation ``dev`` and relative rate ``v`` that holds the relative
+    acceleration r (its acceleration minus the nominal's) for ``duration`` stays inside the
+    band at every instant of the period (the parabola's peak included, not only at its
+    end), and ends it able to stop inside the band braking at ``alpha_max`` (the braking
+    condition). Every condition is monotone in r, so the set is an interval, intersected
+    with the box [box_lo, box_hi] (the acceleration limit, relative to the nominal).
+
+    Args:
+        dev: (...) deviation at the period's start (rad).
+        v: (...) relative rate at the period's start (rad/s).
+        duration: () the period (s).
+        box_lo: (...) lower end of the box on r (rad/s^2).
+        box_hi: (...) upper end of the box on r (rad/s^2).
+        alpha_max: () braking acceleration (rad/s^2).
+        delta_max: () the band (rad).
+
+    Returns:
+        (lo, hi), each (...). lo > hi where no acceleration is feasible.
+    """
+    hi = jnp.minimum(box_hi, _band_upper(dev, v, duration, delta_max))
+    lo = jnp.maximum(box_lo, -_band_upper(-dev, -v, duration, delta_max))
+    # Braking at the period's end: f(r) = stop point of (dev + v T + r T^2/2, v + r T).
+    dev_end = dev + v * duration
+    k_hi = delta_max - dev_end + 0.5 * v * duration
+    k_lo = -delta_max - dev_end + 0.5 * v * duration
+    hi = jnp.minimum(hi, (_rate_reaching(k_hi, duration, alpha_max) - v) / duration)
+    lo = jnp.maximum(lo, (_rate_reaching(k_lo, duration, alpha_max) - v) / duration)
+    return lo, hi
+
+
+def filter_plan(
+    dev0: Array,
+    v0: Array,
+    r: Array,
+    duration: Array,
+    box_lo: Array,
+    box_hi: Array,
+    alpha_max: Array,
+    delta_max: Array,
+    band_tolerance: float = 1e-6,
+) -> tuple[Array, Array, Array, Array]:
+    """Make a plan of relative accelerations feasible, period by period (a safety filter).
+
+    Period j's acceleration is clipped to that period's exact feasible interval
+    (:func:`period_interval`) at the state the clipped plan reaches, so every plan that
+    comes out satisfies the box, the band at every instant and the braking condition at
+    every period's end; a plan that already does comes out unchanged. Where a period has
+    no feasible acceleration (round-off on an edge, or a state that cannot stop inside the
+    band), the limb pushes back towards the band as hard as the box allows.
+
+    Args:
+        dev0: (c,) the deviation now (rad).
+        v0: (c,) the relative rate now (rad/s).
+        r: (P, c) the plan's relative accelerations, one per period.
+        duration: () the period (s).
+        box_lo: (P, c) lower end of the box on r per period (-limit minus the nominal's).
+        box_hi: (P, c) upper end (the limit minus the nominal's).
+        alpha_max: () braking acceleration (rad/s^2).
+        delta_max: () the band (rad).
+        band_tolerance: slack (rad) for round-off in ``ok``.
+
+    Returns:
+        The feasible plan (P, c), the deviations and relative rates at each period's start
+        (P, c) each, and () ``ok``: every period starts inside the band and the plan ends
+        able to stop inside it (to ``band_tolerance``).
+    """
+
+    def period(carry, inputs):
+        dev, v = carry
+        r_j, lo_box, hi_box = inputs
+        lo, hi = period_interval(dev, v, duration, lo_box, hi_box, alpha_max, delta_max)
+        # lo > hi only on the band's or the braking curve's edge (round-off) or from a
+        # state that cannot stop inside the band: push back towards the band, as hard as
+        # the box allows, on the side the limb would stop.
+        inward = jnp.where(stopping_point(dev, v, alpha_max) < 0, lo, hi)
+        r_j = jnp.where(lo <= hi, jnp.clip(r_j, lo, hi), jnp.clip(inward, lo_box, hi_box))
+        nxt = (dev + v * duration + 0.5 * r_j * duration**2, v + r_j * duration)
+        return nxt, (r_j, dev, v)
+
+    (dev_end, v_end), (r, dev, v) = jax.lax.scan(period, (dev0, v0), (r, box_lo, box_hi))
+    inside = jnp.all(jnp.abs(dev) <= delta_max + band_tolerance)
+    ok = inside & jnp.all(
+        jnp.abs(stopping_point(dev_end, v_end, alpha_max)) <= delta_max + band_tolerance
+    )
+    return r, dev, v, ok

@@ -27,7 +27,7 @@ any other) are evaluated once per step, not once per candidate.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -40,8 +40,6 @@ from srl_jax.dynamics import (
     moment_components,
 )
 from srl_jax.feasibility import feasible_interval, predict
-from srl_jax.refine import make_optimizer, refine
-from srl_jax.samplers import make_sampler
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
 __all__ = [
@@ -74,10 +72,12 @@ class LayerState(NamedTuple):
     Attributes:
         key: PRNG key, split at the top of every step.
         previous: (c,) the previous step's choice (candidate 1).
+        plan: the planner's own state (``()`` for the paper's; a receding plan's knots).
     """
 
     key: Array
     previous: Array
+    plan: Any = ()
 
 
 class StepInfo(NamedTuple):
@@ -96,9 +96,27 @@ class StepInfo(NamedTuple):
     fallback: Array
 
 
-def init_layer(key: Array, n_compensating: int, dtype=None) -> LayerState:
-    """The layer's state before the first step: a key and a zero previous choice."""
-    return LayerState(key=key, previous=jnp.zeros((n_compensating,), dtype=dtype))
+def init_layer(
+    key: Array,
+    n_compensating: int,
+    dtype=None,
+    *,
+    config: PlannerConfig | None = None,
+    params: PlannerParams | None = None,
+) -> LayerState:
+    """The layer's state before the first step.
+
+    A key, a zero previous choice, and the planner's own initial state (``config`` and
+    ``params`` are needed for a receding-horizon planner).
+    """
+    plan: Any = ()
+    if config is not None and config.kind != "held":
+        from srl_jax.planners import make_planner
+
+        if params is None:
+            raise ValueError("init_layer: params is required for a receding-horizon planner")
+        plan = make_planner(config).init(config, params, n_compensating, dtype)
+    return LayerState(key=key, previous=jnp.zeros((n_compensating,), dtype=dtype), plan=plan)
 
 
 def select_limbs(system: System, index: tuple[int, ...]) -> System:
@@ -224,56 +242,52 @@ def layer_step(
     omega: Array,
     nominal: Nominal,
     compensate: Array = True,
+    remaining: Array | None = None,
 ) -> tuple[Array, LayerState, StepInfo]:
-    """One control step of the layer.
+    """One control step of the layer, with the planner the config names (``config.kind``).
 
     Args:
         config: static sizes and modes.
         system: the limbs.
         params: limits and period.
-        state: the layer's carried state.
+        state: the layer's carried state (see :func:`init_layer`).
         theta: (c,) measured angles of the compensating limbs (rad).
         omega: (c,) their measured rates (rad/s).
         nominal: planned motion of every limb over the horizon (see :class:`Nominal`).
         compensate: () False turns the layer off (the limbs follow the nominal acceleration).
+        remaining: () control periods left in the episode, this one included (default:
+            the whole window); a receding-horizon planner scores no period past the end.
 
     Returns:
         alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.
     """
+    from srl_jax.planners import StepInputs, make_planner
+
     comp_idx = jnp.asarray(config.compensating)
     key, sample_key = jax.random.split(state.key)
-    problem = step_problem(config, system, params, theta, omega, nominal)
-    tau, lo, hi = problem.tau, problem.lo, problem.hi
+    remaining = config.horizon if remaining is None else remaining
+    inputs = StepInputs(
+        config,
+        system,
+        params,
+        sample_key,
+        state.previous,
+        state.plan,
+        theta,
+        omega,
+        nominal,
+        jnp.asarray(remaining),
+    )
+    choice, plan = make_planner(config).step(inputs)
+    lo, hi, tau = choice.lo, choice.hi, choice.tau
     alpha_nom = nominal.alpha[0, comp_idx]
     a_max, delta = params.alpha_max, params.delta_max
-
-    sampler = make_sampler(
-        config.sampler, config.n_candidates, config.cem_iterations, config.cem_elite_fraction
-    )
-    incumbents = jnp.stack([alpha_nom, state.previous])
-    sampled, sampled_cost, n_feasible = sampler(
-        sample_key, jax.vmap(problem.score), incumbents, params
-    )
-
-    nonempty = jnp.all(lo <= hi)
     project = lambda a: jnp.where(lo <= hi, jnp.clip(a, lo, hi), a)  # noqa: E731
     dev0, v0 = theta - nominal.theta[0, comp_idx], omega - nominal.omega[0, comp_idx]
-    fallback = n_feasible == 0
-    brake = project(alpha_nom - a_max * jnp.sign(v0))
-    optimised = jnp.where(fallback, brake, sampled)
-    optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
-    if config.refine_steps > 0:
-        optimizer = make_optimizer(config.refine_optimizer, params.refine_learning_rate)
-        refined, refined_cost = refine(
-            problem.cost, optimised, lo, hi, optimizer, config.refine_steps
-        )
-        keep = nonempty & (refined_cost <= optimised_cost)
-        optimised = jnp.where(keep, refined, optimised)
-        optimised_cost = jnp.where(keep, refined_cost, optimised_cost)
 
     active = jnp.asarray(compensate)
     if config.activation == "rate":
-        rate = _nominal_rise_rate(problem.norm_at, theta, omega, alpha_nom, tau)
+        rate = _nominal_rise_rate(choice.norm_at, theta, omega, alpha_nom, tau)
         active &= rate > params.rate_threshold
         # Inactive: steer back to the nominal, critically damped, within the feasible set.
         gain = a_max / delta
@@ -281,14 +295,14 @@ def layer_step(
     else:
         back = alpha_nom
     back = jnp.where(jnp.asarray(compensate), back, alpha_nom)
-    alpha = jnp.where(active, optimised, back)
+    alpha = jnp.where(active, choice.alpha, back)
     info = StepInfo(
-        cost=jnp.where(active, optimised_cost, jnp.inf),
-        n_feasible=n_feasible,
+        cost=jnp.where(active, choice.cost, jnp.inf),
+        n_feasible=choice.n_feasible,
         active=active,
-        fallback=active & fallback,
+        fallback=active & choice.fallback,
     )
-    return alpha, LayerState(key=key, previous=alpha), info
+    return alpha, LayerState(key=key, previous=alpha, plan=plan), info
 
 
 def _nominal_rise_rate(norm_at, theta, omega, alpha_nom, tau) -> Array:

@@ -131,7 +131,15 @@ def rollout(
         theta_c = nominal.theta[0, comp] + dev
         omega_c = nominal.omega[0, comp] + dev_rate
         alpha_c, layer, info = layer_step(
-            config, system, params, layer, theta_c, omega_c, nominal, scenario.compensate
+            config,
+            system,
+            params,
+            layer,
+            theta_c,
+            omega_c,
+            nominal,
+            scenario.compensate,
+            config.n_steps - k,
         )
         theta = nominal.theta[0].at[comp].set(theta_c)
         omega = nominal.omega[0].at[comp].set(omega_c)
@@ -144,7 +152,9 @@ def rollout(
         out = (t_k, theta, omega, alpha, nominal.theta[0], m, jnp.linalg.norm(m), *info)
         return carry, out
 
-    layer0: LayerState = init_layer(key, len(config.compensating), dtype)
+    layer0: LayerState = init_layer(
+        key, len(config.compensating), dtype, config=config, params=params
+    )
     init = (scenario.theta_start - scenario.theta0, scenario.omega_start - scenario.omega0, layer0)
     _, series = jax.lax.scan(step, init, jnp.arange(config.n_steps))
     return Result(*series)

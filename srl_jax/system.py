@@ -102,6 +102,11 @@ class PlannerConfig:
         cem_elite_fraction: CEM's elite fraction of a round.
         refine_steps: projected optax steps after sampling (0: off).
         refine_optimizer: ``sgd``, ``adam`` or ``rmsprop``.
+        kind: the planner, a name of :data:`srl_jax.planners.PLANNERS` (``held``: the
+            paper's; ``rh_*``: receding horizon, whose window is ``horizon`` periods).
+        knot_periods: control periods between a receding plan's knots.
+        interpolation: how a receding plan's knots are interpolated (``zoh``, ``linear``,
+            ``cubic``).
     """
 
     n_candidates: int = 3000
@@ -117,6 +122,9 @@ class PlannerConfig:
     cem_elite_fraction: float = 0.1
     refine_steps: int = 0
     refine_optimizer: str = "adam"
+    kind: str = "held"
+    knot_periods: int = 10
+    interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
 
 
 def body_of(config: Config) -> Body:
@@ -230,9 +238,13 @@ def build_analytic_system(config: Config, *, dtype=None) -> System:
 def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, PlannerParams]:
     """The static :class:`PlannerConfig` and numeric :class:`PlannerParams` of a config."""
     p = config.planner
+    horizon, knot_periods = p.horizon, 10
+    if p.kind != "held":
+        horizon = max(1, round(p.plan.horizon_s / p.control_period_s))
+        knot_periods = max(1, round(p.plan.knot_period_s / p.control_period_s))
     static = PlannerConfig(
         n_candidates=p.n_candidates,
-        horizon=p.horizon,
+        horizon=horizon,
         n_steps=p.n_steps,
         feasibility=p.feasibility,
         activation=p.activation,
@@ -244,6 +256,9 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         cem_elite_fraction=p.sampler.cem_elite_fraction,
         refine_steps=p.refine.steps,
         refine_optimizer=p.refine.optimizer,
+        kind=p.kind,
+        knot_periods=knot_periods,
+        interpolation=p.plan.interpolation,
     )
     alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
     if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in config.joints):

@@ -1,0 +1,68 @@
+r"""The paper's planner: one acceleration held over a short horizon (SPEC section 6).
+
+Each step scores N candidate accelerations alpha (c,), each held over H periods, against
+the step's cost (horizon-mean |M|) inside the step's exact feasible box
+(:func:`srl_jax.layer.step_problem`), with the configured sampler (``uniform``: the
+paper's random search; ``mppi``; ``cem``; :mod:`srl_jax.samplers`) and optional projected
+optax refinement (:mod:`srl_jax.refine`). Candidate 0 is the nominal acceleration,
+candidate 1 the previous choice. If no candidate is feasible the limbs brake. It carries no
+state of its own (the previous choice is the layer's).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from srl_jax.planners.base import Choice, Planner, StepInputs
+from srl_jax.refine import make_optimizer, refine
+from srl_jax.samplers import make_sampler
+
+__all__ = ["held_planner"]
+
+
+def held_planner(config) -> Planner:
+    """The held-acceleration planner of a config (its sampler and refinement)."""
+    sampler = make_sampler(
+        config.sampler, config.n_candidates, config.cem_iterations, config.cem_elite_fraction
+    )
+
+    def init(config, params, n_compensating, dtype=None):
+        return ()
+
+    def step(inputs: StepInputs) -> tuple[Choice, tuple]:
+        from srl_jax.layer import step_problem
+
+        config, params, nominal = inputs.config, inputs.params, inputs.nominal
+        comp_idx = jnp.asarray(config.compensating)
+        problem = step_problem(config, inputs.system, params, inputs.theta, inputs.omega, nominal)
+        lo, hi = problem.lo, problem.hi
+        alpha_nom = nominal.alpha[0, comp_idx]
+        incumbents = jnp.stack([alpha_nom, inputs.previous])
+        sampled, sampled_cost, n_feasible = sampler(
+            inputs.key, jax.vmap(problem.score), incumbents, params
+        )
+        nonempty = jnp.all(lo <= hi)
+        v0 = inputs.omega - nominal.omega[0, comp_idx]
+        fallback = n_feasible == 0
+        brake = jnp.where(
+            lo <= hi,
+            jnp.clip(alpha_nom - params.alpha_max * jnp.sign(v0), lo, hi),
+            alpha_nom - params.alpha_max * jnp.sign(v0),
+        )
+        optimised = jnp.where(fallback, brake, sampled)
+        optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
+        if config.refine_steps > 0:
+            optimizer = make_optimizer(config.refine_optimizer, params.refine_learning_rate)
+            refined, refined_cost = refine(
+                problem.cost, optimised, lo, hi, optimizer, config.refine_steps
+            )
+            keep = nonempty & (refined_cost <= optimised_cost)
+            optimised = jnp.where(keep, refined, optimised)
+            optimised_cost = jnp.where(keep, refined_cost, optimised_cost)
+        choice = Choice(
+            optimised, optimised_cost, n_feasible, fallback, lo, hi, problem.norm_at, problem.tau
+        )
+        return choice, ()
+
+    return Planner(init, step)

@@ -1,0 +1,216 @@
+r"""Receding-horizon planners with time-varying plans over knots.
+
+At step k each planner solves, over a window of P control periods (up to the rest of the
+episode), for the compensating limbs' relative accelerations r_j (their accelerations minus
+the nominal's), parameterised by knots z (K, c) (:mod:`srl_jax.plans`, r = B z),
+
+    minimise   J(z) = sum_{j<P} w_j |M(x_j, alpha_j)| / sum_j w_j          (the task)
+    subject to |alpha_j| <= alpha_max,  |theta(t) - theta_nom(t)| <= delta_max for all t,
+               the braking condition at the end of every period,
+
+where every evaluated plan is made feasible by construction: the task's safety filter
+(:func:`srl_jax.feasibility.filter_plan`) clips each period's acceleration to that period's
+exact feasible interval (:mod:`srl_jax.task`). Only the first period is applied; the plan
+is shifted by one period (:func:`srl_jax.plans.shift`: the same trajectory, one period
+spent) and warm-starts the next step.
+
+Never worse than its incumbents: every step scores the shifted previous plan and the
+nominal continuation (z = 0) with the rest, and keeps the lowest exact cost. When the
+window reaches the episode's end (``horizon_s`` >= the episode), J is the exact cost of the
+rest of the episode, so the cost-to-go of the chosen plans can only fall from step to step,
+and the closed loop's mean |M| is at most the first plan's, which is at most the
+uncompensated episode's (the nominal continuation is a candidate at step 0).
+
+The search (one per registry entry, :data:`srl_jax.planners.PLANNERS`):
+
+* ``predictive`` (hydrax's predictive sampling): Gaussian knots around the incumbent,
+  the best wins;
+* ``mppi``: the exponentially weighted mean of the samples, w_i ∝ exp(-(J_i - J_min) /
+  lambda), kept where it scores no worse than the best sample;
+* ``cem``: the elite fraction refits the mean and a per-knot standard deviation that the
+  plan carries to the next step;
+* ``none``: only the incumbents (for the gradient planner).
+
+Then, optionally, K projected optax steps on J through the filter (``refine_steps``):
+the gradient of the filtered cost, plus a pull of the raw knots towards their feasible
+image (so a knot clipped by the filter is not stranded where the cost has no gradient).
+The best iterate by exact cost wins.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.planners.base import Choice, Planner, StepInputs
+from srl_jax.plans import interpolation_tables, n_knots, shift
+from srl_jax.refine import make_optimizer
+from srl_jax.samplers import _standard_normal
+from srl_jax.task import window_task
+
+__all__ = ["RecedingState", "SEARCHES", "receding_planner"]
+
+SEARCHES = ("predictive", "mppi", "cem", "none")
+
+
+class RecedingState(NamedTuple):
+    """A receding-horizon planner's own state.
+
+    Attributes:
+        knots: (K, c) the plan's knots (relative accelerations, rad/s^2).
+        phase: () int32, periods since the plan's first knot (see :mod:`srl_jax.plans`).
+        std: (K, c) CEM's per-knot standard deviation (rad/s^2; unused by the others).
+        opt_state: the gradient optimiser's state, shifted with the knots.
+    """
+
+    knots: Array
+    phase: Array
+    std: Array
+    opt_state: Any
+
+
+def _shift_like(tree, knots_shape, phase, knot_periods):
+    def move(x):
+        if jnp.shape(x) != knots_shape:
+            return x
+        return shift(x, phase, knot_periods)[0]
+
+    return jax.tree.map(move, tree)
+
+
+def _safe(costs: Array) -> Array:
+    return jnp.where(jnp.isfinite(costs), costs, jnp.inf)
+
+
+def receding_planner(config, search: str, gradient: bool) -> Planner:
+    """A receding-horizon planner: a search over knots, then optional gradient steps.
+
+    Args:
+        config: the static :class:`~srl_jax.system.PlannerConfig` (window ``horizon``,
+            ``knot_periods``, ``interpolation``, ``n_candidates`` plans per step,
+            ``refine_steps``, ``refine_optimizer``, ``cem_elite_fraction``).
+        search: ``predictive``, ``mppi``, ``cem`` or ``none``.
+        gradient: take ``refine_steps`` projected optimiser steps after the search.
+    """
+    if search not in SEARCHES:
+        raise ValueError(f"search: value {search!r} is not allowed; allowed: {SEARCHES}")
+    periods, spacing = config.horizon, config.knot_periods
+    k = n_knots(periods, spacing)
+    n_draws = config.n_candidates - 2 if search != "none" else 0
+    n_elite = max(2, int(round(config.cem_elite_fraction * config.n_candidates)))
+    if search != "none" and n_draws < 1:
+        raise ValueError(f"n_candidates: value {config.n_candidates} is not allowed; allowed: >= 3")
+    steps = config.refine_steps if gradient else 0
+    b_table, pinv_table = interpolation_tables(periods, spacing, k, config.interpolation)
+
+    def init(config, params, n_compensating, dtype=None):
+        dtype = dtype or jnp.result_type(float)
+        knots = jnp.zeros((k, n_compensating), dtype)
+        std = jnp.broadcast_to(params.sampler_std * params.alpha_max, knots.shape).astype(dtype)
+        opt_state = _optimizer(params).init(knots) if steps else ()
+        return RecedingState(knots, jnp.zeros((), jnp.int32), std, opt_state)
+
+    def _optimizer(params):
+        return make_optimizer(config.refine_optimizer, params.refine_learning_rate)
+
+    def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
+        params, state = inputs.params, inputs.plan
+        from srl_jax.layer import _norm_model
+
+        norm_at = _norm_model(inputs.config, inputs.system, inputs.nominal)
+        task = window_task(
+            inputs.config,
+            inputs.system,
+            params,
+            inputs.theta,
+            inputs.omega,
+            inputs.nominal,
+            inputs.remaining,
+            norm_at,
+        )
+        dtype = inputs.theta.dtype
+        z, phase = shift(state.knots, state.phase, spacing)
+        b = jnp.asarray(b_table, dtype)[phase]
+        pinv = jnp.asarray(pinv_table, dtype)[phase]
+        std = shift(state.std, state.phase, spacing)[0]
+        opt_state = _shift_like(state.opt_state, z.shape, state.phase, spacing)
+        a_max = jnp.broadcast_to(params.alpha_max, z.shape[-1:])
+        evaluate = lambda zz: task.evaluate(b @ zz)  # noqa: E731
+        pick = lambda flag, x, y: jax.tree.map(lambda u, w: jnp.where(flag, u, w), x, y)  # noqa: E731
+
+        incumbents = jnp.stack([z, jnp.zeros_like(z)])
+        if search == "none":
+            samples = incumbents
+        else:
+            scale = std if search == "cem" else params.sampler_std * a_max
+            eps = _standard_normal(inputs.key, (n_draws,) + z.shape).astype(dtype)
+            draws = jnp.clip(z + scale * eps, -2.0 * a_max, 2.0 * a_max)
+            samples = jnp.concatenate([incumbents, draws])
+        evaluations = jax.vmap(evaluate)(samples)
+        costs = _safe(evaluations.cost)
+        n_feasible = jnp.sum(jnp.isfinite(costs))
+        best = jnp.argmin(costs)
+        z_best, e_best = samples[best], jax.tree.map(lambda x: x[best], evaluations)
+
+        if search in ("mppi", "cem"):
+            if search == "mppi":
+                finite = jnp.isfinite(costs)
+                gap = jnp.where(finite, costs - costs[best], 0.0)
+                logits = jnp.where(finite, -gap / params.sampler_temperature, -jnp.inf)
+                w = jnp.where(jnp.any(finite), jax.nn.softmax(logits), 0.0)
+            else:
+                elite = jnp.argsort(costs)[:n_elite]
+                w = jnp.zeros_like(costs).at[elite].set(1.0 / n_elite)
+                w = jnp.where(jnp.isfinite(costs), w, 0.0)
+                w = w / jnp.maximum(jnp.sum(w), 1e-30)
+            mean = jnp.tensordot(w, jnp.where(jnp.isfinite(costs)[:, None, None], samples, 0.0), 1)
+            e_mean = evaluate(mean)
+            if search == "cem":
+                var = jnp.tensordot(w, (samples - mean) ** 2, 1)
+                std = jnp.sqrt(var) + 0.01 * params.sampler_std * a_max
+            better = _safe(e_mean.cost) <= e_best.cost
+            z_best, e_best = pick(better, mean, z_best), pick(better, e_mean, e_best)
+
+        if steps:
+            z_desc, opt_state = _descend(task, b, pinv, z_best, opt_state, params, a_max)
+            e_desc = evaluate(z_desc)
+            better = _safe(e_desc.cost) <= e_best.cost
+            z_best, e_best = pick(better, z_desc, z_best), pick(better, e_desc, e_best)
+
+        alpha = task.alpha_nom[0] + e_best.r[0]
+        choice = Choice(
+            alpha=alpha,
+            cost=e_best.cost,
+            n_feasible=n_feasible,
+            fallback=~e_best.ok,
+            lo=task.alpha_nom[0] + task.lo,
+            hi=task.alpha_nom[0] + task.hi,
+            norm_at=norm_at,
+            tau=params.dt * jnp.arange(1, 2, dtype=dtype),
+        )
+        return choice, RecedingState(z_best, phase, std, opt_state)
+
+    def _descend(task, b, pinv, z, opt_state, params, a_max):
+        """Projected optimiser steps from z: the knots they end at, and the optimiser state.
+
+        Each is a gradient step on the smooth cost, then the knots of the filtered plan
+        (least squares). The caller keeps the result only if it scores no worse.
+        """
+        optimizer = _optimizer(params)
+        grad_fn = jax.grad(lambda zz: task.smooth_cost(b @ zz))
+
+        def body(carry, _):
+            zz, opt_state = carry
+            grad = grad_fn(zz)
+            grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
+            updates, opt_state = optimizer.update(grad, opt_state, zz)
+            zz = jnp.clip(zz + updates, -2.0 * a_max, 2.0 * a_max)
+            return (pinv @ task.project(b @ zz), opt_state), None
+
+        (zz, opt_state), _ = jax.lax.scan(body, (z, opt_state), None, length=steps)
+        return zz, opt_state
+
+    return Planner(init, step)

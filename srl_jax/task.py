@@ -1,0 +1,153 @@
+r"""The task: what a plan of the compensating limbs is scored by over a window.
+
+Kept apart from the planners (as hydrax keeps ``Task`` apart from its controllers): a
+planner proposes relative accelerations r (P, c) for the P control periods of the window,
+one per period (the limbs' accelerations minus the nominal's); the task makes them feasible
+(:func:`srl_jax.feasibility.filter_plan`: the box, the band at every instant, the braking
+condition at every period's end) and scores the feasible plan by
+
+    J(r) = sum_j w_j |M(x_j, alpha_j)| / sum_j w_j,    j = 0..P-1,
+
+the moment at each period's start with the acceleration applied from it, exactly as an
+episode reports it (SPEC section 7). w_j = 1 for the periods inside the episode and 0
+beyond its end, so a window that reaches the end scores the rest of the episode exactly.
+The other limbs (the disturbance among them) follow their nominal motion over the window.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.dynamics import is_analytic, moment_basis
+from srl_jax.feasibility import filter_plan, period_interval
+
+__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "window_norm", "window_task"]
+
+SMOOTHING_NM = 0.01
+"""The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
+defined where the load vanishes. Kept small: where the offline optimum's mean |M| is below
+1 N m, a larger s (0.5 N m) moves the smoothed optimum away from the exact one (measured:
+the worst ratio to the optimum over 40 random states rose from 1.19 to 1.21). Plans are
+compared by the exact cost."""
+
+
+class PlanEvaluation(NamedTuple):
+    """A plan made feasible and scored.
+
+    Attributes:
+        cost: () J (N m), +inf where the plan could not be made feasible or is not finite.
+        r: (P, c) the feasible relative accelerations.
+        ok: () whether every period had a feasible acceleration.
+    """
+
+    cost: Array
+    r: Array
+    ok: Array
+
+
+class WindowTask(NamedTuple):
+    """One step's task over a window of P periods.
+
+    Attributes:
+        evaluate: r (P, c) -> :class:`PlanEvaluation` (filtered, then scored).
+        smooth_cost: r (P, c) -> () J of r as it is, unfiltered, with |M| smoothed by
+            :data:`SMOOTHING_NM` (for gradients).
+        project: r (P, c) -> the filtered r (P, c).
+        alpha_nom: (P, c) the compensating limbs' nominal accelerations.
+        lo, hi: (c,) the first period's feasible relative accelerations.
+        weight: (P,) the weight of each period (0 past the episode's end).
+        norm_at: the step's moment model (``norm_at(rows, theta, omega, alpha)``).
+    """
+
+    evaluate: Callable[[Array], PlanEvaluation]
+    smooth_cost: Callable[[Array], Array]
+    project: Callable[[Array], Array]
+    alpha_nom: Array
+    lo: Array
+    hi: Array
+    weight: Array
+    norm_at: Callable
+
+
+def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Array], Array]:
+    """|M|^2 (P,) at the window's P period starts, from limb-major states (c, P) each.
+
+    Analytic backend: the other limbs' moment once, the compensating limbs' basis per
+    limb (contiguous rows: fast forward and backward). MJX: ``norm_at`` on every row.
+    """
+    periods = config.horizon
+    if is_analytic(system):
+        from srl_jax.layer import _fixed_moment, select_limbs
+
+        fixed = _fixed_moment(config, system, nominal)[:periods].T
+        basis = moment_basis(select_limbs(system, config.compensating))
+
+        def analytic(theta, omega, alpha):
+            # The terms of :func:`srl_jax.dynamics.moment_components`, limb by limb.
+            parts = [fixed[k] + basis.constant[k] for k in range(3)]
+            for i in range(theta.shape[0]):
+                th, om, al = theta[i], omega[i], alpha[i]
+                c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
+                features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
+                for k in range(3):
+                    parts[k] = parts[k] + sum(
+                        x * basis.basis[i, f, k] for f, x in enumerate(features)
+                    )
+            return sum(part**2 for part in parts)
+
+        return analytic
+    rows = jnp.arange(periods)
+    return lambda theta, omega, alpha: norm_at(rows, theta.T, omega.T, alpha.T) ** 2
+
+
+def window_task(config, system, params, theta, omega, nominal, remaining, norm_at) -> WindowTask:
+    """The moment task of one step.
+
+    Args:
+        config: static sizes (``horizon`` = P periods, ``compensating``).
+        system: the limbs.
+        params: limits and period.
+        theta: (c,) measured angles of the compensating limbs (rad).
+        omega: (c,) their measured rates (rad/s).
+        nominal: every limb's nominal motion at t_k + j dt, j = 0..P.
+        remaining: () periods left in the episode, this one included.
+        norm_at: |M| at nominal rows with the compensating limbs at given states.
+    """
+    comp = jnp.asarray(config.compensating)
+    periods = config.horizon
+    theta_nom = nominal.theta[:periods, comp]
+    omega_nom = nominal.omega[:periods, comp]
+    alpha_nom = nominal.alpha[:periods, comp]
+    a_max, delta, dt = params.alpha_max, params.delta_max, params.dt
+    dev0, v0 = theta - theta_nom[0], omega - omega_nom[0]
+    box_lo, box_hi = -a_max - alpha_nom, a_max - alpha_nom
+    rows = jnp.arange(periods)
+    weight = (rows < remaining).astype(theta.dtype)
+    norm_window = window_norm(config, system, nominal, norm_at)
+    nom_t = (theta_nom.T, omega_nom.T, alpha_nom.T)
+    lo, hi = period_interval(dev0, v0, dt, box_lo[0], box_hi[0], a_max, delta)
+
+    def evaluate(r: Array) -> PlanEvaluation:
+        r, dev, v, ok = filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta)
+        norm = jnp.sqrt(norm_window(nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T))
+        cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
+        return PlanEvaluation(jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf), r, ok)
+
+    def smooth_cost(r: Array) -> Array:
+        # States in closed form: v_j = v0 + dt sum_{i<j} r_i, dev_{j+1} = dev_j + v_j dt +
+        # r_j dt^2 / 2 (exclusive cumulative sums; no sequential filter to differentiate).
+        r = r.T  # limb-major (c, P)
+        v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
+        step = v * dt + 0.5 * r * dt**2
+        dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
+        norm = jnp.sqrt(norm_window(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r) + SMOOTHING_NM**2)
+        return jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
+
+    def project(r: Array) -> Array:
+        return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta)[0]
+
+    return WindowTask(evaluate, smooth_cost, project, alpha_nom, lo, hi, weight, norm_at)

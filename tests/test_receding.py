@@ -1,0 +1,249 @@
+"""Receding-horizon planners: exact per-period feasibility, exact warm starts, the
+registry, and never doing worse than no compensation."""
+
+import dataclasses
+import math
+import re
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import ROOT
+from hypothesis import event, given
+from hypothesis import strategies as st
+
+import srl_jax
+from srl_jax.experiments import scenario_of
+from srl_jax.feasibility import filter_plan, period_interval, stopping_point
+from srl_jax.planners import PLANNERS, RECEDING
+from srl_jax.plans import INTERPOLATIONS, interpolation_matrix, n_knots, shift
+from srl_jax.rollout import uncompensated
+
+DELTA = math.radians(20.0)
+A_MAX = math.radians(20.0)
+DT = 0.01
+
+
+def _dense_extremes(dev, v, r, duration, n=2001):
+    s = np.linspace(0.0, duration, n)
+    path = dev + v * s + 0.5 * r * s**2
+    return path.min(), path.max()
+
+
+# States that make the constraints bind by construction: on and near the band's edge, on
+# the braking curve (stopping point at the edge), and with the rate crossing zero inside
+# the period (the parabola's peak).
+binding_states = st.tuples(
+    st.sampled_from(["edge", "braking", "peak", "interior"]),
+    st.floats(0.0, 1.0),
+    st.sampled_from([-1.0, 1.0]),
+)
+
+
+def _binding_state(kind, u, sign):
+    if kind == "edge":  # at rest on or just inside the edge: the band binds
+        dev = sign * DELTA * (1.0 - 1e-6 * u)
+        v = 0.0
+    elif kind == "braking":  # stops exactly at the edge: the braking condition binds
+        dev = sign * DELTA * (0.2 + 0.8 * u)
+        v = sign * math.sqrt(2 * A_MAX * (DELTA - abs(dev)))
+    elif kind == "peak":
+        # So close to the edge, so fast outwards, that the deviation peaks inside the
+        # period: gap < v dt / 2 while the limb can still stop, v^2 <= 2 alpha_max gap.
+        gap = 0.5 * A_MAX * DT**2 * (0.05 + 0.9 * u)
+        slow, fast = 2 * gap / DT, math.sqrt(2 * A_MAX * gap)
+        dev, v = sign * (DELTA - gap), sign * (slow + 0.5 * (fast - slow))
+    else:
+        dev = sign * DELTA * 0.8 * u
+        v = -sign * 0.05 * u
+    return dev, v
+
+
+@given(binding_states)
+def test_period_interval_is_exact(state):
+    kind, u, sign = state
+    dev, v = _binding_state(kind, u, sign)
+    with jax.enable_x64(True):
+        lo, hi = (float(x) for x in period_interval(dev, v, DT, -A_MAX, A_MAX, A_MAX, DELTA))
+    event(f"state: {kind}, interval {'empty' if lo > hi else 'non-empty'}")
+    if lo > hi:
+        # Empty only from a state that cannot stop inside the band.
+        assert abs(float(stopping_point(dev, v, A_MAX))) > DELTA - 1e-9
+        return
+    assert -A_MAX <= lo <= hi <= A_MAX
+    for r in np.linspace(lo, hi, 7):
+        low, high = _dense_extremes(dev, v, r, DT)
+        assert -DELTA - 1e-12 <= low and high <= DELTA + 1e-12
+        end_dev, end_v = dev + v * DT + 0.5 * r * DT**2, v + r * DT
+        assert abs(float(stopping_point(end_dev, end_v, A_MAX))) <= DELTA + 1e-12
+    # Just outside either end something binds: the box, the band inside the period, or
+    # the braking condition at its end.
+    for r, at_box in ((hi + 1e-6, hi >= A_MAX - 1e-12), (lo - 1e-6, lo <= -A_MAX + 1e-12)):
+        if at_box:
+            continue
+        low, high = _dense_extremes(dev, v, r, DT, n=20001)
+        end_dev, end_v = dev + v * DT + 0.5 * r * DT**2, v + r * DT
+        outside = max(-low, high) > DELTA
+        cannot_stop = abs(float(stopping_point(end_dev, end_v, A_MAX))) > DELTA
+        assert outside or cannot_stop
+
+
+def test_binding_states_occur():
+    """The strategy above reaches every kind of binding constraint (not just the box)."""
+    kinds = set()
+    with jax.enable_x64(True):
+        for kind in ("edge", "braking", "peak"):
+            for sign in (-1.0, 1.0):
+                dev, v = _binding_state(kind, 0.5, sign)
+                lo, hi = (
+                    float(x) for x in period_interval(dev, v, DT, -A_MAX, A_MAX, A_MAX, DELTA)
+                )
+                bound = hi if sign > 0 else lo
+                if lo <= hi and abs(bound) < A_MAX:
+                    kinds.add(kind)
+                if kind == "peak":  # the rate really crosses zero inside the period
+                    assert 0 < -v / bound < DT
+    assert kinds == {"edge", "braking", "peak"}
+
+
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.integers(0, 2**31 - 1),
+)
+def test_filter_makes_any_plan_feasible_and_keeps_feasible_ones(dev_frac, v_frac, seed):
+    dev0 = np.asarray(dev_frac) * DELTA * 0.99
+    v0 = np.asarray(v_frac) * np.sqrt(2 * A_MAX * (DELTA - np.abs(dev0))) * 0.99
+    raw = np.random.default_rng(seed).uniform(-3 * A_MAX, 3 * A_MAX, (60, 3))
+    box = np.full((60, 3), A_MAX)
+    with jax.enable_x64(True):
+        r, dev, v, ok = (
+            np.asarray(x) for x in filter_plan(dev0, v0, raw, DT, -box, box, A_MAX, DELTA)
+        )
+        assert bool(ok)
+        assert np.all(np.abs(r) <= A_MAX + 1e-12)
+        for j in range(60):
+            for i in range(3):
+                low, high = _dense_extremes(dev[j, i], v[j, i], r[j, i], DT, n=201)
+                assert -DELTA - 1e-12 <= low and high <= DELTA + 1e-12
+        again = np.asarray(filter_plan(dev0, v0, r, DT, -box, box, A_MAX, DELTA)[0])
+    np.testing.assert_allclose(again, r, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("interpolation", INTERPOLATIONS)
+def test_shift_keeps_the_trajectory(interpolation):
+    periods, spacing = 37, 5
+    k = n_knots(periods, spacing)
+    z = np.random.default_rng(0).normal(size=(k, 2))
+    phase = 0
+    b = interpolation_matrix(periods, spacing, k, phase, interpolation)
+    trajectory = b @ z
+    for step in range(1, 12):
+        z, phase = (np.asarray(x) for x in shift(jnp.asarray(z), jnp.asarray(phase), spacing))
+        b = interpolation_matrix(periods, spacing, k, int(phase), interpolation)
+        np.testing.assert_allclose((b @ z)[: periods - step], trajectory[step:], rtol=0, atol=1e-12)
+
+
+def test_interpolations_pass_through_knots():
+    periods, spacing = 30, 10
+    k = n_knots(periods, spacing)
+    z = np.arange(k, dtype=float)[:, None] ** 2
+    for interpolation in INTERPOLATIONS:
+        values = interpolation_matrix(periods, spacing, k, 0, interpolation) @ z
+        np.testing.assert_allclose(values[::spacing, 0], z[1 : 1 + 3, 0])
+
+
+def test_registry_is_what_the_config_accepts(paper_config):
+    assert set(RECEDING) < set(PLANNERS) and "held" in PLANNERS
+    data = paper_config.model_dump(exclude={"source"})
+    data["planner"]["kind"] = "no_such_planner"
+    with pytest.raises(srl_jax.ConfigError, match="planner.kind.*" + ", ".join(PLANNERS)):
+        srl_jax.parse_config(data)
+
+
+@pytest.fixture(scope="module")
+def recommended():
+    config = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
+    static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    return config, static, params, srl_jax.build_system(config, dtype=jnp.float64)
+
+
+@pytest.mark.parametrize("kind", RECEDING)
+def test_every_receding_planner_stays_in_the_band(recommended, kind):
+    config, static, params, system = recommended
+    static = dataclasses.replace(static, kind=kind, horizon=50, n_steps=100)
+    with jax.enable_x64(True):
+        scenario = scenario_of(config, "2-1", dtype=jnp.float64)
+        result = srl_jax.episode(static, system, params, scenario, jax.random.key(0))
+        off = uncompensated(static, system, params, scenario)
+    dev = np.abs(np.asarray(result.theta - result.theta_nominal))[:, list(static.compensating)]
+    assert dev.max() <= DELTA + 1e-9
+    assert int(np.sum(result.fallback)) == 0
+    assert np.all(np.isfinite(np.asarray(result.alpha)))
+    assert float(np.mean(result.moment_norm)) < float(np.mean(off.moment_norm))
+
+
+start_states = st.tuples(
+    st.floats(-60, 60),
+    st.floats(-90, 30),
+    st.floats(-60, 60),
+    st.floats(-20, 20),
+    st.floats(-20, 20),
+    st.floats(-20, 20),
+)
+
+
+@given(start_states)
+def test_recommended_planner_is_never_worse_than_no_compensation(recommended, state):
+    """With the window reaching the episode's end, the cost-to-go of the chosen plans can
+    only fall (the shifted previous plan is always a candidate), so the closed loop's mean
+    |M| is at most the first plan's, at most the uncompensated episode's."""
+    config, static, params, system = recommended
+    theta0, omega0 = np.radians(state[:3]), np.radians(state[3:])
+    with jax.enable_x64(True):
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        result = srl_jax.episode(static, system, params, scenario, jax.random.key(0))
+        off = uncompensated(static, system, params, scenario)
+    on_mean, off_mean = float(np.mean(result.moment_norm)), float(np.mean(off.moment_norm))
+    event(f"reduction {'> 10' if on_mean < 0.9 * off_mean else '<= 10'} %")
+    assert on_mean <= off_mean * (1 + 1e-9)
+    # The chain itself: each step's chosen cost-to-go (a mean over the periods left) times
+    # the periods left falls by at least the period's own |M| (to 1e-7 relative: the
+    # layer measures the state afresh each step, and the round-off of theta - theta_nom
+    # can move a clip at the band's edge).
+    left = static.n_steps - np.arange(static.n_steps)
+    to_go = np.asarray(result.cost) * left
+    norm = np.asarray(result.moment_norm)
+    assert np.all(to_go[1:] <= to_go[:-1] - norm[:-1] + 1e-7 * to_go[:-1])
+
+
+def test_same_seed_same_result_and_no_recompilation(recommended):
+    config, static, params, system = recommended
+    with jax.enable_x64(True):
+        a = scenario_of(config, "2-1", dtype=jnp.float64)
+        b = scenario_of(config, "1-1", dtype=jnp.float64)
+        first = srl_jax.episode(static, system, params, a, jax.random.key(3))
+        size = srl_jax.episode._cache_size()
+        again = srl_jax.episode(static, system, params, a, jax.random.key(3))
+        srl_jax.episode(static, system, params, b, jax.random.key(4))
+        assert srl_jax.episode._cache_size() == size
+    np.testing.assert_array_equal(np.asarray(first.alpha), np.asarray(again.alpha))
+
+
+def test_readme_table_is_what_the_paper_planner_gives(paper_config):
+    """A regression guard: the README's results table of configs/paper.yaml (float32)."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("srl-jax paper --config configs/paper.yaml --out out/paper` (seed 0")[1]
+    rows = re.findall(r"^(\d-\d)\s+([\d.]+)\s+([\d.]+)\s", block.split("```")[1], re.MULTILINE)
+    assert len(rows) == 4
+    with jax.enable_x64(False):
+        for case, max_m, mean_m in rows:
+            result = srl_jax.simulate(paper_config, case, seed=0, dtype=jnp.float32)
+            if not paper_config.cases[case].compensate:
+                static, params = srl_jax.build_planner(paper_config, dtype=jnp.float32)
+                system = srl_jax.build_system(paper_config, dtype=jnp.float32)
+                scenario = scenario_of(paper_config, case, dtype=jnp.float32)
+                result = uncompensated(static, system, params, scenario)
+            assert f"{float(np.max(result.moment_norm)):.3f}" == max_m
+            assert f"{float(np.mean(result.moment_norm)):.3f}" == mean_m
