@@ -5,10 +5,12 @@
 The evaluation set: ``--states`` random start states drawn (seeded) as in
 configs/sweeps/random_100k.yaml (angles of limbs #1, #3, #4 in [-60, 60], [-90, 30],
 [-60, 60] deg, rates in +-20 deg/s, limbs at 10 %BM), the paper's cases 1-1 and 2-1, and
-(``--two-joint``) configs/two_joint.yaml's compensated cases through the MJX backend.
+(``--two-joint``, a run of its own) configs/two_joint.yaml's compensated cases through the
+MJX backend, where the paper planner and the recommended one are compared with the offline
+optimum.
 
 ``--throughput LOG2`` measures only episodes/s of the paper and the recommended planner
-on the default device (a GPU where there is one), batches of 2^10 .. 2^LOG2 episodes.
+on the default device (a GPU where there is one), batches of 2^12, 2^14, .. 2^LOG2.
 
 For every planner (float32, seed 0): mean |M| over the offline optimum's (mean, median,
 95th percentile, worst over the random set; the paper's cases apart), the share of episodes
@@ -53,7 +55,11 @@ RECOMMENDED = "rh_hybrid (recommended)"
 
 
 def planners(paper_static, recommended_static) -> dict:
-    """Name -> static PlannerConfig of every planner compared."""
+    """Name -> static PlannerConfig of every planner compared.
+
+    The receding-horizon rows share the recommended plan (window, knots, probes) and
+    differ in the search, or in the one setting their name gives.
+    """
     rec = recommended_static
     rh = lambda **kw: dataclasses.replace(rec, **kw)  # noqa: E731
     return {
@@ -66,8 +72,10 @@ def planners(paper_static, recommended_static) -> dict:
         "rh_cem": rh(kind="rh_cem", n_candidates=32),
         "rh_gradient": rh(kind="rh_gradient"),
         RECOMMENDED: rec,
+        "rh_hybrid, no probes": rh(probe_fraction=0.0),
+        "rh_hybrid, zoh knots": rh(interpolation="zoh"),
         "rh_hybrid, linear knots": rh(interpolation="linear"),
-        "rh_hybrid, cubic knots": rh(interpolation="cubic"),
+        "rh_hybrid, zoh, no probes": rh(interpolation="zoh", probe_fraction=0.0),
         "rh_hybrid, horizon 1 s": rh(horizon=100),
         "rh_hybrid, horizon 0.25 s": rh(horizon=25),
     }
@@ -93,19 +101,15 @@ def scenarios(config, theta, omega, dtype) -> Scenario:
     )
 
 
-@jax.jit
-def _noop(x):
-    return x
-
-
 def run_planner(static, system, params, batch: Scenario, key):
-    """Every episode of the batch (vmapped, one jitted call) and its episodes/s."""
-    fn = jax.jit(
-        jax.vmap(lambda s: rollout(static, system, params, s, key)),
-    )
-    result = jax.block_until_ready(fn(batch))  # compile and run
+    """Every episode of the batch (vmapped, one jitted call) and its episodes/s.
+
+    Compiled ahead of time, then run once, timed, blocking on the result.
+    """
+    fn = jax.jit(jax.vmap(lambda s: rollout(static, system, params, s, key)))
+    compiled = fn.lower(batch).compile()
     start = time.perf_counter()
-    result = jax.block_until_ready(fn(batch))
+    result = jax.block_until_ready(compiled(batch))
     seconds = time.perf_counter() - start
     return jax.tree.map(np.asarray, result), batch.theta0.shape[0] / seconds
 
@@ -220,7 +224,7 @@ def latency_in_child(name: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def two_joint_rows(names_statics_fn) -> list[dict]:
+def two_joint_rows() -> list[dict]:
     """The MJX two-joint config's compensated cases: paper planner vs recommended."""
     config = srl_jax.load_config(CONFIGS / "two_joint.yaml")
     base, params = srl_jax.build_planner(config)
@@ -236,6 +240,7 @@ def two_joint_rows(names_statics_fn) -> list[dict]:
         refine_steps=rec.refine_steps,
         refine_optimizer=rec.refine_optimizer,
         interpolation=rec.interpolation,
+        probe_fraction=rec.probe_fraction,
     )
     params_rec = params._replace(
         sampler_std=srl_jax.build_planner(rec_cfg)[1].sampler_std,
@@ -278,7 +283,7 @@ def throughput(max_log2: int) -> None:
     rows = []
     for name, cfg in (("paper (held, random)", paper_cfg), (RECOMMENDED, rec_cfg)):
         static, prm = srl_jax.build_planner(cfg)
-        for log2 in range(10, max_log2 + 1):
+        for log2 in range(12, max_log2 + 1, 2):
             theta, omega = random_states(2**log2, log2)
             batch = jax.vmap(lambda a, b: Scenario.on_nominal(a, b, True))(
                 jnp.asarray(theta, jnp.float32), jnp.asarray(omega, jnp.float32)
@@ -295,7 +300,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=200, help="random start states")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random states")
-    parser.add_argument("--two-joint", action="store_true", help="add configs/two_joint.yaml")
+    parser.add_argument(
+        "--two-joint",
+        action="store_true",
+        help="only configs/two_joint.yaml's compensated cases (MJX): paper vs recommended",
+    )
     parser.add_argument("--no-latency", action="store_true", help="skip the one-core latency")
     parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "planners.json"))
@@ -305,11 +314,16 @@ def main() -> None:
         type=int,
         default=None,
         metavar="LOG2",
-        help="only episodes/s of the paper and recommended planners, batches 2^10..2^LOG2",
+        help="only episodes/s of the paper and recommended planners, batches 2^12, 2^14, .. 2^LOG2",
     )
     args = parser.parse_args()
     if args.throughput is not None:
         throughput(args.throughput)
+        return
+    if args.two_joint:
+        rows = two_joint_rows()
+        Path(args.out).write_text(json.dumps(dict(two_joint=rows), indent=2) + "\n")
+        print_table(None, [], rows)
         return
     if args.latency_child is not None:
         print(json.dumps(latency(args.latency_child)))
@@ -396,7 +410,7 @@ def main() -> None:
             )
         )
     optimum_reduction = float(100 * np.mean(1 - opt_mean[rand] / mean_off[rand]))
-    extra = two_joint_rows(None) if args.two_joint else []
+    extra = []
 
     meta = dict(
         device=str(jax.devices()[0]),
@@ -415,6 +429,14 @@ def main() -> None:
 
 def print_table(meta, rows, extra) -> None:
     """The comparison, one line a planner."""
+    if meta is None:
+        for r in extra:
+            print(
+                f"{r['case']:<16} {r['planner']:<27} mean {r['mean']:.3f} (off "
+                f"{r['mean_off']:.3f}, optimum {r['optimum_mean']:.3f}) max {r['max']:.3f} "
+                f"(off {r['max_off']:.3f}) fallback {r['fallback']}"
+            )
+        return
     print(
         f"\nplanners on {meta['device']} ({meta['cpu']}, {meta['cpu_cores']} cores), jax "
         f"{meta['jax']}, float32, seed 0; {meta['states']} random start states (seed "

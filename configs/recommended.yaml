@@ -1,5 +1,5 @@
 # The paper's system and cases (see paper.yaml) with the recommended online planner: a
-# receding-horizon plan over the rest of the episode (knots every 0.1 s, zero-order hold),
+# receding-horizon plan over the rest of the episode (cubic through knots every 0.1 s),
 # warm-started from the previous step's plan, improved each step by predictive sampling and
 # projected Adam steps, every plan made feasible by construction (srl_jax.planners.receding;
 # docs/planners.md for how it compares with the paper's planner and the offline optimum).
@@ -36,7 +36,8 @@ planner:
   plan:
     horizon_s: 2.5            # plan to the episode's end (the window stops counting there)
     knot_period_s: 0.1        # one knot every 10 control periods
-    interpolation: zoh        # zero-order hold (linear, cubic: see docs/planners.md)
+    interpolation: cubic      # Catmull-Rom through the knots (zoh, linear: docs/planners.md)
+    probe_fraction: 0.5       # also score the 8 plans holding +-0.5 alpha_max on each limb
   n_candidates: 8             # plans per step: the shifted previous plan, the nominal, 6 drawn
   sampler: {std_fraction: 0.3}                               # draws: 0.3 alpha_max per knot
   refine: {steps: 3, optimizer: adam, learning_rate: 0.05}   # then 3 projected Adam steps

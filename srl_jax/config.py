@@ -191,11 +191,14 @@ class PlanConfig(_Strict):
             episode's end, so a horizon of the whole episode plans the rest of it.
         knot_period_s: time between the plan's knots (s).
         interpolation: ``zoh`` (zero-order hold), ``linear`` or ``cubic`` (Catmull-Rom).
+        probe_fraction: also score, every step, the 2^c plans in which every compensating
+            limb holds +-this fraction of alpha_max (for up to 4 limbs; 0: none).
     """
 
     horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
     knot_period_s: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.1
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
+    probe_fraction: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.0
 
 
 class PlannerSettings(_Strict):

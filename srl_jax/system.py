@@ -107,6 +107,7 @@ class PlannerConfig:
         knot_periods: control periods between a receding plan's knots.
         interpolation: how a receding plan's knots are interpolated (``zoh``, ``linear``,
             ``cubic``).
+        probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
     """
 
     n_candidates: int = 3000
@@ -125,6 +126,7 @@ class PlannerConfig:
     kind: str = "held"
     knot_periods: int = 10
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
+    probe_fraction: float = 0.0
 
 
 def body_of(config: Config) -> Body:
@@ -259,6 +261,7 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         kind=p.kind,
         knot_periods=knot_periods,
         interpolation=p.plan.interpolation,
+        probe_fraction=p.plan.probe_fraction,
     )
     alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
     if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in config.joints):

@@ -247,3 +247,15 @@ def test_readme_table_is_what_the_paper_planner_gives(paper_config):
                 result = uncompensated(static, system, params, scenario)
             assert f"{float(np.max(result.moment_norm)):.3f}" == max_m
             assert f"{float(np.mean(result.moment_norm)):.3f}" == mean_m
+
+
+def test_probe_plans_are_every_direction_combination():
+    from srl_jax.planners.receding import _probes
+
+    z = jnp.zeros((5, 3))
+    probes = np.asarray(_probes(z, jnp.asarray(2.0), 0.5))
+    assert probes.shape == (8, 5, 3)
+    assert {tuple(p[0]) for p in probes} == {
+        (a, b, c) for a in (-1.0, 1.0) for b in (-1.0, 1.0) for c in (-1.0, 1.0)
+    }
+    assert np.all(probes == probes[:, :1])  # held over the whole window

@@ -31,6 +31,9 @@ The search (one per registry entry, :data:`srl_jax.planners.PLANNERS`):
   plan carries to the next step;
 * ``none``: only the incumbents (for the gradient planner).
 
+With ``plan.probe_fraction`` > 0 the candidates also include 2^c probe plans (every limb
+holding +-that fraction of alpha_max over the window, for c <= 4 compensating limbs).
+
 Then, optionally, K projected optax steps on J through the filter (``refine_steps``):
 the gradient of the filtered cost, plus a pull of the raw knots towards their feasible
 image (so a knot clipped by the filter is not stranded where the cost has no gradient).
@@ -39,6 +42,7 @@ The best iterate by exact cost wins.
 
 from __future__ import annotations
 
+import itertools
 from typing import Any, NamedTuple
 
 import jax
@@ -54,6 +58,20 @@ from srl_jax.task import window_task
 __all__ = ["RecedingState", "SEARCHES", "receding_planner"]
 
 SEARCHES = ("predictive", "mppi", "cem", "none")
+MAX_PROBED_LIMBS = 4
+"""Probe plans are scored for at most this many compensating limbs (2^c of them)."""
+
+
+def _probes(z: Array, a_max: Array, fraction: float) -> Array:
+    """The 2^c probe plans: every limb holds +-fraction x alpha_max over the whole window.
+
+    They make each step consider every combination of directions in which the limbs may
+    deviate, which a local search from the incumbent does not reach (where the load can
+    nearly vanish, the offline optimum often deviates the other way).
+    """
+    c = z.shape[-1]
+    signs = jnp.asarray(list(itertools.product((-1.0, 1.0), repeat=c)), z.dtype)
+    return jnp.broadcast_to((fraction * signs * a_max)[:, None, :], (2**c,) + z.shape)
 
 
 class RecedingState(NamedTuple):
@@ -142,6 +160,8 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         pick = lambda flag, x, y: jax.tree.map(lambda u, w: jnp.where(flag, u, w), x, y)  # noqa: E731
 
         incumbents = jnp.stack([z, jnp.zeros_like(z)])
+        if config.probe_fraction > 0 and z.shape[-1] <= MAX_PROBED_LIMBS:
+            incumbents = jnp.concatenate([incumbents, _probes(z, a_max, config.probe_fraction)])
         if search == "none":
             samples = incumbents
         else:
