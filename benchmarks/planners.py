@@ -224,8 +224,12 @@ def latency_in_child(name: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def two_joint_rows() -> list[dict]:
-    """The MJX two-joint config's compensated cases: paper planner vs recommended."""
+def two_joint_rows(with_optimum: bool) -> list[dict]:
+    """The MJX two-joint config's compensated cases: paper planner vs recommended.
+
+    The offline optimum through MJX is slow on a CPU (a case did not finish in 15 minutes
+    on a 2-core one), so it is computed only with ``with_optimum``.
+    """
     config = srl_jax.load_config(CONFIGS / "two_joint.yaml")
     base, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
@@ -247,18 +251,20 @@ def two_joint_rows() -> list[dict]:
         refine_learning_rate=srl_jax.build_planner(rec_cfg)[1].refine_learning_rate,
     )
     rows = []
+    comp = np.asarray(base.compensating)
     for case, spec in config.cases.items():
         if not spec.compensate:
             continue
         scenario = scenario_of(config, case)
         off = uncompensated(base, system, params, scenario)
-        best = srl_jax.optimum(config, case)
+        best = srl_jax.optimum(config, case) if with_optimum else None
         for name, static, prm in (
             ("paper (held, random)", base, params),
             (RECOMMENDED, rec, params_rec),
         ):
             r = srl_jax.episode(static, system, prm, scenario, jax.random.key(0))
             norm = np.asarray(r.moment_norm)
+            dev = np.abs(np.asarray(r.theta - r.theta_nominal))[:, comp]
             rows.append(
                 dict(
                     case=f"two_joint {case}",
@@ -267,8 +273,9 @@ def two_joint_rows() -> list[dict]:
                     max=float(norm.max()),
                     mean_off=float(np.mean(off.moment_norm)),
                     max_off=float(np.max(off.moment_norm)),
-                    optimum_mean=float(np.mean(best.moment_norm)),
+                    optimum_mean=None if best is None else float(np.mean(best.moment_norm)),
                     fallback=int(np.sum(r.fallback)),
+                    outside=int(np.sum(np.any(dev > np.asarray(prm.delta_max) + 1e-6, axis=-1))),
                 )
             )
             print(f"two_joint {case} {name}: mean {norm.mean():.3f}", flush=True)
@@ -305,6 +312,9 @@ def main() -> None:
         action="store_true",
         help="only configs/two_joint.yaml's compensated cases (MJX): paper vs recommended",
     )
+    parser.add_argument(
+        "--two-joint-optimum", action="store_true", help="with --two-joint: the optimum too"
+    )
     parser.add_argument("--no-latency", action="store_true", help="skip the one-core latency")
     parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "planners.json"))
@@ -321,7 +331,7 @@ def main() -> None:
         throughput(args.throughput)
         return
     if args.two_joint:
-        rows = two_joint_rows()
+        rows = two_joint_rows(args.two_joint_optimum)
         Path(args.out).write_text(json.dumps(dict(two_joint=rows), indent=2) + "\n")
         print_table(None, [], rows)
         return
@@ -431,10 +441,11 @@ def print_table(meta, rows, extra) -> None:
     """The comparison, one line a planner."""
     if meta is None:
         for r in extra:
+            optimum = "" if r["optimum_mean"] is None else f", optimum {r['optimum_mean']:.3f}"
             print(
                 f"{r['case']:<16} {r['planner']:<27} mean {r['mean']:.3f} (off "
-                f"{r['mean_off']:.3f}, optimum {r['optimum_mean']:.3f}) max {r['max']:.3f} "
-                f"(off {r['max_off']:.3f}) fallback {r['fallback']}"
+                f"{r['mean_off']:.3f}{optimum}) max {r['max']:.3f} "
+                f"(off {r['max_off']:.3f}) fallback {r['fallback']} outside {r['outside']}"
             )
         return
     print(
