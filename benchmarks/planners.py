@@ -234,7 +234,8 @@ def two_joint_rows(with_optimum: bool) -> list[dict]:
     base, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
     rec_cfg = srl_jax.load_config(CONFIGS / "recommended.yaml")
-    rec, _ = srl_jax.build_planner(rec_cfg)
+    rec, rec_params = srl_jax.build_planner(rec_cfg)
+    # The recommended planner's settings on the two-joint system (its joints and limits).
     rec = dataclasses.replace(
         base,
         kind=rec.kind,
@@ -247,8 +248,7 @@ def two_joint_rows(with_optimum: bool) -> list[dict]:
         probe_fraction=rec.probe_fraction,
     )
     params_rec = params._replace(
-        sampler_std=srl_jax.build_planner(rec_cfg)[1].sampler_std,
-        refine_learning_rate=srl_jax.build_planner(rec_cfg)[1].refine_learning_rate,
+        sampler_std=rec_params.sampler_std, refine_learning_rate=rec_params.refine_learning_rate
     )
     rows = []
     comp = np.asarray(base.compensating)
