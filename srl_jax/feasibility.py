@@ -92,12 +92,22 @@ def feasible_interval(
     lo = jnp.maximum(-alpha_max, jnp.max((-delta_max - dev_free) / half_tau2, axis=0))
     hi = jnp.minimum(alpha_max, jnp.min((delta_max - dev_free) / half_tau2, axis=0))
     if braking:
-        tau_h = tau[-1]
-        # f(alpha) = c_H + (v - b) tau/2 + v|v|/(2a) with v = b + alpha tau; f = +-delta.
-        k_hi = delta_max - dev_free[-1] + 0.5 * v_free * tau_h
-        k_lo = -delta_max - dev_free[-1] + 0.5 * v_free * tau_h
-        lo = jnp.maximum(lo, (_rate_reaching(k_lo, tau_h, alpha_max) - v_free) / tau_h)
-        hi = jnp.minimum(hi, (_rate_reaching(k_hi, tau_h, alpha_max) - v_free) / tau_h)
+        brake_lo, brake_hi = _braking_interval(dev_free[-1], v_free, tau[-1], alpha_max, delta_max)
+        lo, hi = jnp.maximum(lo, brake_lo), jnp.minimum(hi, brake_hi)
+    return lo, hi
+
+
+def _braking_interval(dev_end, v_free, tau, alpha_max, delta_max) -> tuple[Array, Array]:
+    """The accelerations held for ``tau`` that end able to stop inside the band.
+
+    ``dev_end`` and ``v_free`` are the deviation and relative rate at the end with zero
+    (relative) acceleration. f(alpha) = c + (v - b) tau/2 + v|v|/(2a) with v = b + alpha
+    tau is monotone; f = +-delta in closed form.
+    """
+    k_hi = delta_max - dev_end + 0.5 * v_free * tau
+    k_lo = -delta_max - dev_end + 0.5 * v_free * tau
+    lo = (_rate_reaching(k_lo, tau, alpha_max) - v_free) / tau
+    hi = (_rate_reaching(k_hi, tau, alpha_max) - v_free) / tau
     return lo, hi
 
 
@@ -147,13 +157,9 @@ def period_interval(
     """
     hi = jnp.minimum(box_hi, _band_upper(dev, v, duration, delta_max))
     lo = jnp.maximum(box_lo, -_band_upper(-dev, -v, duration, delta_max))
-    # Braking at the period's end: f(r) = stop point of (dev + v T + r T^2/2, v + r T).
-    dev_end = dev + v * duration
-    k_hi = delta_max - dev_end + 0.5 * v * duration
-    k_lo = -delta_max - dev_end + 0.5 * v * duration
-    hi = jnp.minimum(hi, (_rate_reaching(k_hi, duration, alpha_max) - v) / duration)
-    lo = jnp.maximum(lo, (_rate_reaching(k_lo, duration, alpha_max) - v) / duration)
-    return lo, hi
+    # Braking at the period's end: the stop point of (dev + v T + r T^2/2, v + r T).
+    brake_lo, brake_hi = _braking_interval(dev + v * duration, v, duration, alpha_max, delta_max)
+    return jnp.maximum(lo, brake_lo), jnp.minimum(hi, brake_hi)
 
 
 def filter_plan(

@@ -110,12 +110,10 @@ def init_layer(
     ``params`` are needed for a receding-horizon planner).
     """
     plan: Any = ()
-    if config is not None and config.kind != "held":
+    if config is not None:
         from srl_jax.planners import make_planner
 
-        if params is None:
-            raise ValueError("init_layer: params is required for a receding-horizon planner")
-        plan = make_planner(config).init(config, params, n_compensating, dtype)
+        plan = make_planner(config).init(params, n_compensating, dtype)
     return LayerState(key=key, previous=jnp.zeros((n_compensating,), dtype=dtype), plan=plan)
 
 

@@ -45,8 +45,9 @@ RECEDING = tuple(name for name in PLANNERS if name.startswith("rh_"))
 """The receding-horizon planners (their window is ``plan.horizon_s``, not ``horizon``)."""
 
 
+@functools.lru_cache(maxsize=64)
 def make_planner(config) -> Planner:
-    """The :class:`Planner` a static config names (``config.kind``)."""
+    """The :class:`Planner` a static config names (``config.kind``); one per config."""
     if config.kind not in PLANNERS:
         raise ValueError(
             f"planner.kind: value {config.kind!r} is not allowed; allowed: {', '.join(PLANNERS)}"

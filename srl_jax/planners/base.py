@@ -5,7 +5,7 @@ compensating limbs' accelerations for one control step. It is built from the sta
 :class:`~srl_jax.system.PlannerConfig` by a factory in the registry
 (:data:`srl_jax.planners.PLANNERS`) and is a :class:`Planner`:
 
-* ``init(config, params, n_compensating, dtype) -> plan``: its own state before the first
+* ``init(params, n_compensating, dtype) -> plan``: its own state before the first
   step (a pytree, carried in :attr:`srl_jax.LayerState.plan`);
 * ``step(inputs: StepInputs) -> (Choice, plan)``: one step.
 

@@ -27,7 +27,7 @@ def held_planner(config) -> Planner:
         config.sampler, config.n_candidates, config.cem_iterations, config.cem_elite_fraction
     )
 
-    def init(config, params, n_compensating, dtype=None):
+    def init(params, n_compensating, dtype=None):
         return ()
 
     def step(inputs: StepInputs) -> tuple[Choice, tuple]:
@@ -45,11 +45,8 @@ def held_planner(config) -> Planner:
         nonempty = jnp.all(lo <= hi)
         v0 = inputs.omega - nominal.omega[0, comp_idx]
         fallback = n_feasible == 0
-        brake = jnp.where(
-            lo <= hi,
-            jnp.clip(alpha_nom - params.alpha_max * jnp.sign(v0), lo, hi),
-            alpha_nom - params.alpha_max * jnp.sign(v0),
-        )
+        raw_brake = alpha_nom - params.alpha_max * jnp.sign(v0)
+        brake = jnp.where(lo <= hi, jnp.clip(raw_brake, lo, hi), raw_brake)
         optimised = jnp.where(fallback, brake, sampled)
         optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
         if config.refine_steps > 0:

@@ -124,7 +124,9 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
     steps = config.refine_steps if gradient else 0
     b_table, pinv_table = interpolation_tables(periods, spacing, k, config.interpolation)
 
-    def init(config, params, n_compensating, dtype=None):
+    def init(params, n_compensating, dtype=None):
+        if params is None:
+            raise ValueError("init: params is required for a receding-horizon planner")
         dtype = dtype or jnp.result_type(float)
         knots = jnp.zeros((k, n_compensating), dtype)
         std = jnp.broadcast_to(params.sampler_std * params.alpha_max, knots.shape).astype(dtype)
