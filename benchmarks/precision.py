@@ -1,9 +1,12 @@
-"""How well-conditioned the paper's max and mean |M| are, against float32 round-off (issue 7).
+"""How well-conditioned the max and mean |M| are, against float32 round-off (issues 7, 13).
 
     python benchmarks/precision.py          # output: benchmarks/results/precision.log
+    python benchmarks/precision.py --config configs/recommended.yaml
+        # output: benchmarks/results/precision_recommended.log
 
-For each paper case (configs/paper.yaml, seed 0) it prints the relative difference of the
-max and mean |M| between a float32 and a float64 run, and, all in float64, the spread of
+For each case of the config (default configs/paper.yaml, seed 0) it prints the relative
+difference of the max and mean |M| between a float32 and a float64 run, and, all in
+float64, the spread of
 the same figures when the start state moves by 1e-7 and 3e-7 rad (about float32's
 round-off on an angle of 1 rad) and when the seed changes (1 to 5). A figure that moves
 by more than 1e-3 under a 1e-7 rad change of the start state cannot agree between float32
@@ -11,6 +14,8 @@ and float64 to 1e-3 except by chance: float32 rounds the state by that much ever
 """
 
 from __future__ import annotations
+
+import argparse
 
 import jax
 
@@ -36,7 +41,10 @@ def _spread(values, reference) -> float:
 
 
 def main() -> None:
-    config = srl_jax.load_config("configs/paper.yaml")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/paper.yaml", help="the config to measure")
+    config = srl_jax.load_config(parser.parse_args().config)
+    print(f"{config.source}: planner {config.planner.kind}")
     print(
         f"{'case':<5} {'max f64':>9} {'f32 vs f64':>11} {'perturbed':>10} {'seeds':>8}"
         f" | {'mean f64':>9} {'f32 vs f64':>11} {'perturbed':>10} {'seeds':>8}"

@@ -5,7 +5,8 @@ global JAX config changes, no output.
 """
 
 from srl_jax.api import OfflinePlan, nominal_from_samples, nominal_window, plan_offline
-from srl_jax.config import Config, ConfigError, load_config, parse_config
+from srl_jax.checks import InputError, InputTypeError, SuspiciousValueWarning
+from srl_jax.config import Config, ConfigError, load_config, parse_config, replace
 from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
 from srl_jax.experiments import episode_metrics, optimum, paper_study, simulate
 from srl_jax.kinematics import com_acceleration, com_position, com_velocity
@@ -29,6 +30,8 @@ __version__ = "0.1.0"
 __all__ = [
     "Config",
     "ConfigError",
+    "InputError",
+    "InputTypeError",
     "LayerState",
     "Nominal",
     "OfflinePlan",
@@ -39,6 +42,7 @@ __all__ = [
     "Summary",
     "StepInfo",
     "StepProblem",
+    "SuspiciousValueWarning",
     "SweepSpec",
     "System",
     "build_planner",
@@ -63,6 +67,7 @@ __all__ = [
     "paper_study",
     "parse_config",
     "plan_offline",
+    "replace",
     "rollout",
     "run_sweep",
     "score_candidates",

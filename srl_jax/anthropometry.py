@@ -12,6 +12,8 @@ import functools
 from importlib import resources
 from typing import NamedTuple
 
+from srl_jax.checks import InputError
+
 __all__ = ["Body", "PERCENTILES", "body_from_table", "percentile_table"]
 
 PERCENTILES = (5, 50, 95)
@@ -67,6 +69,6 @@ def body_from_table(percentile: int) -> Body:
     Every quantity is taken at the same percentile, as the paper does with NASA-STD-3000.
     """
     if percentile not in PERCENTILES:
-        raise ValueError(f"percentile {percentile!r} is not tabulated; allowed: {PERCENTILES}")
+        raise InputError(f"percentile {percentile!r} is not tabulated; allowed: {PERCENTILES}")
     table = percentile_table()
     return Body(**{name: table[col][percentile] for name, col in _COLUMNS.items()})

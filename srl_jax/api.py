@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from srl_jax.checks import InputError
 from srl_jax.dynamics import system_moment
 from srl_jax.layer import LayerState, Nominal, StepInfo, init_layer, layer_step
 from srl_jax.system import PlannerConfig, PlannerParams
@@ -62,8 +63,40 @@ def nominal_from_samples(theta: Array, omega: Array, dt) -> Nominal:
 def nominal_window(nominal: Nominal, k: Array, horizon: int, dt) -> Nominal:
     """Rows k..k+H of a sampled nominal; past the end, constant acceleration is extrapolated.
 
+    Args:
+        nominal: a :class:`Nominal` of arrays (T, n) (see :func:`nominal_from_samples`).
+        k: the control step, 0 <= k < T (a concrete k outside that is refused; a traced one
+            is clamped to the last row and extrapolated from there).
+        horizon: H, the config's horizon in control periods (a positive integer).
+        dt: the sampling period (s).
+
     Returns arrays (H + 1, n), as :func:`srl_jax.layer_step` takes them.
     """
+    from srl_jax.checks import InputError, InputTypeError
+
+    if not isinstance(nominal, Nominal):
+        raise InputTypeError(
+            f"nominal_window: nominal: {type(nominal).__name__} is not allowed; allowed: a "
+            "srl_jax.Nominal (see srl_jax.nominal_from_samples)"
+        )
+    shapes = {f: jnp.shape(getattr(nominal, f)) for f in Nominal._fields}
+    if len(set(shapes.values())) != 1 or len(shapes["theta"]) != 2:
+        raise InputError(
+            f"nominal_window: nominal: shapes {shapes} are not allowed; allowed: equal (T, n)"
+        )
+    if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+        raise InputError(f"nominal_window: horizon: {horizon!r} is not allowed; allowed: int >= 1")
+    T = shapes["theta"][0]
+    if not isinstance(k, jax.core.Tracer):
+        k_value = int(k)
+        if not 0 <= k_value < T:
+            raise InputError(
+                f"nominal_window: k: {k_value} is outside [0, {T - 1}], the nominal's {T} rows"
+            )
+    return _window(nominal, k, horizon, dt)
+
+
+def _window(nominal: Nominal, k: Array, horizon: int, dt) -> Nominal:
     T = nominal.theta.shape[0]
     j = jnp.arange(horizon + 1)
     idx = jnp.minimum(k + j, T - 1)
@@ -78,7 +111,7 @@ def _plan(config: PlannerConfig, system, params: PlannerParams, nominal: Nominal
 
     def step(carry, k):
         theta_c, omega_c, state = carry
-        window = nominal_window(nominal, k, config.horizon, params.dt)
+        window = _window(nominal, k, config.horizon, params.dt)
         remaining = nominal.theta.shape[0] - k
         alpha_c, state, info = layer_step(
             config, system, params, state, theta_c, omega_c, window, True, remaining
@@ -140,7 +173,7 @@ def plan_offline(
             or any(i < 0 or i >= n for i in compensating)
             or len(set(compensating)) != len(compensating)
         ):
-            raise ValueError(
+            raise InputError(
                 f"compensating: value {compensating} is not allowed; allowed: "
                 f"distinct limb indices in 0..{n - 1}"
             )
@@ -150,7 +183,7 @@ def plan_offline(
         )
     comp = jnp.asarray(config.compensating)
     if nominal.theta.ndim != 2 or nominal.theta.shape != nominal.omega.shape:
-        raise ValueError(
+        raise InputError(
             f"nominal: theta shape {nominal.theta.shape} and omega shape "
             f"{nominal.omega.shape} are not allowed; allowed: equal (T, n)"
         )

@@ -1,14 +1,17 @@
 """The ``srl-jax`` command line (an edge: arguments, files, exit codes).
 
-Exit codes: 0 success, 1 failure while running, 2 bad usage or bad input (one line on
-stderr).
+Exit codes: 0 success; 2 anything the user got wrong (an input, an option, an output path),
+with one line on stderr, found before any work starts where it can be; 1 a failure while
+running; 130 interrupted (Ctrl-C), with one line saying how far it got.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 __all__ = ["main"]
@@ -21,8 +24,40 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _precision(args) -> None:
-    """Apply --device and --precision (the CLI's edge: global JAX settings live only here)."""
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"value {text!r} is not allowed; allowed: a positive integer"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"value {value} is not allowed; allowed: >= 1")
+    return value
+
+
+def _output_dir(path: str, option: str = "--out") -> Path:
+    """The output folder, created now: a bad path fails before any work starts."""
+    from srl_jax.checks import InputError
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{option} {path}: is a file; allowed: a folder (created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"{option} {path}: cannot be created: {error.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {path}: is not writable; allowed: a folder you can write")
+    return out
+
+
+def _precision(args):
+    """Apply --device and --precision; the dtype to compute in.
+
+    The CLI's edge: global JAX settings live only here. The dtype is passed on explicitly,
+    so ``--precision float32`` computes in float32 even where 64-bit JAX is already on.
+    """
     import jax
 
     device = getattr(args, "device", "auto")
@@ -31,12 +66,15 @@ def _precision(args) -> None:
         try:
             jax.devices()
         except Exception:  # noqa: BLE001 - JAX raises several kinds here
-            raise ValueError(
+            from srl_jax.checks import InputError
+
+            raise InputError(
                 f"--device {device}: no such device is available to JAX here; "
                 "allowed: auto, or a platform this machine has"
             ) from None
     if args.precision == "float64":
         jax.config.update("jax_enable_x64", True)
+    return jax.numpy.dtype(args.precision)
 
 
 def _cmd_paper(args) -> int:
@@ -45,10 +83,11 @@ def _cmd_paper(args) -> int:
     from srl_jax.report import format_summary, summary_table, write_paper_outputs
 
     config = load_config(args.config)
-    _precision(args)
+    out = _output_dir(args.out)
+    dtype = _precision(args)
     start = time.perf_counter()
-    study = paper_study(config, seed=args.seed, progress=not args.quiet)
-    paths = write_paper_outputs(study, config, Path(args.out))
+    study = paper_study(config, seed=args.seed, progress=not args.quiet, dtype=dtype)
+    paths = write_paper_outputs(study, config, out)
     summary = summary_table(study, config)
     pct = 10.0 if 10.0 in study["mass_percent_bm"] else study["mass_percent_bm"][0]
     print(format_summary(summary, pct))
@@ -63,8 +102,8 @@ def _cmd_simulate(args) -> int:
     from srl_jax.experiments import simulate
 
     config = load_config(args.config)
-    _precision(args)
-    _report_episode(f"case {args.case}", simulate(config, args.case, seed=args.seed))
+    dtype = _precision(args)
+    _report_episode(f"case {args.case}", simulate(config, args.case, seed=args.seed, dtype=dtype))
     return 0
 
 
@@ -87,13 +126,13 @@ def _cmd_optimum(args) -> int:
     from srl_jax.experiments import optimum, simulate
 
     config = load_config(args.config)
-    _precision(args)
+    dtype = _precision(args)
     start = time.perf_counter()
     best = optimum(config, args.case, objective=args.objective, seed=args.seed)
     _report_episode(f"case {args.case}, offline optimum ({args.objective} |M|)", best)
     _report_episode(
         f"case {args.case}, online layer (seed {args.seed})",
-        simulate(config, args.case, seed=args.seed),
+        simulate(config, args.case, seed=args.seed, dtype=dtype),
     )
     print(f"in {time.perf_counter() - start:.1f} s")
     return 0
@@ -110,11 +149,20 @@ def _cmd_sweep(args) -> int:
         spec = spec.model_copy(update={"chunk_size": args.chunk_size})
     if args.batch is not None:
         spec = spec.model_copy(update={"batch": args.batch})
-    _precision(args)
+    out = _output_dir(args.out)
+    dtype = _precision(args)
     start = time.perf_counter()
-    path = run_sweep(spec, config, Path(args.out), progress=not args.quiet)
+    try:
+        path = run_sweep(spec, config, out, progress=not args.quiet, dtype=dtype)
+    except KeyboardInterrupt:
+        done = len(list((out / "chunks").glob("chunk_*.nc")))
+        total = -(-spec.n_episodes // spec.chunk_size)
+        raise _SweepInterruptedError(
+            f"interrupted: {done} of {total} chunks are written in {out / 'chunks'}; "
+            "run the same command again to resume"
+        ) from None
     ds = xr.load_dataset(path, engine="h5netcdf")
-    figures = plot_sweep(ds, Path(args.out))
+    figures = plot_sweep(ds, out)
     print(
         f"{ds.sizes['episode']} episodes; reduction of max |M|: mean "
         f"{float(ds.reduction_max_percent.mean()):.2f} %, of mean |M|: mean "
@@ -133,8 +181,14 @@ def _cmd_render(args) -> int:
     from srl_jax.render import render_episode_gif, render_fig1
 
     config = load_config(args.config)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_dir(args.out)
+    if args.episode is not None and args.episode not in config.cases:
+        from srl_jax.checks import InputError
+
+        raise InputError(
+            f"--episode {args.episode}: not a case of {config.source}; allowed: "
+            f"{sorted(config.cases)}"
+        )
     written = [render_fig1(config, out, width=args.width, height=args.height)]
     if args.episode is not None:
         from srl_jax.experiments import simulate
@@ -230,11 +284,14 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("spec", help="sweep spec YAML (see configs/sweeps/)")
     sw.add_argument("--out", required=True, help="output folder (resumed if it holds this sweep)")
     sw.add_argument(
-        "--chunk-size", type=int, default=None, help="episodes per chunk (default: the spec's)"
+        "--chunk-size",
+        type=_positive_int,
+        default=None,
+        help="episodes per chunk (default: the spec's; a folder being resumed keeps its own)",
     )
     sw.add_argument(
         "--batch",
-        type=int,
+        type=_positive_int,
         default=None,
         help="episodes vmapped at once on a device (default: the spec's; large on a GPU)",
     )
@@ -254,29 +311,44 @@ def build_parser() -> argparse.ArgumentParser:
         "--episode", default=None, metavar="CASE", help="also write a GIF of this case's episode"
     )
     _seed_option(render)
-    render.add_argument("--width", type=int, default=640)
-    render.add_argument("--height", type=int, default=480)
+    render.add_argument("--width", type=_positive_int, default=640, help="pixels (default: 640)")
+    render.add_argument("--height", type=_positive_int, default=480, help="pixels (default: 480)")
     render.set_defaults(run=_cmd_render)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``srl-jax``."""
-    args = build_parser().parse_args(argv)
-    from srl_jax.config import ConfigError
+class _SweepInterruptedError(Exception):
+    """Ctrl-C, with what was done (the message)."""
 
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    return f"srl-jax: warning: {message}\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``srl-jax``: the exit code (0, 1 failure, 2 bad input, 130 Ctrl-C)."""
+    args = build_parser().parse_args(argv)
+    from srl_jax.checks import InputError
+
+    formatwarning = warnings.formatwarning
+    warnings.formatwarning = _one_line_warning
     try:
         return args.run(args)
-    except (ConfigError, ValueError) as error:
+    except InputError as error:  # anything the user got wrong, ConfigError among them
         print(f"srl-jax: error: {error}", file=sys.stderr)
         return 2
-    except OSError as error:
-        print(f"srl-jax: error: {error}", file=sys.stderr)
-        return 1
+    except _SweepInterruptedError as message:
+        print(f"srl-jax: {message}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("srl-jax: interrupted (nothing was written after the last message)", file=sys.stderr)
+        return 130
     except Exception as error:  # noqa: BLE001 - one line for the user, never a traceback
         message = " ".join(str(error).split()) or type(error).__name__
         print(f"srl-jax: error: {type(error).__name__}: {message[:500]}", file=sys.stderr)
         return 1
+    finally:
+        warnings.formatwarning = formatwarning
 
 
 if __name__ == "__main__":

@@ -9,12 +9,22 @@ value and what is allowed.
 from __future__ import annotations
 
 import math
+import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Literal
 
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from srl_jax.checks import (
+    ConfigError,
+    InputTypeError,
+    SuspiciousValueWarning,
+    quantity_problem,
+    warn_if_suspicious,
+)
 
 __all__ = [
     "CaseConfig",
@@ -33,11 +43,25 @@ __all__ = [
     "load_config",
     "parse_config",
     "read_yaml",
+    "replace",
+    "validated",
 ]
 
 
-class ConfigError(ValueError):
-    """A config value is missing, misspelt, of the wrong type or out of range."""
+class _RangeError(ValueError):
+    """A value outside its quantity's range; the message names unit and range itself."""
+
+
+def _ranged(quantity: str):
+    """A strict float checked against :data:`srl_jax.checks.QUANTITIES` (unit in the message)."""
+
+    def check(value: float) -> float:
+        problem = quantity_problem(quantity, value)
+        if problem is not None:
+            raise _RangeError(problem)
+        return value
+
+    return Annotated[float, Field(strict=True, allow_inf_nan=False), AfterValidator(check)]
 
 
 Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
@@ -63,7 +87,27 @@ _UNIT_TOL = 1e-6
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    """Frozen, no unknown fields, and validated however it is made.
+
+    ``model_copy(update=...)`` validates the result (pydantic's own skips validation), and
+    nested models are revalidated when the outer one is (``revalidate_instances``), so a
+    config changed through either is checked like one read from a file.
+    """
+
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, allow_inf_nan=False, revalidate_instances="always"
+    )
+
+    def model_copy(self, *, update: Mapping | None = None, deep: bool = False):
+        """A copy; with ``update``, validated (a bad value raises :class:`ConfigError`)."""
+        if not update:
+            return super().model_copy(deep=deep)
+        source = getattr(self, "source", "<model_copy>")
+        data = {**self.model_dump(), **dict(update)}
+        try:
+            return type(self).model_validate(data)
+        except pydantic.ValidationError as error:
+            raise ConfigError(format_validation_error(source, error)) from None
 
 
 class HumanConfig(_Strict):
@@ -103,10 +147,8 @@ class LimbConfig(_Strict):
     pivot_m: tuple[Coordinate, Coordinate, Coordinate] | None = None
     axis: Vector3 = (0.0, 1.0, 0.0)
     zero_direction: Vector3 = (0.0, 0.0, -1.0)
-    mass_percent_bm: (
-        Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] | None
-    ) = None
-    mass_kg: Annotated[float, Field(strict=True, gt=0, le=1e4, allow_inf_nan=False)] | None = None
+    mass_percent_bm: _ranged("mass_percent_bm") | None = None
+    mass_kg: _ranged("mass_kg") | None = None
     length: Literal["thumb_tip_reach"] | Length = "thumb_tip_reach"
     com_fraction: Fraction = 0.5
 
@@ -146,8 +188,8 @@ class DisturbanceConfig(_Strict):
     """
 
     limb: Annotated[str, Field(min_length=1)]
-    target_deg: Real = 90.0
-    duration_s: PositiveReal = 2.5
+    target_deg: _ranged("target_deg") = 90.0
+    duration_s: _ranged("duration_s") = 2.5
 
 
 class SamplerConfig(_Strict):
@@ -201,6 +243,10 @@ class PlanConfig(_Strict):
     probe_fraction: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.0
 
 
+MAX_STEP_STATES = 10**9
+"""The most predicted states (candidates x horizon) one control step may score."""
+
+
 class PlannerSettings(_Strict):
     """The compensation layer (SPEC section 6).
 
@@ -229,10 +275,10 @@ class PlannerSettings(_Strict):
 
     n_candidates: Annotated[int, Field(strict=True, ge=2, le=10_000_000)] = 3000
     horizon: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 1
-    control_period_s: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.01
+    control_period_s: _ranged("control_period_s") = 0.01
     n_steps: Annotated[int, Field(strict=True, ge=1, le=10_000_000)] = 250
-    alpha_max_deg_s2: Annotated[float, Field(strict=True, gt=0, le=1e6, allow_inf_nan=False)] = 20.0
-    delta_max_deg: Annotated[float, Field(strict=True, gt=0, le=180, allow_inf_nan=False)] = 20.0
+    alpha_max_deg_s2: _ranged("alpha_max_deg_s2") = 20.0
+    delta_max_deg: _ranged("delta_max_deg") = 20.0
     feasibility: Literal["braking", "paper"] = "braking"
     activation: Literal["always", "rate"] = "always"
     rate_threshold_nm_s: Real = 0.0
@@ -252,6 +298,13 @@ class PlannerSettings(_Strict):
 
     @model_validator(mode="after")
     def _check_plan(self) -> PlannerSettings:
+        states = self.n_candidates * self.horizon
+        if self.kind == "held" and states > MAX_STEP_STATES:
+            raise ValueError(
+                f"n_candidates x horizon = {self.n_candidates} x {self.horizon} = {states:.3g} "
+                f"predicted states per step is too many; allowed: <= {MAX_STEP_STATES:.0e} "
+                "(about 4 GB in float32)"
+            )
         if self.kind != "held":
             periods = self.plan.horizon_s / self.control_period_s
             if not 1 <= round(periods) <= 10_000:
@@ -280,12 +333,8 @@ class JointConfig(_Strict):
 
     name: Annotated[str, Field(min_length=1)]
     role: Literal["compensating", "fixed"] = "compensating"
-    alpha_max_deg_s2: (
-        Annotated[float, Field(strict=True, gt=0, le=1e6, allow_inf_nan=False)] | None
-    ) = None
-    delta_max_deg: (
-        Annotated[float, Field(strict=True, gt=0, le=180, allow_inf_nan=False)] | None
-    ) = None
+    alpha_max_deg_s2: _ranged("alpha_max_deg_s2") | None = None
+    delta_max_deg: _ranged("delta_max_deg") | None = None
 
 
 class ModelConfig(_Strict):
@@ -301,8 +350,8 @@ class ModelConfig(_Strict):
 class CaseConfig(_Strict):
     """Initial state of the compensating limbs (config order), and whether to compensate."""
 
-    theta0_deg: tuple[Real, ...]
-    omega0_deg_s: tuple[Real, ...]
+    theta0_deg: tuple[_ranged("angle_deg"), ...]
+    omega0_deg_s: tuple[_ranged("rate_deg_s"), ...]
     compensate: Annotated[bool, Field(strict=True)] = True
 
 
@@ -326,7 +375,15 @@ class Config(_Strict):
     disturbance: DisturbanceConfig
     planner: PlannerSettings = PlannerSettings()
     cases: dict[str, CaseConfig] = Field(default_factory=dict)
-    mass_sweep_percent_bm: tuple[PositiveReal, ...] = (5.0, 10.0, 15.0, 20.0)
+    mass_sweep_percent_bm: tuple[_ranged("mass_percent_bm"), ...] = (5.0, 10.0, 15.0, 20.0)
+
+    @field_validator("gravity_m_s2")
+    @classmethod
+    def _gravity(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        problem = quantity_problem("gravity_m_s2", math.sqrt(sum(x * x for x in value)))
+        if problem is not None:
+            raise _RangeError(f"{list(value)}: |g| = {problem}")
+        return value
 
     @model_validator(mode="after")
     def _check(self) -> Config:
@@ -359,12 +416,31 @@ class Config(_Strict):
                         f"{len(getattr(case, field))} values; allowed: {n_comp} (one per "
                         "compensating limb)"
                     )
-            if max((abs(x) for x in case.theta0_deg), default=0.0) > 360.0:
-                raise ValueError(
-                    f"cases.{case_name}.theta0_deg {list(case.theta0_deg)} is not allowed: "
-                    "angles must lie within +-360 deg"
-                )
+        self._warn_suspicious()
         return self
+
+    def _warn_suspicious(self) -> None:
+        """One warning per legal but unlikely value (a fraction for a percent, ...)."""
+        for i, limb in enumerate(self.limbs):
+            if limb.mass_percent_bm is not None:
+                warn_if_suspicious(
+                    "mass_percent_bm", f"limbs[{i}].mass_percent_bm", limb.mass_percent_bm
+                )
+        for field in ("alpha_max_deg_s2", "delta_max_deg"):
+            warn_if_suspicious(field, f"planner.{field}", getattr(self.planner, field))
+        episode_s = self.planner.n_steps * self.planner.control_period_s
+        if episode_s < self.disturbance.duration_s:
+            warnings.warn(
+                f"planner: the episode ({self.planner.n_steps} steps of "
+                f"{self.planner.control_period_s:g} s = {episode_s:g} s) ends before the "
+                f"disturbing motion does ({self.disturbance.duration_s:g} s)",
+                SuspiciousValueWarning,
+                stacklevel=2,
+            )
+
+    def replace(self, updates: Mapping[str, object] | None = None, /, **fields) -> Config:
+        """A validated copy with fields changed (see :func:`srl_jax.config.replace`)."""
+        return replace(self, updates, **fields)
 
     @property
     def limb_names(self) -> list[str]:
@@ -419,7 +495,10 @@ def format_validation_error(source: str, error: pydantic.ValidationError) -> str
     lines = []
     for where, items in by_field.items():
         first = items[0]
-        if first["type"] == "missing":
+        ranged = [i for i in items if isinstance(i.get("ctx", {}).get("error"), _RangeError)]
+        if ranged:  # the message names the value, its unit and the range
+            lines.append(f"{source}: {where}: {ranged[0]['ctx']['error']}")
+        elif first["type"] == "missing":
             lines.append(f"{source}: {where}: missing (a required field)")
         elif first["type"] == "extra_forbidden":
             lines.append(
@@ -476,14 +555,48 @@ def load_config(path: str | Path) -> Config:
     return parse_config(read_yaml(path), source=str(path))
 
 
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key, first: int, second: int):
+        super().__init__(f"duplicate key {key!r} at lines {first} and {second}")
+        self.key, self.first, self.second = key, first, second
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """The safe loader, refusing a key given twice in one mapping (YAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                try:
+                    if key in seen:
+                        raise _DuplicateKey(key, seen[key], line)
+                    seen[key] = line
+                except TypeError:  # an unhashable key: the base loader says so
+                    break
+        return super().construct_mapping(node, deep=deep)
+
+
 def read_yaml(path: Path):
-    """Read a YAML file with the safe loader; a bad file raises :class:`ConfigError`."""
+    """Read a YAML file with the safe loader; a bad file raises :class:`ConfigError`.
+
+    A key given twice in one mapping is refused (plain YAML would keep the last).
+    """
     try:
         text = path.read_text()
     except OSError as error:
         raise ConfigError(f"{path}: cannot be read: {error.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+    except _DuplicateKey as error:
+        raise ConfigError(
+            f"{path}: key {error.key!r} is given twice, at line {error.first} and line "
+            f"{error.second}; allowed: each key once per mapping"
+        ) from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -493,3 +606,89 @@ def read_yaml(path: Path):
             "no python/* tags)"
         ) from None
     return data
+
+
+def _thaw(x):
+    """Tuples to lists, recursively (a dumped config, ready to be edited in place)."""
+    if isinstance(x, dict):
+        return {k: _thaw(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_thaw(v) for v in x]
+    return x
+
+
+def replace(config: Config, updates: Mapping[str, object] | None = None, /, **fields) -> Config:
+    """A validated copy of ``config`` with some fields changed: the way to change a config.
+
+    Keys are dotted paths in the config's own units (degrees, percent), as in its YAML:
+    ``"planner.n_candidates"``, ``"limbs.2.mass_percent_bm"`` (a limb, or an MJCF joint, by
+    its name), ``"cases.2-1.theta0_deg"``, ``"human.overrides.body_mass"``; keyword
+    arguments change top-level fields. The result is validated like a file: a bad value
+    raises :class:`ConfigError` naming the field, the value and what is allowed.
+
+    Example:
+        ``srl_jax.replace(config, {"planner.n_candidates": 300, "limbs.2.mass_percent_bm": 12})``
+    """
+    if not isinstance(config, Config):
+        raise InputTypeError(
+            f"config: {type(config).__name__} is not allowed; allowed: a srl_jax.Config "
+            "(srl_jax.load_config)"
+        )
+    changes = {**dict(updates or {}), **fields}
+    data = _thaw(config.model_dump())
+    for path, value in changes.items():
+        if not isinstance(path, str) or not path:
+            raise InputTypeError(f"replace: key {path!r} is not allowed; allowed: a dotted path")
+        parts = path.split(".")
+        node = data
+        for depth, part in enumerate(parts):
+            where = ".".join(parts[: depth + 1])
+            last = depth == len(parts) - 1
+            if isinstance(node, list):
+                names = [item.get("name") if isinstance(item, dict) else None for item in node]
+                if part not in names:
+                    raise ConfigError(
+                        f"{config.source}: {where}: no item named {part!r}; allowed: "
+                        f"{[n for n in names if n is not None]} (limbs and joints by name)"
+                    )
+                index = names.index(part)
+                if last:
+                    node[index] = value
+                else:
+                    node = node[index]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    if not isinstance(node.get(part), dict | list):
+                        node[part] = {} if node.get(part) is None else node[part]
+                    node = node[part]
+            else:
+                raise ConfigError(
+                    f"{config.source}: {where}: {'.'.join(parts[:depth])} is a value "
+                    f"({node!r}), not a mapping of fields"
+                )
+    return parse_config(data, source=config.source)
+
+
+def validated(config) -> Config:
+    """``config`` checked where it is used: a :class:`Config` valid as it stands, or a path.
+
+    A config built without validation (``Config.model_construct``, or a field set through
+    ``object.__setattr__``) fails here, loudly, instead of running with a wrong value.
+    """
+    if isinstance(config, str | Path):
+        return load_config(config)
+    if not isinstance(config, Config):
+        raise InputTypeError(
+            f"config: {type(config).__name__} is not allowed; allowed: a srl_jax.Config "
+            "(srl_jax.load_config) or the path of a YAML config"
+        )
+    try:
+        Config.model_validate(config)
+    except pydantic.ValidationError as error:
+        raise ConfigError(
+            f"{format_validation_error(config.source, error)} (this config was built without "
+            "validation; change a config with srl_jax.replace(config, {...}))"
+        ) from None
+    return config

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from srl_jax.checks import InputError, InputTypeError
 from srl_jax.kinematics import com_acceleration, com_position, swing_frame
 from srl_jax.system import System
 
@@ -151,19 +152,19 @@ def check_state(system, theta, omega, alpha) -> None:
     for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
         shape, dtype = jnp.shape(x), jnp.result_type(x)
         if not jnp.issubdtype(dtype, jnp.floating):
-            raise TypeError(
+            raise InputTypeError(
                 f"{name}: dtype {dtype} is not allowed; allowed: a floating dtype "
                 "(rad, rad/s, rad/s^2)"
             )
         if len(shape) == 0 or shape[-1] != n:
-            raise ValueError(
+            raise InputError(
                 f"{name}: shape {shape} is not allowed; allowed: (..., {n}), one value per limb"
             )
         shapes[name] = shape
     try:
         jnp.broadcast_shapes(*shapes.values())
     except ValueError:
-        raise ValueError(
+        raise InputError(
             f"theta, omega, alpha: shapes {tuple(shapes.values())} do not broadcast"
         ) from None
 
@@ -188,7 +189,51 @@ def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
     return mjx_force(system, theta, omega, alpha)
 
 
-moment = jax.jit(system_moment)
-"""``srl_jax.moment(system, theta, omega, alpha)``: jit-compiled, either backend."""
-force = jax.jit(system_force)
-"""``srl_jax.force(system, theta, omega, alpha)``: jit-compiled, either backend."""
+_moment_jit = jax.jit(system_moment)
+_force_jit = jax.jit(system_force)
+
+
+def _state_arrays(system, theta, omega, alpha):
+    """Sequences to arrays (outside jit: a Python list would be traced number by number)."""
+    from srl_jax.checks import InputTypeError
+
+    if not hasattr(system, "n_limbs"):
+        raise InputTypeError(
+            f"system: {type(system).__name__} is not allowed; allowed: a srl_jax.System or an "
+            "MJX system (srl_jax.build_system)"
+        )
+    out = []
+    for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
+        if isinstance(x, list | tuple):
+            try:
+                x = jnp.asarray(x, dtype=jnp.result_type(float))
+            except (TypeError, ValueError):
+                raise InputTypeError(
+                    f"{name}: {x!r} is not allowed; allowed: an array of numbers (..., n)"
+                ) from None
+        out.append(x)
+    return out
+
+
+def moment(system, theta, omega, alpha) -> Array:
+    """M (..., 3) about T10 (N m) of either backend, jit-compiled.
+
+    Args:
+        system: the limbs (:func:`srl_jax.build_system`).
+        theta: (..., n) angles (rad); arrays or nested lists.
+        omega: (..., n) rates (rad/s).
+        alpha: (..., n) accelerations (rad/s^2).
+    """
+    return _moment_jit(system, *_state_arrays(system, theta, omega, alpha))
+
+
+def force(system, theta, omega, alpha) -> Array:
+    """F (..., 3) at T10 (N) of either backend, jit-compiled (arguments as :func:`moment`).
+
+    Args:
+        system: the limbs (:func:`srl_jax.build_system`).
+        theta: (..., n) angles (rad).
+        omega: (..., n) rates (rad/s).
+        alpha: (..., n) accelerations (rad/s^2).
+    """
+    return _force_jit(system, *_state_arrays(system, theta, omega, alpha))

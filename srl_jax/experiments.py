@@ -15,7 +15,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from srl_jax.config import Config
+from srl_jax.checks import InputError, InputTypeError, check_dtype, check_quantity, prng_key
+from srl_jax.config import Config, validated
 from srl_jax.feasibility import stopping_point
 from srl_jax.rollout import (
     BAND_TOLERANCE,
@@ -45,20 +46,21 @@ __all__ = [
 ]
 
 
-def _as_vector(name: str, value: Any, size: int, dtype) -> jax.Array:
+def _as_vector(name: str, value: Any, size: int, dtype, quantity: str) -> jax.Array:
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(
+        raise InputTypeError(
             f"{name}: value {value!r} is not allowed; allowed: ({size},) numbers (rad or rad/s)"
         ) from None
     if array.shape != (size,):
-        raise ValueError(
+        raise InputError(
             f"{name}: shape {array.shape} is not allowed; expected ({size},), one value per "
             "compensating limb (rad or rad/s)"
         )
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: value {array.tolist()} is not allowed: must be finite")
+        raise InputError(f"{name}: value {array.tolist()} is not allowed: must be finite")
+    check_quantity(quantity, name, array)
     return jnp.asarray(array, dtype=dtype)
 
 
@@ -78,27 +80,45 @@ def scenario_of(
     ``theta_start``/``omega_start`` (c,) start the limbs off their nominal (default: on it);
     they must lie inside the band and, under the braking rule, be able to stop inside it.
     """
+    config, dtype = validated(config), check_dtype(dtype)
     c = len(config.compensating_limbs)
     if case is not None:
+        if not isinstance(case, str):
+            raise InputTypeError(
+                f"case: {case!r} is not allowed; allowed: a case label of {config.source} "
+                f"({sorted(config.cases)}); give an initial state as theta0=, omega0= (SI)"
+            )
         if theta0 is not None or omega0 is not None:
-            raise ValueError("give either case= or theta0=/omega0=, not both")
+            raise InputError("give either case= or theta0=/omega0=, not both")
         if case not in config.cases:
-            raise ValueError(
+            raise InputError(
                 f"case {case!r} is not in {config.source}; allowed: {sorted(config.cases)}"
             )
         spec = config.cases[case]
         theta0 = [math.radians(x) for x in spec.theta0_deg]
         omega0 = [math.radians(x) for x in spec.omega0_deg_s]
         compensate = spec.compensate
-    theta0 = _as_vector("theta0", np.zeros(c) if theta0 is None else theta0, c, dtype)
-    omega0 = _as_vector("omega0", np.zeros(c) if omega0 is None else omega0, c, dtype)
+    elif theta0 is None or omega0 is None:
+        missing = " and ".join(n for n, v in (("theta0", theta0), ("omega0", omega0)) if v is None)
+        raise InputError(
+            f"{missing}: missing: give a case (one of {sorted(config.cases)}) or both theta0= "
+            f"(rad) and omega0= (rad/s), {c} values each (one per compensating limb)"
+        )
+    theta0 = _as_vector("theta0", theta0, c, dtype, "angle_rad")
+    omega0 = _as_vector("omega0", omega0, c, dtype, "rate_rad_s")
     if not isinstance(compensate, bool | np.bool_):
-        raise ValueError(f"compensate: value {compensate!r} is not allowed: must be True or False")
+        raise InputTypeError(
+            f"compensate: value {compensate!r} is not allowed: must be True or False"
+        )
     scenario = Scenario.on_nominal(theta0, omega0, bool(compensate), dtype=dtype)
     if theta_start is None and omega_start is None:
         return scenario
-    th = _as_vector("theta_start", theta0 if theta_start is None else theta_start, c, dtype)
-    om = _as_vector("omega_start", omega0 if omega_start is None else omega_start, c, dtype)
+    th = _as_vector(
+        "theta_start", theta0 if theta_start is None else theta_start, c, dtype, "angle_rad"
+    )
+    om = _as_vector(
+        "omega_start", omega0 if omega_start is None else omega_start, c, dtype, "rate_rad_s"
+    )
     _check_start(config, np.asarray(th - theta0, float), np.asarray(om - omega0, float))
     return scenario._replace(theta_start=th, omega_start=om)
 
@@ -107,13 +127,13 @@ def _check_start(config: Config, dev: np.ndarray, v: np.ndarray) -> None:
     delta = math.radians(config.planner.delta_max_deg)
     a_max = math.radians(config.planner.alpha_max_deg_s2)
     if np.any(np.abs(dev) > delta):
-        raise ValueError(
+        raise InputError(
             f"theta_start: deviation {np.degrees(dev).round(3).tolist()} deg from theta0 is "
             f"outside the band; allowed: within +-{config.planner.delta_max_deg:g} deg"
         )
     stop = np.asarray(stopping_point(dev, v, a_max))
     if config.planner.feasibility == "braking" and np.any(np.abs(stop) > delta):
-        raise ValueError(
+        raise InputError(
             f"omega_start: relative rate {np.degrees(v).round(3).tolist()} deg/s cannot stop "
             f"inside the band braking at {config.planner.alpha_max_deg_s2:g} deg/s^2 "
             f"(stops at {np.degrees(stop).round(3).tolist()} deg); allowed: "
@@ -137,22 +157,30 @@ def simulate(
 
     Either name a case of the config (``simulate(config, "2-1")``) or give the initial
     state of the compensating limbs, in config order, in SI units
-    (``simulate(config, theta0=[...], omega0=[...], compensate=True)``).
+    (``simulate(config, theta0=[...], omega0=[...], compensate=True)``): one of the two is
+    required (there is no default state).
 
     Args:
-        config: a validated config (:func:`srl_jax.load_config`).
+        config: a validated config (:func:`srl_jax.load_config`), or the path of one.
         case: a case label of the config, e.g. ``"2-1"``.
         theta0: (c,) initial angles of the compensating limbs (rad).
         omega0: (c,) their constant nominal rates (rad/s).
         compensate: run the compensation layer.
-        seed: PRNG seed of the candidate draws.
-        dtype: float dtype of the computation (default: JAX's default float).
+        seed: PRNG seed of the candidate draws (an integer in [0, 2^64)).
+        dtype: float dtype of the computation (default: JAX's default float; float32 or
+            float64, which needs ``jax_enable_x64``).
         theta_start: (c,) actual initial angles, if not on the nominal (rad).
         omega_start: (c,) actual initial rates, if not on the nominal (rad/s).
 
     Returns:
         The episode's :class:`~srl_jax.rollout.Result`.
+
+    Raises:
+        InputError: (a ValueError) a value out of range, a missing state, a bad dtype.
+        InputTypeError: (a TypeError) an argument of the wrong kind.
     """
+    config = validated(config)
+    key = prng_key(seed)
     scenario = scenario_of(
         config,
         case,
@@ -165,7 +193,7 @@ def simulate(
     )
     static, params = build_planner(config, dtype=dtype)
     system = build_system(config, dtype=dtype)
-    return episode(static, system, params, scenario, jax.random.key(seed))
+    return episode(static, system, params, scenario, key)
 
 
 def optimum(
@@ -202,14 +230,15 @@ def optimum(
     from srl_jax.offline import VIOLATION_TOLERANCE, OptimumSettings, optimise_episode
 
     if objective not in ("mean", "max"):
-        raise ValueError(f"objective: value {objective!r} is not allowed; allowed: mean, max")
+        raise InputError(f"objective: value {objective!r} is not allowed; allowed: mean, max")
+    config, key = validated(config), prng_key(seed)
     with jax.enable_x64(True):
         scenario = scenario_of(
             config, case, theta0=theta0, omega0=omega0, compensate=True, dtype=jnp.float64
         )
         static, params = build_planner(config, dtype=jnp.float64)
         system = build_system(config, dtype=jnp.float64)
-        online = episode(static, system, params, scenario, jax.random.key(seed))
+        online = episode(static, system, params, scenario, key)
         comp = jnp.asarray(static.compensating)
         starts = jnp.stack([jnp.zeros_like(online.alpha[:, comp]), online.alpha[:, comp]])
         settings = OptimumSettings(objective=objective, terminal_braking=terminal_braking)
@@ -293,12 +322,12 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     """
     from tqdm.auto import tqdm
 
+    config, key, dtype = validated(config), prng_key(seed), check_dtype(dtype)
     static, params = build_planner(config, dtype=dtype)
     system = build_system(config, dtype=dtype)
     names = list(config.cases)
     scenarios = [scenario_of(config, name, dtype=dtype) for name in names]
     batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios)
-    key = jax.random.key(seed)
     limb_names = config.limb_names
     body_mass = body_of(config).body_mass
     delta_max = float(params.delta_max)

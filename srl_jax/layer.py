@@ -88,12 +88,16 @@ class StepInfo(NamedTuple):
         n_feasible: () number of feasible candidates.
         active: () whether the layer optimised (False: nominal or return-to-nominal).
         fallback: () whether no candidate was feasible and the limbs braked.
+        invalid: () whether the measured state or the nominal was not finite (NaN, inf):
+            the step then returns the nominal acceleration (0 where that is not finite
+            either) and keeps the layer's state, so it never returns a non-finite value.
     """
 
     cost: Array
     n_feasible: Array
     active: Array
     fallback: Array
+    invalid: Array = False
 
 
 def init_layer(
@@ -261,6 +265,7 @@ def layer_step(
     """
     from srl_jax.planners import StepInputs, make_planner
 
+    theta, omega = _check_step_inputs(config, system, state, theta, omega, nominal)
     comp_idx = jnp.asarray(config.compensating)
     key, sample_key = jax.random.split(state.key)
     remaining = config.horizon if remaining is None else remaining
@@ -294,13 +299,56 @@ def layer_step(
         back = alpha_nom
     back = jnp.where(jnp.asarray(compensate), back, alpha_nom)
     alpha = jnp.where(active, choice.alpha, back)
+    # Never a non-finite acceleration: from a NaN or infinite state (a failed sensor) the
+    # limbs follow the nominal acceleration, the layer's state is kept, and StepInfo says so.
+    finite_in = jnp.all(jnp.isfinite(theta)) & jnp.all(jnp.isfinite(omega))
+    finite_in &= jnp.all(jnp.isfinite(nominal.theta)) & jnp.all(jnp.isfinite(nominal.omega))
+    valid = finite_in & jnp.all(jnp.isfinite(alpha))
+    alpha = jnp.where(valid, alpha, jnp.where(jnp.isfinite(alpha_nom), alpha_nom, 0.0))
+    new = LayerState(key=key, previous=alpha, plan=plan)
+    new = jax.tree.map(lambda a, b: jnp.where(valid, a, b), new, state._replace(key=key))
     info = StepInfo(
-        cost=jnp.where(active, choice.cost, jnp.inf),
+        cost=jnp.where(active & valid, choice.cost, jnp.inf),
         n_feasible=choice.n_feasible,
-        active=active,
-        fallback=active & choice.fallback,
+        active=active & valid,
+        fallback=active & valid & choice.fallback,
+        invalid=~valid,
     )
-    return alpha, LayerState(key=key, previous=alpha, plan=plan), info
+    return alpha, new, info
+
+
+def _check_step_inputs(config, system, state, theta, omega, nominal) -> tuple[Array, Array]:
+    """Trace-time checks of one step's shapes (one-line errors naming the argument)."""
+    from srl_jax.checks import InputError, InputTypeError
+
+    c, n = len(config.compensating), system.n_limbs
+    theta, omega = jnp.asarray(theta), jnp.asarray(omega)
+    for name, x in (("theta", theta), ("omega", omega), ("state.previous", state.previous)):
+        if jnp.shape(x) != (c,):
+            raise InputError(
+                f"layer_step: {name}: shape {jnp.shape(x)} is not allowed; expected ({c},), "
+                "one value per compensating limb"
+            )
+        if not jnp.issubdtype(jnp.result_type(x), jnp.floating):
+            raise InputTypeError(
+                f"layer_step: {name}: dtype {jnp.result_type(x)} is not allowed; allowed: "
+                "a floating dtype"
+            )
+    if not isinstance(nominal, Nominal):
+        raise InputTypeError(
+            f"layer_step: nominal: {type(nominal).__name__} is not allowed; allowed: a "
+            "srl_jax.Nominal (see srl_jax.nominal_window)"
+        )
+    rows = config.horizon + 1
+    for field in Nominal._fields:
+        shape = jnp.shape(getattr(nominal, field))
+        if shape != (rows, n):
+            raise InputError(
+                f"layer_step: nominal.{field}: shape {shape} is not allowed; expected "
+                f"({rows}, {n}): horizon + 1 = {rows} rows (this config's horizon is "
+                f"{config.horizon} periods), one column per limb"
+            )
+    return theta, omega
 
 
 def _nominal_rise_rate(norm_at, theta, omega, alpha_nom, tau) -> Array:

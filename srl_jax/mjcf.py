@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from srl_jax.checks import InputError
 from srl_jax.system import System
 
 __all__ = ["POINT_MASS_INERTIA", "to_mjcf"]
@@ -75,7 +76,7 @@ def to_mjcf(
     """
     system = System(*(np.asarray(x, dtype=float) for x in system))
     if system.mass.ndim != 1:
-        raise ValueError(f"system: mass shape {system.mass.shape} is not allowed; expected (n,)")
+        raise InputError(f"system: mass shape {system.mass.shape} is not allowed; expected (n,)")
     limbs = []
     for i in range(system.mass.shape[0]):
         com = system.com_distance[i] * system.zero_direction[i]

@@ -112,7 +112,8 @@ def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array
         for x in (theta, omega, alpha)
     ]
     out = jax.vmap(one)(*flat)
-    return out.reshape(batch + out.shape[-1:])
+    # The model's dtype follows jax_enable_x64; the result takes the inputs' dtype.
+    return out.reshape(batch + out.shape[-1:]).astype(jnp.result_type(theta, omega, alpha))
 
 
 def mjx_moment(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:

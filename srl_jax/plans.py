@@ -28,6 +28,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from srl_jax.checks import InputError
+
 __all__ = [
     "INTERPOLATIONS",
     "Interpolation",
@@ -68,7 +70,7 @@ def _weights(u: np.ndarray, k: int, interpolation: str) -> np.ndarray:
             + (-1.5 * f3 + 2.0 * f2 + 0.5 * f) * at(1)
             + (0.5 * f3 - 0.5 * f2) * at(2)
         )
-    raise ValueError(
+    raise InputError(
         f"interpolation: value {interpolation!r} is not allowed; allowed: "
         f"{', '.join(INTERPOLATIONS)}"
     )

@@ -24,6 +24,8 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
+from srl_jax.checks import InputError
+
 __all__ = ["OPTIMIZERS", "make_optimizer", "refine"]
 
 OPTIMIZERS = {
@@ -36,7 +38,7 @@ OPTIMIZERS = {
 def make_optimizer(name: str, learning_rate) -> optax.GradientTransformation:
     """The optax optimiser a config names (``sgd``, ``adam`` or ``rmsprop``)."""
     if name not in OPTIMIZERS:
-        raise ValueError(
+        raise InputError(
             f"refine.optimizer: value {name!r} is not allowed; allowed: {', '.join(OPTIMIZERS)}"
         )
     return OPTIMIZERS[name](learning_rate)

@@ -149,7 +149,8 @@ def rollout(
         # acceleration is constant over the period): no drift off an unchanged nominal.
         extra, dt = alpha_c - nominal.alpha[0, comp], params.dt
         carry = (dev + dev_rate * dt + 0.5 * extra * dt**2, dev_rate + extra * dt, layer)
-        out = (t_k, theta, omega, alpha, nominal.theta[0], m, jnp.linalg.norm(m), *info)
+        norm = jnp.linalg.norm(m)
+        out = (t_k, theta, omega, alpha, nominal.theta[0], m, norm, *info[:4])
         return carry, out
 
     layer0: LayerState = init_layer(

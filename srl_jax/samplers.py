@@ -37,6 +37,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from srl_jax.checks import InputError
+
 __all__ = [
     "Sampler",
     "cross_entropy",
@@ -127,7 +129,7 @@ def _argmin(samples: Array, costs: Array) -> tuple[Array, Array]:
 def uniform_search(n_candidates: int) -> Sampler:
     """The paper's random search: incumbents plus uniform draws, scored at once."""
     if n_candidates < 2:
-        raise ValueError(f"n_candidates: value {n_candidates} is not allowed; allowed: >= 2")
+        raise InputError(f"n_candidates: value {n_candidates} is not allowed; allowed: >= 2")
 
     def step(key, score: Score, incumbents, params):
         dtype = incumbents.dtype
@@ -147,7 +149,7 @@ def mppi(n_candidates: int) -> Sampler:
     temperature ``params.sampler_temperature`` (N m).
     """
     if n_candidates < 3:
-        raise ValueError(f"n_candidates: value {n_candidates} is not allowed; allowed: >= 3")
+        raise InputError(f"n_candidates: value {n_candidates} is not allowed; allowed: >= 3")
 
     def step(key, score: Score, incumbents, params):
         a_max = params.alpha_max
@@ -174,7 +176,7 @@ def cross_entropy(n_candidates: int, iterations: int = 5, elite_fraction: float 
     per_round = (n_candidates - 2) // iterations
     n_elite = max(2, int(round(elite_fraction * per_round)))
     if iterations < 1 or per_round < n_elite:
-        raise ValueError(
+        raise InputError(
             f"cross_entropy: n_candidates {n_candidates} with iterations {iterations} is not "
             f"allowed; allowed: n_candidates >= 2 + iterations x {n_elite}"
         )
@@ -224,4 +226,4 @@ def make_sampler(
         return mppi(n_candidates)
     if kind == "cem":
         return cross_entropy(n_candidates, cem_iterations, cem_elite_fraction)
-    raise ValueError(f"sampler: value {kind!r} is not allowed; allowed: uniform, mppi, cem")
+    raise InputError(f"sampler: value {kind!r} is not allowed; allowed: uniform, mppi, cem")

@@ -24,6 +24,7 @@ import functools
 import hashlib
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -31,9 +32,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pydantic
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from srl_jax.config import Config, ConfigError, format_validation_error, load_config, read_yaml
+from srl_jax.checks import InputError, check_dtype, quantity_problem
+from srl_jax.config import (
+    Config,
+    ConfigError,
+    _Strict,
+    format_validation_error,
+    load_config,
+    read_yaml,
+    validated,
+)
 from srl_jax.dynamics import is_analytic
 from srl_jax.rollout import Scenario, rollout, summarize, uncompensated
 from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
@@ -57,10 +67,9 @@ SCALAR_AXES = (
 )
 
 
-class AxisSpec(BaseModel):
+class AxisSpec(_Strict):
     """One swept quantity: explicit ``values`` (grid, or random choice) or ``[low, high]``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     values: tuple[Annotated[float, Field(strict=True)], ...] | None = None
     low: Annotated[float, Field(strict=True)] | None = None
     high: Annotated[float, Field(strict=True)] | None = None
@@ -78,17 +87,22 @@ class AxisSpec(BaseModel):
         return self
 
 
-class SweepSpec(BaseModel):
+MAX_EPISODES = 10**9
+"""The most episodes one sweep may hold."""
+MAX_SERIES_VALUES = 10**9
+"""The most time-series values (episodes x steps) a sweep with ``time_series`` may write."""
+
+
+class SweepSpec(_Strict):
     """A sweep: the base config, the mode, the axes, and how to run it."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     config: str = "configs/paper.yaml"
     base_case: str | None = None
     mode: Literal["grid", "random"] = "random"
-    episodes: Annotated[int, Field(strict=True, ge=1)] | None = None
-    seed: Annotated[int, Field(strict=True, ge=0)] = 0
-    chunk_size: Annotated[int, Field(strict=True, ge=1)] = 1024
-    batch: Annotated[int, Field(strict=True, ge=1)] = 64
+    episodes: Annotated[int, Field(strict=True, ge=1, le=MAX_EPISODES)] | None = None
+    seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] = 0
+    chunk_size: Annotated[int, Field(strict=True, ge=1, le=10**7)] = 1024
+    batch: Annotated[int, Field(strict=True, ge=1, le=10**6)] = 64
     time_series: bool = False
     axes: dict[str, AxisSpec]
     source: str = "<string>"
@@ -103,6 +117,10 @@ class SweepSpec(BaseModel):
             bad = [k for k, a in self.axes.items() if a.values is None]
             if bad:
                 raise ValueError(f"mode 'grid' needs 'values' on every axis, not on {bad}")
+            if self.n_episodes > MAX_EPISODES:
+                raise ValueError(
+                    f"the grid has {self.n_episodes:.3g} episodes; allowed: <= {MAX_EPISODES:.0e}"
+                )
         return self
 
     @property
@@ -146,16 +164,34 @@ def _check_axes(spec: SweepSpec, config: Config) -> None:
                 f"{spec.source}: axes.seed: values {values} are not allowed; "
                 "allowed: a list of non-negative integers"
             )
-        positive = ("mass_percent_bm", "com_fraction", "alpha_max_deg_s2", "delta_max_deg")
-        if name in positive and min(values) <= 0:
+        quantity = {
+            "theta0_deg": "angle_deg",
+            "omega0_deg_s": "rate_deg_s",
+            "mass_percent_bm": "mass_percent_bm",
+            "alpha_max_deg_s2": "alpha_max_deg_s2",
+            "delta_max_deg": "delta_max_deg",
+        }.get(name.split(".")[0])
+        problem = quantity and quantity_problem(quantity, values)
+        if problem:
+            raise ConfigError(f"{spec.source}: axes.{name}: {problem}")
+        if name == "seed" and max(values) > 2**32 - 1:
             raise ConfigError(
-                f"{spec.source}: axes.{name}: values {values} are not allowed; allowed: > 0"
+                f"{spec.source}: axes.seed: values {values} are not allowed; allowed: "
+                "integers in [0, 2^32)"
             )
-        if name == "com_fraction" and max(values) > 1:
+        if name == "com_fraction" and (min(values) <= 0 or max(values) > 1):
             raise ConfigError(
                 f"{spec.source}: axes.com_fraction: values {values} are not "
                 "allowed; allowed: in (0, 1]"
             )
+    series = spec.n_episodes * config.planner.n_steps
+    if spec.time_series and series > MAX_SERIES_VALUES:
+        raise ConfigError(
+            f"{spec.source}: time_series: {spec.n_episodes} episodes x "
+            f"{config.planner.n_steps} steps = {series:.3g} values per series is too many "
+            f"to merge into one file; allowed: <= {MAX_SERIES_VALUES:.0e} (fewer episodes, "
+            "or time_series: false)"
+        )
     if spec.base_case is not None and spec.base_case not in config.cases:
         raise ConfigError(
             f"{spec.source}: base_case: value {spec.base_case!r} is not allowed; "
@@ -418,24 +454,20 @@ def run_sweep(
 
     from srl_jax.report import write_atomic
 
+    config, dtype = validated(config), check_dtype(dtype)
     out = Path(out)
+    spec = _resumable(spec, out, dtype)
     chunks_dir = out / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
     manifest = out / "sweep.json"
-    info = dict(
-        fingerprint=spec.fingerprint(),
-        n_episodes=spec.n_episodes,
-        chunk_size=spec.chunk_size,
-        spec=spec.model_dump(exclude={"source"}),
-    )
-    if manifest.exists():
-        old = json.loads(manifest.read_text())
-        if old["fingerprint"] != info["fingerprint"] or old["chunk_size"] != spec.chunk_size:
-            raise ConfigError(
-                f"{out}: holds another sweep (fingerprint {old['fingerprint']}, chunk size "
-                f"{old['chunk_size']}); allowed: the same spec to resume, or a new folder"
-            )
-    else:
+    if not manifest.exists():
+        info = dict(
+            fingerprint=spec.fingerprint(),
+            n_episodes=spec.n_episodes,
+            chunk_size=spec.chunk_size,
+            dtype=_dtype_name(dtype),
+            spec=spec.model_dump(exclude={"source"}),
+        )
         write_atomic(manifest, lambda p: p.write_text(json.dumps(info, indent=2)))
     for stale in chunks_dir.glob(".*.tmp"):
         stale.unlink(missing_ok=True)
@@ -470,6 +502,53 @@ def run_sweep(
     return merge_chunks(out, n_chunks)
 
 
+def _dtype_name(dtype) -> str:
+    return jnp.dtype(dtype or jnp.result_type(float)).name
+
+
+def _resumable(spec: SweepSpec, out: Path, dtype) -> SweepSpec:
+    """The spec to run into ``out``: refused if ``out`` holds another sweep, saying why.
+
+    A folder started with another chunk size resumes with that one (the results do not
+    depend on it). The batch and the precision change float32 results in their last
+    digits, so a resume must use the folder's, or chunks of two would mix.
+    """
+    manifest = out / "sweep.json"
+    if not manifest.exists():
+        return spec
+    old = json.loads(manifest.read_text())
+    if old["fingerprint"] != spec.fingerprint():
+        mine = json.loads(json.dumps(spec.model_dump(exclude={"chunk_size", "batch", "source"})))
+        theirs = {k: v for k, v in old.get("spec", {}).items() if k not in ("chunk_size", "batch")}
+        fields = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+        raise InputError(
+            f"{out}: holds another sweep (fingerprint {old['fingerprint']}, this spec's "
+            f"{spec.fingerprint()}; they differ in {', '.join(fields) or 'their axes'}); "
+            "allowed: the same spec to resume, or a new folder"
+        )
+    old_batch = old.get("spec", {}).get("batch", spec.batch)
+    if old_batch != spec.batch:
+        raise InputError(
+            f"{out}: was run with batch {old_batch}, not {spec.batch} (the batch changes "
+            "float32 results in their last digits: chunks of two batches would mix); "
+            f"allowed: --batch {old_batch} to resume, or a new folder"
+        )
+    old_dtype = old.get("dtype", _dtype_name(dtype))
+    if old_dtype != _dtype_name(dtype):
+        raise InputError(
+            f"{out}: was run in {old_dtype}, not {_dtype_name(dtype)}; allowed: --precision "
+            f"{old_dtype} to resume, or a new folder"
+        )
+    if old["chunk_size"] != spec.chunk_size:
+        warnings.warn(
+            f"{out}: resuming with the folder's chunk size {old['chunk_size']} (asked "
+            f"{spec.chunk_size}): the results do not depend on it",
+            stacklevel=3,
+        )
+        spec = spec.model_copy(update={"chunk_size": old["chunk_size"]})
+    return spec
+
+
 def merge_chunks(out: Path, n_chunks: int) -> Path:
     """Concatenate the chunk files into ``out/results.nc`` (atomically)."""
     import xarray as xr
@@ -494,6 +573,7 @@ def sweep(config: Config, spec: SweepSpec | dict, *, devices=None, dtype=None):
     """
     import xarray as xr
 
+    config, dtype = validated(config), check_dtype(dtype)
     if isinstance(spec, dict):
         try:
             spec = SweepSpec.model_validate({**spec, "source": "<sweep>"})

@@ -18,7 +18,8 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.anthropometry import Body, body_from_table
-from srl_jax.config import Config, ConfigError, LimbConfig
+from srl_jax.checks import check_dtype
+from srl_jax.config import Config, ConfigError, LimbConfig, validated
 
 __all__ = [
     "PlannerConfig",
@@ -175,9 +176,10 @@ def build_system(config: Config, *, dtype=None):
     :class:`~srl_jax.mjx_backend.MjxSystem` of the same system's MJCF.
 
     Args:
-        config: a validated config (see :func:`srl_jax.load_config`).
+        config: a validated config (see :func:`srl_jax.load_config`), or its path.
         dtype: array dtype; default JAX's default float (float32, or float64 with x64).
     """
+    config, dtype = validated(config), check_dtype(dtype)
     if config.model is not None:
         return _mjcf_system(config)
     system = build_analytic_system(config, dtype=dtype)
@@ -239,6 +241,7 @@ def build_analytic_system(config: Config, *, dtype=None) -> System:
 
 def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, PlannerParams]:
     """The static :class:`PlannerConfig` and numeric :class:`PlannerParams` of a config."""
+    config, dtype = validated(config), check_dtype(dtype)
     p = config.planner
     horizon, knot_periods = p.horizon, 10
     if p.kind != "held":

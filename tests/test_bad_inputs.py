@@ -63,19 +63,19 @@ def test_cli_subprocess_exit_code_and_no_traceback():
 @pytest.mark.parametrize(
     ("kwargs", "expect"),
     [
-        (dict(theta0=[0.0, 0.0]), r"theta0: shape \(2,\)"),
-        (dict(theta0=[[0.0, 0.0, 0.0]]), r"theta0: shape \(1, 3\)"),
-        (dict(theta0=["a", "b", "c"]), "theta0"),
-        (dict(omega0=[0.0, np.inf, 0.0]), "omega0: value .* must be finite"),
+        (dict(theta0=[0.0, 0.0], omega0=[0.0] * 3), r"theta0: shape \(2,\)"),
+        (dict(theta0=[[0.0, 0.0, 0.0]], omega0=[0.0] * 3), r"theta0: shape \(1, 3\)"),
+        (dict(theta0=["a", "b", "c"], omega0=[0.0] * 3), "theta0"),
+        (dict(theta0=[0.0] * 3, omega0=[0.0, np.inf, 0.0]), "omega0: value .* must be finite"),
         (
-            dict(theta0=[0.0, 0.0, 0.0], theta_start=[0.0, 0.5, 0.0]),
+            dict(theta0=[0.0, 0.0, 0.0], omega0=[0.0] * 3, theta_start=[0.0, 0.5, 0.0]),
             r"theta_start: .* outside the band",
         ),
         (
-            dict(theta0=[0.0, 0.0, 0.0], omega_start=[0.0, 2.0, 0.0]),
+            dict(theta0=[0.0, 0.0, 0.0], omega0=[0.0] * 3, omega_start=[0.0, 2.0, 0.0]),
             r"omega_start: .* cannot stop inside the band",
         ),
-        (dict(compensate="yes"), "compensate: value 'yes'"),
+        (dict(theta0=[0.0] * 3, omega0=[0.0] * 3, compensate="yes"), "compensate: value 'yes'"),
     ],
 )
 def test_bad_api_arrays(paper_config, kwargs, expect):
@@ -89,3 +89,11 @@ def test_moment_rejects_mismatched_shapes(paper_config):
         srl_jax.moment(system, jnp.zeros(3), jnp.zeros(4), jnp.zeros(4))
     with pytest.raises(TypeError, match="floating"):
         srl_jax.moment(system, jnp.zeros(4, jnp.int32), jnp.zeros(4), jnp.zeros(4))
+
+
+def test_reliability_doc_lists_the_corpus():
+    doc = (Path(__file__).parents[1] / "docs" / "reliability.md").read_text()
+    missing = [
+        p.name for p in CORPUS if f"| `{p.name}` | {_expected(p)}" not in doc.replace("\\|", "|")
+    ]
+    assert not missing, f"docs/reliability.md does not list {missing}"

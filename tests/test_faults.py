@@ -77,7 +77,8 @@ def test_a_candidates_score_does_not_depend_on_its_place(paper64, order):
     assert int(jnp.argmin(permuted)) == order.index(int(jnp.argmin(scores)))
 
 
-@pytest.mark.parametrize(("mass_kg", "length"), [(1e-3, 0.01), (1e3, 5.0), (8.46, 1e-3)])
+# The ends of the allowed ranges (mass_kg <= 100 kg).
+@pytest.mark.parametrize(("mass_kg", "length"), [(1e-3, 0.01), (100.0, 5.0), (8.46, 1e-3)])
 def test_extreme_masses_and_lengths_stay_finite(tmp_path, mass_kg, length):
     data = yaml.safe_load(PAPER.read_text())
     for limb in data["limbs"]:
@@ -155,7 +156,7 @@ def test_full_disk_is_one_line_and_keeps_what_was_written(
 def test_output_folder_that_is_a_file_is_one_line(tmp_path, small_sweep, capsys):
     blocker = tmp_path / "taken"
     blocker.write_text("a file, not a folder")
-    assert cli.main(["sweep", str(small_sweep), "--out", str(blocker), "--quiet"]) == 1
+    assert cli.main(["sweep", str(small_sweep), "--out", str(blocker), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "taken" in err
+    assert err.count("\n") == 1 and "taken: is a file; allowed: a folder" in err
     assert blocker.read_text() == "a file, not a folder"

@@ -24,8 +24,10 @@ def test_analytic_equals_mjx_float32(paper_config, mjx_config):
     rng = np.random.default_rng(0)
     theta, omega, alpha = (jnp.asarray(rng.uniform(-3, 3, (500, 4)), jnp.float32) for _ in range(3))
     a = np.asarray(srl_jax.moment(analytic, theta, omega, alpha), float)
-    b = np.asarray(srl_jax.moment(mjx, theta, omega, alpha), float)
-    assert b.shape == (500, 3)
+    b = srl_jax.moment(mjx, theta, omega, alpha)
+    assert b.shape == (500, 3) and b.dtype == jnp.float32  # the inputs' dtype, x64 on or off
+    assert srl_jax.force(mjx, theta, omega, alpha).dtype == jnp.float32
+    b = np.asarray(b, float)
     assert np.max(np.linalg.norm(a - b, axis=-1) / np.linalg.norm(a, axis=-1)) < 1e-4
     f_a = np.asarray(srl_jax.force(analytic, theta, omega, alpha), float)
     f_b = np.asarray(srl_jax.force(mjx, theta, omega, alpha), float)
@@ -83,8 +85,7 @@ def test_render_fig1_has_the_size_and_is_not_blank(paper_config, tmp_path):
 @pytest.fixture(scope="module")
 def two_joint():
     config = srl_jax.load_config(ROOT / "configs" / "two_joint.yaml")
-    planner = config.planner.model_copy(update={"n_candidates": 500, "n_steps": 120})
-    return config.model_copy(update={"planner": planner})
+    return srl_jax.replace(config, {"planner.n_candidates": 500, "planner.n_steps": 120})
 
 
 def test_two_joint_model_plans_inside_its_per_joint_bands(two_joint):
@@ -123,7 +124,7 @@ def test_joint_names_must_match_the_model(tmp_path):
 def test_sweep_with_the_mjx_backend_matches_analytic(paper_config, mjx_config):
     from srl_jax.sweeps import SweepSpec, sweep
 
-    small = {"planner": paper_config.planner.model_copy(update={"n_candidates": 64, "n_steps": 30})}
+    small = {"planner.n_candidates": 64, "planner.n_steps": 30}
     spec = SweepSpec.model_validate(
         dict(
             mode="random",
@@ -134,8 +135,8 @@ def test_sweep_with_the_mjx_backend_matches_analytic(paper_config, mjx_config):
             axes={"theta0_deg.1": {"low": -30, "high": 30}, "delta_max_deg": {"values": [10, 20]}},
         )
     )
-    a = sweep(paper_config.model_copy(update=small), spec)
-    b = sweep(mjx_config.model_copy(update=small), spec)
+    a = sweep(srl_jax.replace(paper_config, small), spec)
+    b = sweep(srl_jax.replace(mjx_config, small), spec)
     np.testing.assert_allclose(b.mean_moment_nm.values, a.mean_moment_nm.values, rtol=1e-3)
     np.testing.assert_allclose(b.max_moment_off_nm.values, a.max_moment_off_nm.values, rtol=1e-6)
     with pytest.raises(srl_jax.ConfigError, match="not allowed with backend 'mjx'"):

@@ -259,3 +259,18 @@ def test_probe_plans_are_every_direction_combination():
         (a, b, c) for a in (-1.0, 1.0) for b in (-1.0, 1.0) for c in (-1.0, 1.0)
     }
     assert np.all(probes == probes[:, :1])  # held over the whole window
+
+
+def test_recommended_float32_agrees_with_float64_on_every_shipped_case():
+    # The mean |M| agrees to 1e-3 on every case; the max of an uncompensated case to 1e-6.
+    # The compensated max does not agree to 1e-3 and cannot (docs/reliability.md,
+    # benchmarks/results/precision_recommended.log): in float64 alone a 1e-7 rad change of
+    # the start state, float32's round-off on an angle, moves it by as much as float32 does
+    # (the receding plans ride the band's edge and their search takes other branches), so
+    # it is only checked against that measured spread.
+    config = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
+    for case, spec in config.cases.items():
+        runs = [srl_jax.simulate(config, case, dtype=d) for d in (jnp.float32, jnp.float64)]
+        norm32, norm64 = (np.asarray(r.moment_norm, float) for r in runs)
+        assert norm32.mean() == pytest.approx(norm64.mean(), rel=1e-3), case
+        assert norm32.max() == pytest.approx(norm64.max(), rel=3e-2 if spec.compensate else 1e-6)

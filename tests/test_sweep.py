@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -15,6 +16,7 @@ import yaml
 from conftest import PAPER
 
 import srl_jax
+from srl_jax.checks import InputError
 from srl_jax.config import ConfigError
 from srl_jax.sweeps import load_sweep, run_sweep, sweep
 
@@ -155,7 +157,7 @@ def test_resuming_another_sweep_is_refused(tmp_path, small_config):
     spec, config = load_sweep(_spec(tmp_path, small_config, episodes=8))
     run_sweep(spec, config, tmp_path / "out", progress=False)
     other = spec.model_copy(update={"seed": 4})
-    with pytest.raises(ConfigError, match="holds another sweep"):
+    with pytest.raises(InputError, match="holds another sweep .* they differ in seed"):
         run_sweep(other, config, tmp_path / "out", progress=False)
     assert json.loads((tmp_path / "out" / "sweep.json").read_text())["fingerprint"] == (
         spec.fingerprint()
@@ -166,7 +168,15 @@ def test_resuming_another_sweep_is_refused(tmp_path, small_config):
     ("change", "expect"),
     [
         ({"axes": {"theta0_deg.2": {"low": 0, "high": 1}}}, "axes.theta0_deg.2: unknown axis"),
-        ({"axes": {"mass_percent_bm": {"low": -1, "high": 1}}}, "allowed: > 0"),
+        (
+            {"axes": {"mass_percent_bm": {"low": -1, "high": 1}}},
+            "axes.mass_percent_bm: -1 %BM is outside the allowed [0.5, 50] %BM",
+        ),
+        (
+            {"axes": {"theta0_deg.1": {"values": [0, 1000]}}},
+            "axes.theta0_deg.1: 1000 deg is outside the allowed [-180, 180] deg",
+        ),
+        ({"axes": {"seed": {"values": [2**32]}}}, "allowed: integers in [0, 2^32)"),
         ({"axes": {"body_percentile": {"values": [40]}}}, "allowed: values from 5, 50, 95"),
         ({"episodes": None}, "mode 'random' needs 'episodes'"),
         ({"chunk_size": 0}, "chunk_size: value 0"),
@@ -183,5 +193,5 @@ def test_bad_sweep_specs(tmp_path, small_config, change, expect):
     spec.update(change)
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(spec))
-    with pytest.raises(ConfigError, match=expect.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ConfigError, match=re.escape(expect)):
         load_sweep(path)

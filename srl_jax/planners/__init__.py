@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 
+from srl_jax.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
 from srl_jax.planners.held import held_planner
 from srl_jax.planners.receding import RecedingState, receding_planner
@@ -49,7 +50,7 @@ RECEDING = tuple(name for name in PLANNERS if name.startswith("rh_"))
 def make_planner(config) -> Planner:
     """The :class:`Planner` a static config names (``config.kind``); one per config."""
     if config.kind not in PLANNERS:
-        raise ValueError(
+        raise InputError(
             f"planner.kind: value {config.kind!r} is not allowed; allowed: {', '.join(PLANNERS)}"
         )
     return PLANNERS[config.kind](config)

@@ -49,6 +49,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from srl_jax.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
 from srl_jax.plans import interpolation_tables, n_knots, shift
 from srl_jax.refine import make_optimizer
@@ -114,19 +115,19 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         gradient: take ``refine_steps`` projected optimiser steps after the search.
     """
     if search not in SEARCHES:
-        raise ValueError(f"search: value {search!r} is not allowed; allowed: {SEARCHES}")
+        raise InputError(f"search: value {search!r} is not allowed; allowed: {SEARCHES}")
     periods, spacing = config.horizon, config.knot_periods
     k = n_knots(periods, spacing)
     n_draws = config.n_candidates - 2 if search != "none" else 0
     n_elite = max(2, int(round(config.cem_elite_fraction * config.n_candidates)))
     if search != "none" and n_draws < 1:
-        raise ValueError(f"n_candidates: value {config.n_candidates} is not allowed; allowed: >= 3")
+        raise InputError(f"n_candidates: value {config.n_candidates} is not allowed; allowed: >= 3")
     steps = config.refine_steps if gradient else 0
     b_table, pinv_table = interpolation_tables(periods, spacing, k, config.interpolation)
 
     def init(params, n_compensating, dtype=None):
         if params is None:
-            raise ValueError("init: params is required for a receding-horizon planner")
+            raise InputError("init: params is required for a receding-horizon planner")
         dtype = dtype or jnp.result_type(float)
         knots = jnp.zeros((k, n_compensating), dtype)
         std = jnp.broadcast_to(params.sampler_std * params.alpha_max, knots.shape).astype(dtype)

@@ -1,4 +1,4 @@
-# expect: limbs[1].mass_percent_bm: value -10
+# expect: limbs[1].mass_percent_bm: -10 %BM is outside the allowed [0.5, 50] %BM
 name: paper
 human:
   table: ansur2_male

@@ -1,4 +1,4 @@
-# expect: limbs[3].mass_kg: value -2.0
+# expect: limbs[3].mass_kg: -2 kg is outside the allowed (0, 100] kg
 name: paper
 human:
   table: ansur2_male

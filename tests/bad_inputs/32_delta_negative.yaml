@@ -1,4 +1,4 @@
-# expect: planner.delta_max_deg: value -5
+# expect: planner.delta_max_deg: -5 deg is outside the allowed (0, 180] deg
 name: paper
 human:
   table: ansur2_male

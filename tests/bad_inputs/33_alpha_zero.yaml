@@ -1,4 +1,4 @@
-# expect: planner.alpha_max_deg_s2: value 0
+# expect: planner.alpha_max_deg_s2: 0 deg/s^2 is outside the allowed (0, 10000] deg/s^2
 name: paper
 human:
   table: ansur2_male

@@ -1,4 +1,4 @@
-# expect: planner.control_period_s: value -0.01
+# expect: planner.control_period_s: -0.01 s is outside the allowed (0, 0.1] s
 name: paper
 human:
   table: ansur2_male

@@ -1,4 +1,4 @@
-# expect: within +-360 deg
+# expect: cases.2-1.theta0_deg[0]: 400 deg is outside the allowed [-180, 180] deg
 name: paper
 human:
   table: ansur2_male

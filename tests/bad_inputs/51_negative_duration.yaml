@@ -1,4 +1,4 @@
-# expect: disturbance.duration_s: value -2.5
+# expect: disturbance.duration_s: -2.5 s is outside the allowed (0, 60] s
 name: paper
 human:
   table: ansur2_male

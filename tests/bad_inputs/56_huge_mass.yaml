@@ -1,4 +1,4 @@
-# expect: limbs[0].mass_percent_bm: value 1000000.0
+# expect: limbs[0].mass_percent_bm: 1e+06 %BM is outside the allowed [0.5, 50] %BM
 name: paper
 human:
   table: ansur2_male
