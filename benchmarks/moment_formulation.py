@@ -8,6 +8,12 @@ run on one device, that and two alternatives for the same features x basis sum: 
 (a batched dot) and broadcast products with one small reduction. For each: the median
 latency of one control step (3,000 candidates, the paper system, jitted ``layer_step``)
 and the paper-episode sweep throughput at batch 2^--batch-log2 (best of 3).
+
+Each formulation is traced afresh for both figures (``jax.jit`` of a new lambda around
+the step and around the sweep chunk's Python function ``sweep_chunk.__wrapped__``: JAX
+caches traces by function, so jitting ``sweep_chunk`` again reuses its first trace and
+every row would time the first formulation), and the run fails unless every formulation
+was traced for each figure.
 """
 
 from __future__ import annotations
@@ -52,6 +58,17 @@ FORMS = {
     "dot (einsum)": dot_form,
     "products + reduce": reduce_form,
 }
+TRACED: dict[str, int] = {}
+
+
+def _counting(name, form):
+    """``form``, counting the traces it takes part in (a Python call happens only then)."""
+
+    def counted(*args):
+        TRACED[name] = TRACED.get(name, 0) + 1
+        return form(*args)
+
+    return counted
 
 
 def step_latency(static, system, params, scenario, repeats: int) -> float:
@@ -81,7 +98,9 @@ def throughput(static, system, params, batch: int) -> float:
         scen,
         jax.random.split(jax.random.key(1), batch),
     )
-    run = jax.jit(sweep_chunk, static_argnums=(0, 1, 2))
+    # A new function object, so a fresh trace: JAX caches traces by the Python function, so
+    # neither jit(sweep_chunk) nor jit(sweep_chunk.__wrapped__) would trace again.
+    run = jax.jit(lambda *a: sweep_chunk.__wrapped__(*a), static_argnums=(0, 1, 2))
     jax.block_until_ready(run(static, False, batch, *inputs))
     best = float("inf")
     for _ in range(3):
@@ -102,14 +121,16 @@ def main() -> None:
     scenario = scenario_of(config, "2-1")
     rows = []
     for name, form in FORMS.items():
-        srl_jax.layer.moment_components = form
-        rows.append(
-            (
-                name,
-                step_latency(static, system, params, scenario, args.repeats),
-                throughput(static, system, params, 2**args.batch_log2),
+        srl_jax.layer.moment_components = _counting(name, form)
+        latency = step_latency(static, system, params, scenario, args.repeats)
+        after_step = TRACED.get(name, 0)
+        rate = throughput(static, system, params, 2**args.batch_log2)
+        if after_step == 0 or TRACED.get(name, 0) == after_step:
+            raise RuntimeError(
+                f"{name}: not traced for the {'step' if after_step == 0 else 'sweep'}; "
+                "the timing would be another formulation's"
             )
-        )
+        rows.append((name, latency, rate))
     srl_jax.layer.moment_components = moment_components
     print(f"{jax.devices()[0].device_kind}, jax {jax.__version__}, one run:")
     rate_label = f"episodes/s at 2^{args.batch_log2}"

@@ -8,7 +8,9 @@ On the paper system (configs/paper.yaml, 3,000 candidates, float32), in one run:
 1. one control step: median latency over --repeats calls after warm-up (blocking on the
    outputs) of srl_jax's jitted layer step (analytic and MJX backends), a NumPy vectorised
    implementation of the same algorithm, and a plain Python loop over the candidates
-   (--python-repeats calls); the four are first checked to score the same candidates alike;
+   (--python-repeats calls); the four are first checked to take the same step on the same
+   candidates, on a state where the band and braking rules bind: the same feasibility
+   mask, costs and choice (``check_agreement``; a mismatch raises, also under -O);
 2. one whole episode (250 steps): srl_jax (one compiled call, both backends) vs 250 NumPy
    steps and 250 Python-loop steps;
 3. sweep throughput: paper episodes (with their uncompensated twins) per second and
@@ -85,6 +87,80 @@ def median_time(fn, repeats):
     return float(np.median(times))
 
 
+class DisagreementError(RuntimeError):
+    """Two implementations of the step disagree: the timings would compare different work."""
+
+
+def check_agreement(static, system, msys, params, geo, nominal, theta, omega, nom1, dist):
+    """The four implementations score the same candidates alike: mask, costs, choice.
+
+    On a state moved onto the band's edge of limb 0 and moving outwards (so that the band
+    and braking rules reject some candidates and accept others): the same feasibility
+    mask, the same costs (Python vs NumPy to 1e-9, float32 srl_jax to 1e-5, MJX to 1e-4)
+    and the same choice (each implementation's argmin costs, in float64, within 1e-5 of
+    the least). Raises :class:`DisagreementError` (not ``assert``: kept under ``-O``).
+    """
+    a_max, delta, dt = float(params.alpha_max), float(params.delta_max), float(params.dt)
+    theta = theta.copy()
+    omega = omega.copy()
+    th_nom0 = np.asarray(nominal.theta[0, list(static.compensating)], float)
+    om_nom0 = np.asarray(nominal.omega[0, list(static.compensating)], float)
+    theta[0] = th_nom0[0] + delta - 3e-4  # near the upper band edge ...
+    omega[0] = om_nom0[0] + 0.01  # ... moving outwards
+    rng = np.random.default_rng(0)
+    cand = rng.uniform(-a_max, a_max, (256, 3))
+    costs = {
+        "Python loop": np.asarray(
+            ref.python_costs(
+                geo,
+                cand,
+                list(theta),
+                list(omega),
+                dist,
+                (list(nom1[0]), list(nom1[1])),
+                a_max,
+                delta,
+                dt,
+            )
+        ),
+        "NumPy vectorised": ref.numpy_costs(geo, cand, theta, omega, dist, nom1, a_max, delta, dt),
+    }
+    args = (jnp.asarray(theta, jnp.float32), jnp.asarray(omega, jnp.float32), nominal)
+    for name, sysm in (("srl_jax (analytic)", system), ("srl_jax (mjx)", msys)):
+        scores = srl_jax.score_candidates(
+            static, sysm, params, *args, jnp.asarray(cand, jnp.float32)
+        )
+        costs[name] = np.asarray(scores, float)
+    reference = costs["NumPy vectorised"]
+    mask = np.isfinite(reference)
+    if mask.all() or not mask.any():
+        raise DisagreementError(
+            f"the check state makes {int(mask.sum())} of {mask.size} candidates feasible: it "
+            "must make the rules bind (some feasible, some not)"
+        )
+    tolerance = {"Python loop": 1e-9, "srl_jax (analytic)": 1e-5, "srl_jax (mjx)": 1e-4}
+    best = reference[mask].min()
+    for name, got in costs.items():
+        if name == "NumPy vectorised":
+            continue
+        if not np.array_equal(np.isfinite(got), mask):
+            diff = np.flatnonzero(np.isfinite(got) != mask)
+            raise DisagreementError(f"{name}: feasibility differs from NumPy's at {diff[:10]}")
+        rel = np.max(np.abs(got[mask] / reference[mask] - 1.0))
+        if rel > tolerance[name]:
+            raise DisagreementError(f"{name}: costs differ from NumPy's by {rel:.2e} relative")
+        chosen = int(np.argmin(got))
+        if reference[chosen] > best * (1 + 1e-5):
+            raise DisagreementError(
+                f"{name}: chooses candidate {chosen} (cost {reference[chosen]:.9g} N m), "
+                f"NumPy's least is {best:.9g} N m"
+            )
+    print(
+        f"agreement: {int(mask.sum())} of {mask.size} candidates feasible in all four; costs "
+        "and choice agree (Python 1e-9, srl_jax 1e-5, MJX 1e-4 of NumPy's)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-batch-log2", type=int, default=6)
@@ -130,41 +206,8 @@ def main() -> None:
     a_max, delta = float(params.alpha_max), float(params.delta_max)
     geo = ref.PaperGeometry(system, comp, static.disturbing)
 
-    # --- 0. the implementations agree on the same candidates ----------------------------
-    rng = np.random.default_rng(0)
-    cand = rng.uniform(-a_max, a_max, (64, 3))
-    py = np.asarray(
-        ref.python_costs(
-            geo,
-            cand,
-            list(theta),
-            list(omega),
-            dist,
-            (list(nom1[0]), list(nom1[1])),
-            a_max,
-            delta,
-            dt,
-        )
-    )
-    th1 = theta + omega * dt + 0.5 * cand * dt**2
-    full = lambda x, dv: np.insert(x, 1, dv, axis=1)  # noqa: E731
-    npy = np.linalg.norm(
-        ref.numpy_moment(
-            geo, full(th1, dist[0]), full(omega + cand * dt, dist[1]), full(cand, dist[2])
-        ),
-        axis=-1,
-    )
-    jx = np.asarray(
-        srl_jax.moment_norm(
-            system,
-            jnp.asarray(full(th1, dist[0]), jnp.float32),
-            jnp.asarray(full(omega + cand * dt, dist[1]), jnp.float32),
-            jnp.asarray(full(cand, dist[2]), jnp.float32),
-        )
-    )
-    ok = np.isfinite(py)
-    assert ok.any() and np.allclose(py[ok], npy[ok], rtol=1e-9), "python != numpy"
-    assert np.allclose(jx[ok], npy[ok], rtol=1e-5), "jax != numpy"
+    # --- 0. the four implementations take the same step on the same candidates ----------
+    check_agreement(static, system, msys, params, geo, nominal, theta, omega, nom1, dist)
 
     # --- 1. one control step -----------------------------------------------------------
     state = srl_jax.LayerState(key=jax.random.key(1), previous=jnp.asarray(previous, jnp.float32))

@@ -42,9 +42,18 @@ def numpy_moment(geo, theta, omega, alpha):
 
 def numpy_step(geo, rng, n, theta, omega, dist_state, nominal, previous, a_max, delta, dt):
     """One control step, vectorised over the N candidates with NumPy."""
-    th_nom1, om_nom1 = nominal
     cand = rng.uniform(-a_max, a_max, (n, len(geo.comp)))
     cand[0], cand[1] = 0.0, previous
+    cost = numpy_costs(geo, cand, theta, omega, dist_state, nominal, a_max, delta, dt)
+    if not np.isfinite(cost).any():
+        return -a_max * np.sign(omega - nominal[1]), cost
+    return cand[np.argmin(cost)], cost
+
+
+def numpy_costs(geo, cand, theta, omega, dist_state, nominal, a_max, delta, dt):
+    """The candidates' (N, c) costs, vectorised with NumPy (inf: infeasible)."""
+    th_nom1, om_nom1 = nominal
+    n = cand.shape[0]
     th1 = theta + omega * dt + 0.5 * cand * dt**2
     om1 = omega + cand * dt
     dev, v = th1 - th_nom1, om1 - om_nom1
@@ -57,10 +66,7 @@ def numpy_step(geo, rng, n, theta, omega, dist_state, nominal, previous, a_max, 
     full_th[:, geo.comp], full_om[:, geo.comp], full_al[:, geo.comp] = th1, om1, cand
     full_th[:, geo.dist], full_om[:, geo.dist], full_al[:, geo.dist] = dist_state
     cost = np.linalg.norm(numpy_moment(geo, full_th, full_om, full_al), axis=-1)
-    cost = np.where(ok & np.isfinite(cost), cost, np.inf)
-    if not np.isfinite(cost).any():
-        return -a_max * np.sign(omega - om_nom1), cost
-    return cand[np.argmin(cost)], cost
+    return np.where(ok & np.isfinite(cost), cost, np.inf)
 
 
 def python_costs(geo, cand, theta, omega, dist_state, nominal, a_max, delta, dt):

@@ -5,7 +5,9 @@
 
 Starts ``srl-jax sweep SPEC --out OUT_DIR`` as a subprocess, SIGKILLs it once the given
 number of chunk files exist, starts the same command again, and checks the merged result:
-every episode exactly once, finite numbers, no temporary files left. Prints the wall time
+that the kill landed mid-sweep (the first run was still running, some chunks were written
+and some were missing, and no merged result existed), every episode exactly once, finite
+numbers, no temporary files left; a failed check raises. Prints the wall time
 of each run, the peak resident memory of the resumed run (its own, from getrusage), and the
 sweep's headline numbers.
 """
@@ -13,6 +15,7 @@ sweep's headline numbers.
 from __future__ import annotations
 
 import argparse
+import json
 import resource
 import signal
 import subprocess
@@ -22,6 +25,15 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+
+
+class CheckError(RuntimeError):
+    """The run did not show what this benchmark claims (raised, not asserted: kept under -O)."""
+
+
+def _check(ok: bool, what: str) -> None:
+    if not ok:
+        raise CheckError(what)
 
 
 def main() -> None:
@@ -38,12 +50,20 @@ def main() -> None:
     chunks = out / "chunks"
     while first.poll() is None and len(list(chunks.glob("chunk_*.nc"))) < args.kill_after_chunks:
         time.sleep(0.2)
+    still_running = first.poll() is None
     first.send_signal(signal.SIGKILL)
     first.wait()
     killed_at = len(list(chunks.glob("chunk_*.nc")))
+    manifest = json.loads((out / "sweep.json").read_text())
+    n_chunks = -(-manifest["n_episodes"] // manifest["chunk_size"])
+    _check(still_running, "the first run ended before the kill: nothing was interrupted")
+    _check(
+        0 < killed_at < n_chunks and not (out / "results.nc").exists(),
+        f"the kill did not land mid-sweep: {killed_at} of {n_chunks} chunks written",
+    )
     print(
-        f"first run: SIGKILL after {time.perf_counter() - start:.1f} s with {killed_at} "
-        "chunks written",
+        f"first run: SIGKILL after {time.perf_counter() - start:.1f} s with {killed_at} of "
+        f"{n_chunks} chunks written (mid-sweep: checked)",
         flush=True,
     )
 
@@ -55,11 +75,16 @@ def main() -> None:
         f"peak RSS of the sweep processes {usage.ru_maxrss / 1024:.0f} MiB",
         flush=True,
     )
+    _check(second.returncode == 0, f"the resumed run exited {second.returncode}")
     ds = xr.load_dataset(out / "results.nc", engine="h5netcdf")
     n = ds.sizes["episode"]
-    assert np.array_equal(ds.episode.values, np.arange(n)), "episodes missing or repeated"
-    assert all(np.isfinite(ds[v].values).all() for v in ("max_moment_nm", "mean_moment_nm"))
-    assert not list(chunks.glob(".*.tmp"))
+    _check(n_chunks == len(list(chunks.glob("chunk_*.nc"))), "chunks missing after the resume")
+    _check(np.array_equal(ds.episode.values, np.arange(n)), "episodes missing or repeated")
+    _check(
+        all(np.isfinite(ds[v].values).all() for v in ("max_moment_nm", "mean_moment_nm")),
+        "non-finite moments",
+    )
+    _check(not list(chunks.glob(".*.tmp")), "temporary files left")
     print(
         f"{n} episodes, each once; steps outside the band: {int(ds.steps_outside_band.sum())}"
         f"; reduction of mean |M|: median {float(ds.reduction_mean_percent.median()):.2f} %, "
