@@ -1,6 +1,7 @@
 """Online planners against the offline optimum (issue 12): one command, one table.
 
-    python benchmarks/planners.py [--states 200] [--seed 0] [--out benchmarks/results/planners.json]
+    python benchmarks/planners.py [--states 200] [--seed 0] [--planner-seeds 3]
+                                  [--out benchmarks/results/planners.json]
 
 The evaluation set: ``--states`` random start states drawn (seeded) as in
 configs/sweeps/random_100k.yaml (angles of limbs #1, #3, #4 in [-60, 60], [-90, 30],
@@ -19,6 +20,11 @@ nominal, steps outside the band, fallback steps, the latency of one control step
 core (median and 99th percentile over every step of a few episodes, each jitted step
 blocked on; measured in a child process pinned to one core before JAX starts), and
 episodes/s of the whole set as one vmapped, jitted call (second call, blocked on).
+
+Each planner runs with ``--planner-seeds`` PRNG seeds (0, 1, ..): the main table is seed
+0's; a second table gives, per planner, the range over the seeds of the mean, p95 and
+worst ratio, of the cases' ratios and of the share above uncompensated, so that a gap
+between two planners can be told from seed noise.
 
 The offline optimum (float64, :mod:`srl_jax.offline`) starts from no compensation and from
 the best online plan of any planner here, so no online plan can beat it unless the
@@ -308,6 +314,9 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=200, help="random start states")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random states")
     parser.add_argument(
+        "--planner-seeds", type=int, default=3, help="PRNG seeds 0.. of every planner's draws"
+    )
+    parser.add_argument(
         "--two-joint",
         action="store_true",
         help="only configs/two_joint.yaml's compensated cases (MJX): paper vs recommended",
@@ -356,10 +365,17 @@ def main() -> None:
     mean_off, max_off = off.moment_norm.mean(1), off.moment_norm.max(1)
     comp = np.asarray(paper_static.compensating)
 
-    results = {}
+    results, seeded = {}, {}
     for name, static in planners(paper_static, rec_static).items():
         prm = params if static.kind == "held" else rec_params
         res, eps = run_planner(static, system, prm, batch, key)
+        seeded[name] = [
+            run_planner(static, system, prm, batch, jax.random.key(seed))[0]
+            for seed in range(1, args.planner_seeds)
+        ]
+        seeded[name] = [
+            dict(mean=r.moment_norm.mean(1), max=r.moment_norm.max(1)) for r in seeded[name]
+        ]
         dev = np.abs(res.theta - res.theta_nominal)[..., comp]
         results[name] = dict(
             mean=res.moment_norm.mean(1),
@@ -421,6 +437,30 @@ def main() -> None:
         )
     optimum_reduction = float(100 * np.mean(1 - opt_mean[rand] / mean_off[rand]))
     extra = []
+    spread = []
+    for name, r in results.items():
+        runs = [r] + seeded[name]
+        ratios = [x["mean"] / opt_mean for x in runs]
+        spread.append(
+            dict(
+                planner=name,
+                seeds=len(runs),
+                **{
+                    f"{what}_range": [float(min(v)), float(max(v))]
+                    for what, v in (
+                        ("ratio_mean", [q[rand].mean() for q in ratios]),
+                        ("ratio_p95", [np.percentile(q[rand], 95) for q in ratios]),
+                        ("ratio_worst", [q[rand].max() for q in ratios]),
+                        ("ratio_case_1_1", [q[-2] for q in ratios]),
+                        ("ratio_case_2_1", [q[-1] for q in ratios]),
+                        (
+                            "above_off_mean",
+                            [np.mean(x["mean"][rand] > mean_off[rand]) for x in runs],
+                        ),
+                    )
+                },
+            )
+        )
 
     meta = dict(
         device=str(jax.devices()[0]),
@@ -433,8 +473,39 @@ def main() -> None:
     )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(dict(meta=meta, rows=rows, two_joint=extra), indent=2) + "\n")
+    out.write_text(
+        json.dumps(dict(meta=meta, rows=rows, spread=spread, two_joint=extra), indent=2) + "\n"
+    )
     print_table(meta, rows, extra)
+    print_spread(spread)
+
+
+def print_spread(spread) -> None:
+    """The range (min-max) over the planner seeds of each planner's figures."""
+    if not spread:
+        return
+    print(
+        f"\nspread over planner seeds 0-{spread[0]['seeds'] - 1} (min-max): mean|M| / optimum's "
+        "over the random set (mean, p95, worst), cases 1-1, 2-1, share above uncompensated"
+    )
+    print(
+        f"{'planner':<27} {'mean':>13} {'p95':>13} {'worst':>13} {'1-1':>13} {'2-1':>13} "
+        f"{'>off':>11}"
+    )
+    for r in spread:
+        cells = [
+            f"{r[k][0]:.3f}-{r[k][1]:.3f}"
+            for k in ("ratio_mean_range", "ratio_p95_range", "ratio_worst_range")
+        ]
+        cells += [
+            f"{r[k][0]:.3f}-{r[k][1]:.3f}" for k in ("ratio_case_1_1_range", "ratio_case_2_1_range")
+        ]
+        off = r["above_off_mean_range"]
+        print(
+            f"{r['planner']:<27} "
+            + " ".join(f"{c:>13}" for c in cells)
+            + f" {100 * off[0]:>4.1f}-{100 * off[1]:.1f}%"
+        )
 
 
 def print_table(meta, rows, extra) -> None:

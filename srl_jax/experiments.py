@@ -152,6 +152,7 @@ def simulate(
     dtype=None,
     theta_start=None,
     omega_start=None,
+    key=None,
 ) -> Result:
     """Simulate one episode of a config.
 
@@ -171,6 +172,8 @@ def simulate(
             float64, which needs ``jax_enable_x64``).
         theta_start: (c,) actual initial angles, if not on the nominal (rad).
         omega_start: (c,) actual initial rates, if not on the nominal (rad/s).
+        key: a PRNG key to use instead of ``seed``'s (e.g. a sweep episode's,
+            :func:`srl_jax.sweeps.episode_keys`, to reproduce that row).
 
     Returns:
         The episode's :class:`~srl_jax.rollout.Result`.
@@ -180,7 +183,13 @@ def simulate(
         InputTypeError: (a TypeError) an argument of the wrong kind.
     """
     config = validated(config)
-    key = prng_key(seed)
+    if key is None:
+        key = prng_key(seed)
+    elif not (isinstance(key, jax.Array) and jnp.issubdtype(key.dtype, jax.dtypes.prng_key)):
+        raise InputTypeError(
+            f"key: {type(key).__name__} is not allowed; allowed: a typed PRNG key "
+            "(jax.random.key), or give seed="
+        )
     scenario = scenario_of(
         config,
         case,

@@ -54,6 +54,7 @@ __all__ = [
     "load_sweep",
     "run_sweep",
     "sweep",
+    "episode_keys",
     "sweep_chunk",
 ]
 
@@ -362,6 +363,19 @@ def sweep_chunk(
     return jax.lax.map(lambda xs: summary(*xs), (system, params, scenario, keys), batch_size=batch)
 
 
+def episode_keys(spec_seed: int, seed, index) -> jax.Array:
+    """The PRNG keys of sweep episodes: fold_in(fold_in(key(spec seed), seed axis), index).
+
+    ``seed`` and ``index`` are arrays (or ints) of the episodes' ``seed`` axis values (0
+    where the sweep has none) and their indices. ``srl_jax.simulate(..., key=k)`` with one
+    of these keys and the row's parameters reproduces that row.
+    """
+    base = jax.random.key(spec_seed)
+    fold = lambda s, i: jax.random.fold_in(jax.random.fold_in(base, s), i)  # noqa: E731
+    seed, index = jnp.asarray(seed, jnp.uint32), jnp.asarray(index, jnp.uint32)
+    return fold(seed, index) if seed.ndim == 0 else jax.vmap(fold)(seed, index)
+
+
 def _shard(tree, mesh):
     sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("episodes"))
     return jax.device_put(tree, sharding)
@@ -378,10 +392,7 @@ def _pad(tree, size: int):
 def _chunk_results(spec, config, index: np.ndarray, devices, dtype) -> dict[str, np.ndarray]:
     columns = _episode_columns(spec, config, index)
     static, system, params, scenario, seeds = _episode_inputs(spec, config, columns, dtype)
-    base = jax.random.key(spec.seed)
-    keys = jax.vmap(lambda s, i: jax.random.fold_in(jax.random.fold_in(base, s), i))(
-        jnp.asarray(seeds, jnp.uint32), jnp.asarray(index, jnp.uint32)
-    )
+    keys = episode_keys(spec.seed, np.asarray(seeds, np.uint32), np.asarray(index, np.uint32))
     n_dev = len(devices)
     per_device = -(-len(index) // n_dev)
     batch = spec.batch  # fixed, not the chunk's size: the same code for every episode

@@ -41,9 +41,15 @@ def test_no_feasible_candidate_takes_the_brake(paper64):
     )
     assert bool(info.fallback) and int(info.n_feasible) == 0
     assert float(alpha[0]) == pytest.approx(-A_MAX)
-    # Next state stays in the band and keeps its stopping point.
-    th1 = float(dev + v * params.dt + 0.5 * alpha[0] * params.dt**2)
+    # Next state stays in the band and keeps its stopping point (on the braking curve, so
+    # still exactly at the band's edge, to round-off).
+    dt = float(params.dt)
+    th1 = dev + v * dt + 0.5 * float(alpha[0]) * dt**2
+    om1 = v + float(alpha[0]) * dt
     assert abs(th1) <= DELTA
+    assert th1 + om1 * abs(om1) / (2 * A_MAX) == pytest.approx(DELTA, abs=1e-12)
+    # The other limbs, at rest on their nominal, keep their stopping point at 0.
+    np.testing.assert_allclose(np.asarray(alpha[1:]), 0.0, atol=A_MAX)
 
 
 @pytest.mark.parametrize("make", [uniform_search, mppi, cross_entropy])

@@ -108,19 +108,32 @@ def _step(static, system, params, theta, omega, previous, key, nominal_alpha=0.0
 
 
 def test_candidates_zero_and_one_are_nominal_and_previous(paper64):
+    # With two candidates the layer picks whichever of the nominal (0) and the previous
+    # choice has the lower |M| one period ahead, computed here from the SPEC formulas in
+    # NumPy (helpers.spec_moment), not from the layer's own costs.
     static, system, params = paper64
     two = dataclasses.replace(static, n_candidates=2)
-    theta, omega = jnp.zeros(3), jnp.zeros(3)
-    previous = jnp.asarray([0.1, -0.2, 0.05])
-    alpha, _, info = _step(two, system, params, theta, omega, previous, jax.random.key(0))
-    costs = []
-    for cand in (jnp.zeros(3), previous):
-        one = dataclasses.replace(static, n_candidates=2)
-        a, _, i = _step(one, system, params, theta, omega, cand, jax.random.key(0))
-        costs.append(float(i.cost))
-    assert int(info.n_feasible) == 2
-    best = jnp.zeros(3) if costs[0] <= costs[1] else previous
-    np.testing.assert_array_equal(np.asarray(alpha), np.asarray(best))
+    theta, omega = jnp.asarray([0.1, -0.15, 0.05]), jnp.asarray([0.05, 0.0, -0.05])
+    dt = float(params.dt)
+    geometry = [np.asarray(x, float) for x in system[:-1]] + [np.asarray(system.gravity)]
+    pivot, u, d, l, m, g = geometry
+    winners = []
+    for previous in (jnp.asarray([0.3, -0.3, 0.3]), jnp.asarray([-0.3, 0.3, -0.3])):
+        alpha, _, info = _step(two, system, params, theta, omega, previous, jax.random.key(0))
+        norms = []
+        for cand in (np.zeros(3), np.asarray(previous)):
+            th1 = np.asarray(theta) + np.asarray(omega) * dt + 0.5 * cand * dt**2
+            om1 = np.asarray(omega) + cand * dt
+            full = lambda x: np.insert(x, 1, 0.0)  # noqa: E731 - limb #2 (index 1) rests
+            norms.append(
+                np.linalg.norm(spec_moment(pivot, u, d, l, m, g, full(th1), full(om1), full(cand)))
+            )
+        assert int(info.n_feasible) == 2
+        expected = np.zeros(3) if norms[0] <= norms[1] else np.asarray(previous)
+        np.testing.assert_array_equal(np.asarray(alpha), expected)
+        assert float(info.cost) == pytest.approx(min(norms), rel=1e-12)
+        winners.append(int(np.argmin(norms)))
+    assert sorted(winners) == [0, 1]  # each candidate wins once: both branches are checked
 
 
 def test_the_choice_is_the_argmin_over_feasible_candidates(paper64):

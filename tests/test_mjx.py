@@ -80,6 +80,14 @@ def test_render_fig1_has_the_size_and_is_not_blank(paper_config, tmp_path):
     assert np.abs(neutral.astype(int) - unbalanced.astype(int)).mean() > 0.5  # limb moved
     path = render_fig1(paper_config, tmp_path, width=160, height=120)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import matplotlib.image
+
+    image = matplotlib.image.imread(path)  # the figure: both postures side by side
+    assert image.ndim == 3 and image.shape[0] >= 120 and image.shape[1] >= 2 * 160
+    grey = image[..., :3].mean(-1)
+    assert grey.std() > 0.03  # not blank
+    left, right = grey[:, : grey.shape[1] // 2], grey[:, grey.shape[1] // 2 :]
+    assert np.abs(left - right[:, : left.shape[1]]).mean() > 1e-3  # two different postures
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ from conftest import PAPER
 import srl_jax
 from srl_jax.checks import InputError
 from srl_jax.config import ConfigError
-from srl_jax.sweeps import load_sweep, run_sweep, sweep
+from srl_jax.sweeps import episode_keys, load_sweep, run_sweep, sweep
 
 METRICS = [
     "max_moment_nm",
@@ -70,23 +69,52 @@ def test_chunk_size_does_not_change_results(tmp_path, small_config):
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
     assert a.sizes["episode"] == 40
     assert int(a.steps_outside_band.sum()) == 0
-    # The episode with the same parameters as a direct simulation gives the same numbers.
-    row = a.isel(episode=0)
     assert set(np.unique(a.body_percentile.values)) <= {5.0, 50.0, 95.0}
-    assert float(row.max_moment_off_nm) > 0
 
 
-def test_one_episode_equals_simulate(tmp_path, small_config):
-    spec = dict(mode="grid", chunk_size=4, axes={"seed": {"values": [7]}}, base_case="2-1")
+def test_sweep_rows_equal_simulate(small_config):
+    # Rows of a random sweep over every kind of axis, each rerun with simulate() at that
+    # row's mass, percentile, angles, rates, band and seed, the layer on (and off for the
+    # twin): the same max and mean |M|, deviation and fallbacks.
     config = srl_jax.load_config(small_config)
-    ds = sweep(config, spec)
-    # Episode 0 with seed 7 uses key fold_in(fold_in(key(0), 7), 0); simulate's is key(seed),
-    # so compare the uncompensated twin (no randomness) and the band.
-    off = srl_jax.simulate(config, "2-2")
-    np.testing.assert_allclose(
-        float(ds.max_moment_off_nm[0]), float(off.moment_norm.max()), rtol=1e-6
+    spec = dict(
+        mode="random",
+        episodes=12,
+        seed=5,
+        chunk_size=12,
+        batch=4,
+        axes={
+            "theta0_deg.1": {"low": -40, "high": 40},
+            "omega0_deg_s.3": {"low": -15, "high": 15},
+            "mass_percent_bm": {"low": 5, "high": 20},
+            "body_percentile": {"values": [5, 50, 95]},
+            "delta_max_deg": {"values": [10, 20]},
+            "seed": {"values": [0, 3, 11]},
+        },
     )
-    assert float(ds.max_deviation_deg[0]) <= 20.0 + 1e-3
+    ds = sweep(config, spec)
+    for i in (0, 5, 11):
+        row = ds.isel(episode=i)
+        changes = {f"limbs.{n}.mass_percent_bm": float(row.mass_percent_bm) for n in "1234"}
+        changes |= {
+            "human.percentile": int(row.body_percentile),
+            "planner.delta_max_deg": float(row.delta_max_deg),
+        }
+        cfg = srl_jax.replace(config, changes)
+        theta0 = np.radians([float(row.theta0_deg_1), 0.0, 0.0])
+        omega0 = np.radians([0.0, float(row.omega0_deg_s_3), 0.0])
+        key = episode_keys(5, int(row.seed), i)
+        on = srl_jax.simulate(cfg, theta0=theta0, omega0=omega0, key=key)
+        off = srl_jax.simulate(cfg, theta0=theta0, omega0=omega0, compensate=False)
+        norm, norm_off = np.asarray(on.moment_norm), np.asarray(off.moment_norm)
+        np.testing.assert_allclose(float(row.max_moment_nm), norm.max(), rtol=1e-9)
+        np.testing.assert_allclose(float(row.mean_moment_nm), norm.mean(), rtol=1e-9)
+        np.testing.assert_allclose(float(row.max_moment_off_nm), norm_off.max(), rtol=1e-9)
+        np.testing.assert_allclose(float(row.mean_moment_off_nm), norm_off.mean(), rtol=1e-9)
+        dev = np.degrees(np.abs(np.asarray(on.theta - on.theta_nominal))[:, [0, 2, 3]].max())
+        np.testing.assert_allclose(float(row.max_deviation_deg), dev, rtol=1e-9)
+        assert int(row.fallback_steps) == int(np.asarray(on.fallback).sum())
+    assert len(set(ds.mass_percent_bm.values[[0, 5, 11]])) == 3  # the rows really differ
 
 
 def test_devices_do_not_change_results(tmp_path, small_config):
@@ -117,27 +145,39 @@ def test_devices_do_not_change_results(tmp_path, small_config):
 
 
 def test_killed_sweep_resumes_exactly(tmp_path, small_config):
+    # Deterministic: the sweep process SIGKILLs itself in the middle of writing its 4th
+    # chunk (a partial temporary file on disk, 3 chunks complete), wherever the timing is.
     spec_path = _spec(tmp_path, small_config, episodes=96, chunk_size=8)
     out = tmp_path / "killed"
-    cmd = [
-        sys.executable,
-        "-m",
-        "srl_jax.cli",
-        "sweep",
-        str(spec_path),
-        "--out",
-        str(out),
-        "--quiet",
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 300
+    args = ["sweep", str(spec_path), "--out", str(out), "--quiet"]
+    cmd = [sys.executable, "-m", "srl_jax.cli", *args]
+    killer = textwrap.dedent(f"""
+        import os, signal, sys
+        import srl_jax.report as report
+        real, chunks = report.write_atomic, []
+
+        def write_atomic(path, write):
+            if path.name.startswith("chunk_"):
+                chunks.append(path)
+                if len(chunks) == 4:
+                    def write_half_then_die(tmp):
+                        tmp.write_bytes(b"CDF half a chunk")
+                        os.kill(os.getpid(), signal.SIGKILL)
+                    return real(path, write_half_then_die)
+            return real(path, write)
+
+        report.write_atomic = write_atomic
+        from srl_jax.cli import main
+        sys.exit(main({args!r}))
+    """)
+    proc = subprocess.run(
+        [sys.executable, "-c", killer], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
     chunks = out / "chunks"
-    while time.time() < deadline and len(list(chunks.glob("chunk_*.nc"))) < 3:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
     written = sorted(chunks.glob("chunk_*.nc"))
-    assert 3 <= len(written) < 12, "the sweep should have been killed mid-run"
+    assert [p.name for p in written] == [f"chunk_{k:06d}.nc" for k in range(3)]
+    assert len(list(chunks.glob(".chunk_000003.nc.*.tmp"))) == 1  # the half-written one
     for path in written:  # every chunk file that exists is complete
         assert xr.load_dataset(path, engine="h5netcdf").sizes["episode"] == 8
     assert not (out / "results.nc").exists()
