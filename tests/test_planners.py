@@ -1,6 +1,7 @@
 """Beyond random search: projection, refinement, MPPI, CEM and the offline optimum."""
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -68,32 +69,39 @@ def test_projection_is_feasible_and_keeps_feasible_points(state, raw):
     )
 
 
-def _cost_fn(system, static, theta, omega, horizon):
+def _cost_fn(system, static, params, theta, omega, horizon):
     static = dataclasses.replace(static, horizon=horizon)
-    rest = jnp.zeros((horizon + 1, 4))
-    params = srl_jax.build_planner(
-        srl_jax.load_config(ROOT / "configs" / "paper.yaml"), dtype=jnp.float64
-    )[1]
+    rest = jnp.zeros((horizon + 1, 4), theta.dtype)
     return srl_jax.step_problem(
         static, system, params, theta, omega, srl_jax.Nominal(rest, rest, rest)
     ).cost
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1, 2))
+def _refined(static, name, horizon, system, params, theta, omega, incumbent, lo, hi):
+    """One refinement, compiled once per (optimizer, horizon) instead of run eagerly."""
+    cost = _cost_fn(system, static, params, theta, omega, horizon)
+    best, best_cost = refine(cost, incumbent, lo, hi, make_optimizer(name, 0.05), 10)
+    return best, best_cost, cost(incumbent), cost(best)
 
 
 @given(
     states,
     st.sampled_from(["sgd", "adam", "rmsprop"]),
     st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+    st.sampled_from([1, 4, 20]),
 )
-def test_refinement_never_returns_a_worse_cost(paper64, state, name, start):
-    static, system, _ = paper64
+def test_refinement_never_returns_a_worse_cost(paper64, state, name, start, horizon):
+    static, system, params = paper64
     dev, v = _state(*state[:2])
-    tau, lo, hi = _box(dev, v, state[2])
+    tau, lo, hi = _box(dev, v, horizon)
     theta = jnp.asarray([0.5, -1.0, 0.3]) + dev
-    cost = _cost_fn(system, static, theta, v, state[2])
     incumbent = optax.projections.projection_box(jnp.asarray(start) * A_MAX, lo, hi)
-    best, best_cost = refine(cost, incumbent, lo, hi, make_optimizer(name, 0.05), 10)
-    assert float(best_cost) <= float(cost(incumbent)) + 1e-12
-    np.testing.assert_allclose(float(best_cost), float(cost(best)), rtol=1e-12)
+    best, best_cost, start_cost, cost_of_best = _refined(
+        static, name, horizon, system, params, theta, v, incumbent, lo, hi
+    )
+    assert float(best_cost) <= float(start_cost) + 1e-12
+    np.testing.assert_allclose(float(best_cost), float(cost_of_best), rtol=1e-12)
     assert _feasible(dev, v, best, tau)
 
 
@@ -101,19 +109,19 @@ def test_gradients_of_the_costs(paper64):
     static, system, params = paper64
     theta, omega = jnp.asarray([0.4, -1.2, 0.1]), jnp.asarray([0.1, -0.2, 0.3])
     for horizon in (1, 5):
-        cost = _cost_fn(system, static, theta, omega, horizon)
+        cost = jax.jit(_cost_fn(system, static, params, theta, omega, horizon))
         check_grads(cost, (jnp.asarray([0.1, -0.2, 0.05]),), order=2, modes=("fwd", "rev"))
     short = dataclasses.replace(static, n_steps=20)
     scenario = srl_jax.Scenario.on_nominal(theta, omega, True, jnp.float64)
     plan = jnp.full((20, 3), 0.05)
     check_grads(
-        lambda a: jnp.mean(evaluate_plan(short, system, params, scenario, a).moment_norm),
+        jax.jit(lambda a: jnp.mean(evaluate_plan(short, system, params, scenario, a).moment_norm)),
         (plan,),
         order=1,
         modes=("rev",),
     )
     check_grads(
-        lambda th: srl_jax.moment_about_t10(system, th, jnp.ones(4), jnp.ones(4)),
+        jax.jit(lambda th: srl_jax.moment_about_t10(system, th, jnp.ones(4), jnp.ones(4))),
         (jnp.asarray([0.1, 0.2, 0.3, 0.4]),),
         order=2,
     )
@@ -176,13 +184,102 @@ def test_refined_config_runs_and_is_no_worse_on_the_paper_cases():
         assert dev.max() <= DELTA + BAND_TOLERANCE
 
 
-def test_offline_optimum_beats_the_online_layer(paper_config):
-    best = srl_jax.optimum(paper_config, "2-1")
-    online = srl_jax.simulate(paper_config, "2-1")
-    assert best.moment_norm.shape == (250,) and best.theta.shape == (250, 4)
-    assert float(best.moment_norm.mean()) < float(online.moment_norm.mean())
+@pytest.fixture(scope="module")
+def optimum_100(paper_config):
+    """Case 2-1 over 100 steps in a 5 deg band (so it binds), its offline optimum (float64)."""
+    config = srl_jax.replace(paper_config, {"planner.n_steps": 100, "planner.delta_max_deg": 5})
+    best = srl_jax.optimum(config, "2-1")
+    static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    scenario = scenario_of(config, "2-1", dtype=jnp.float64)
+    return config, best, (static, system, params, scenario)
+
+
+def test_offline_optimum_is_feasible_and_locally_optimal(optimum_100):
+    # Feasibility checked from the result's arrays (box, band, braking at the end), and
+    # local optimality by perturbation: no feasible plan near the optimum, along random
+    # directions or along the negative gradient, has a lower mean |M|.
+    import srl_jax.offline as offline
+
+    config, best, (static, system, params, scenario) = optimum_100
+    comp, dt = list(static.compensating), float(params.dt)
+    delta, slack = float(params.delta_max), offline.VIOLATION_TOLERANCE
+    omega_c = np.asarray(scenario.omega0)  # the compensating limbs' nominal rates
+
+    def margins(result, plan):
+        """Box, band and end braking of a plan, from the result's arrays (NumPy)."""
+        dev = np.asarray(result.theta - result.theta_nominal)[:, comp]
+        rate = np.asarray(result.omega)[:, comp] - omega_c
+        dev_end = dev[-1] + rate[-1] * dt + 0.5 * plan[-1] * dt**2
+        v_end = rate[-1] + plan[-1] * dt
+        stop = np.abs(dev_end + v_end * np.abs(v_end) / (2 * A_MAX))
+        return np.abs(plan).max(), np.abs(dev).max(), stop.max()
+
+    alpha = np.asarray(best.alpha)[:, comp]
+    box, band, stop = margins(best, alpha)
+    assert box <= A_MAX + slack and band <= delta + slack and stop <= delta + slack
+    # The end braking condition (or the band) binds: the checks are not vacuous.
+    assert max(stop, band) > delta - 1e-6
+
+    cost = jax.jit(
+        lambda a: jnp.mean(evaluate_plan(static, system, params, scenario, a).moment_norm)
+    )
+    optimum = float(cost(alpha))
+    assert optimum == pytest.approx(float(np.mean(best.moment_norm)), rel=1e-12)
+    gradient = np.asarray(jax.grad(cost)(jnp.asarray(alpha)))
+    rng = np.random.default_rng(0)
+    directions = [-gradient / np.abs(gradient).max()] + [
+        rng.normal(size=alpha.shape) for _ in range(8)
+    ]
+    tried = 0
+    for direction in directions:
+        for step in (1e-2, 1e-3, 1e-4):
+            plan = np.clip(alpha + step * A_MAX * direction, -A_MAX, A_MAX)
+            result = evaluate_plan(static, system, params, scenario, jnp.asarray(plan))
+            if max(margins(result, plan)[1:]) > delta:
+                continue  # infeasible (band or end braking): not a competitor
+            tried += 1
+            assert float(cost(plan)) >= optimum * (1 - 1e-6), (step, float(cost(plan)), optimum)
+    assert tried >= 10
+
+
+def test_offline_optimum_of_the_max_objective(optimum_100):
+    # objective="max" minimises a smooth max of |M| (a log-sum-exp at 0.5 N m, computed
+    # here in NumPy): each objective's optimum wins on its own objective.
+    config, mean_best, _ = optimum_100
+    best = srl_jax.optimum(config, "2-1", objective="max")
+
+    def smooth_max(norm, tau=0.5):
+        norm = np.asarray(norm, float)
+        return tau * np.log(np.mean(np.exp((norm - norm.max()) / tau))) + norm.max()
+
+    assert smooth_max(best.moment_norm) < smooth_max(mean_best.moment_norm)
+    assert float(np.mean(mean_best.moment_norm)) < float(np.mean(best.moment_norm))
+    off = srl_jax.simulate(config, "2-1", compensate=False)
+    assert smooth_max(best.moment_norm) < smooth_max(off.moment_norm)
     dev = np.abs(np.asarray(best.theta - best.theta_nominal))
-    assert dev.max() <= DELTA + BAND_TOLERANCE
+    assert dev.max() <= np.radians(5.0) + BAND_TOLERANCE
+
+
+def test_offline_optimum_without_a_feasible_start_is_refused(paper_config, monkeypatch):
+    import srl_jax.offline as offline
+
+    config = srl_jax.replace(paper_config, {"planner.n_steps": 20})
+    static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    scenario = scenario_of(config, "2-1", dtype=jnp.float64)
+    # Two starts far outside the box and a solver with one step: neither gets feasible;
+    # the least violating start is returned, with its violation.
+    starts = jnp.stack([jnp.full((20, 3), 3.0), jnp.full((20, 3), 30.0)])
+    settings = OptimumSettings(outer=1, inner=1)
+    _, _, violation = offline.optimise_episode(static, system, params, scenario, starts, settings)
+    each = [float(solve_optimum(static, settings, system, params, scenario, s)[2]) for s in starts]
+    assert min(each) > offline.VIOLATION_TOLERANCE
+    assert float(violation) == pytest.approx(min(each))
+    # srl_jax.optimum says so rather than return an infeasible plan.
+    monkeypatch.setattr(offline, "VIOLATION_TOLERANCE", -1.0)
+    with pytest.raises(RuntimeError, match="did not converge to a feasible plan"):
+        srl_jax.optimum(config, "2-1")
 
 
 def test_offline_optimum_agrees_with_slsqp_on_a_short_episode(paper64):
