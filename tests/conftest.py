@@ -1,4 +1,5 @@
-"""Test set-up: float64 available (tests that check float32 ask for it explicitly)."""
+"""Test set-up: float64 available (tests that check float32 ask for it explicitly), and the
+hypothesis profiles."""
 
 import os
 from pathlib import Path
@@ -8,14 +9,21 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; read when mujo
 import jax  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
+from hypothesis.database import DirectoryBasedExampleDatabase  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
-settings.register_profile("ci", max_examples=25, deadline=None, derandomize=True)
-settings.register_profile("dev", max_examples=25, deadline=None)
-settings.load_profile("ci")
-
 ROOT = Path(__file__).resolve().parents[1]
+
+# CI explores new examples every run (not the same derandomized 25); a failing example is
+# saved in the database below and printed with its @reproduce_failure blob, and
+# `pytest --hypothesis-seed N` replays a run. `--hypothesis-profile repro` draws the same
+# examples every time; `dev` searches longer.
+EXAMPLES = DirectoryBasedExampleDatabase(ROOT / ".hypothesis" / "examples")
+settings.register_profile("ci", max_examples=25, deadline=None, database=EXAMPLES, print_blob=True)
+settings.register_profile("repro", max_examples=25, deadline=None, derandomize=True)
+settings.register_profile("dev", max_examples=200, deadline=None, database=EXAMPLES)
+settings.load_profile("ci")
 PAPER = ROOT / "configs" / "paper.yaml"
 
 

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from helpers import spec_moment
-from hypothesis import given
+from hypothesis import event, given
 from hypothesis import strategies as st
 
 import srl_jax
@@ -174,20 +174,36 @@ def test_the_choice_is_the_argmin_over_feasible_candidates(paper64):
     np.testing.assert_allclose(float(info.cost), float(again[0]), rtol=1e-12)
 
 
-@given(
-    st.floats(-1.0, 1.0),
-    st.floats(-1.0, 1.0),
-    st.floats(0.0, A_MAX),
-    st.integers(1, 5),
-    st.booleans(),
-)
-def test_feasible_interval_is_exact(dev_frac, v_frac, alpha_frac, horizon, braking):
-    # Sample a state in the band, find [lo, hi], and check the conditions just inside and
-    # just outside its ends.
+# States that make the constraints bind by construction (a uniform draw over the band
+# almost always gives the whole box): at rest on the band's edge, on the braking curve
+# (stopping exactly at the edge), beyond it (cannot stop inside: an empty interval under
+# the braking rule), and inside.
+STATE_KINDS = ("edge", "braking", "beyond", "interior")
+
+
+def _bound_state(kind, u, sign):
+    room = lambda dev: math.sqrt(2 * A_MAX * max(DELTA - abs(dev), 0.0))  # noqa: E731
+    if kind == "edge":
+        dev = sign * DELTA * (1.0 - 1e-6 * u)
+        return dev, 0.0
+    dev = sign * DELTA * (0.2 + 0.75 * u)
+    if kind == "braking":  # from 99.9 % to 99.99 % of the curve's rate (on it: round-off)
+        return dev, sign * room(dev) * (0.999 + 0.0009 * u)
+    if kind == "beyond":
+        return dev, sign * room(dev) * (1.05 + u)
+    return 0.5 * dev, -0.3 * sign * room(dev)
+
+
+@pytest.mark.parametrize("braking", [True, False])
+@pytest.mark.parametrize("kind", STATE_KINDS)
+@given(st.floats(0.0, 1.0), st.sampled_from([-1.0, 1.0]), st.integers(1, 5))
+def test_feasible_interval_is_exact(kind, braking, u, sign, horizon):
+    # Find [lo, hi] for a state drawn to make the rules bind, and check the conditions
+    # just inside and just outside its ends.
     dt = 0.01
     tau = dt * jnp.arange(1, horizon + 1, dtype=jnp.float64)
-    dev = jnp.asarray([dev_frac * DELTA])
-    v = jnp.asarray([v_frac * math.sqrt(2 * A_MAX * DELTA)])
+    dev0, v0 = _bound_state(kind, u, sign)
+    dev, v = jnp.asarray([dev0]), jnp.asarray([v0])
     th_free, om_free = predict(dev, v, jnp.zeros(1), tau)
     lo, hi = feasible_interval(th_free, om_free[-1], tau, A_MAX, DELTA, braking=braking)
 
@@ -197,6 +213,13 @@ def test_feasible_interval_is_exact(dev_frac, v_frac, alpha_frac, horizon, braki
         return ok and (not braking or bool(jnp.all(braking_ok(th[-1], om[-1], A_MAX, DELTA))))
 
     lo, hi = float(lo[0]), float(hi[0])
+    event(f"{kind}, braking={braking}: {'empty' if lo > hi else 'interval'}")
+    # The drawn kind really binds: the band or the braking condition cuts the box, or,
+    # beyond the braking curve, nothing is feasible.
+    if kind == "edge" or (kind == "braking" and braking):
+        assert lo <= hi and hi - lo < 2 * A_MAX - 1e-6, (kind, lo, hi)
+    if kind == "beyond" and braking:
+        assert lo > hi, (lo, hi)
     eps = 1e-9
     if lo <= hi:
         for a in (lo + eps, hi - eps, 0.5 * (lo + hi)):
@@ -204,32 +227,37 @@ def test_feasible_interval_is_exact(dev_frac, v_frac, alpha_frac, horizon, braki
     for a in (lo - 1e-6, hi + 1e-6):
         if abs(a) <= A_MAX:
             assert not feasible(a), (lo, hi, a)
-    del alpha_frac
 
 
+@pytest.mark.parametrize("rule", ["braking", "paper"])
+@pytest.mark.parametrize("first", ["edge", "braking"])
 @given(
-    st.lists(st.floats(-0.999, 0.999), min_size=3, max_size=3),
-    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.lists(st.sampled_from(STATE_KINDS), min_size=2, max_size=2),
+    st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
+    st.lists(st.sampled_from([-1.0, 1.0]), min_size=3, max_size=3),
     st.integers(1, 4),
-    st.sampled_from(["braking", "paper"]),
     st.integers(0, 2**31 - 1),
 )
 def test_scores_apply_the_band_and_braking_conditions(
-    paper64, dev_frac, v_frac, horizon, rule, seed
+    paper64, rule, first, others, us, signs, horizon, seed
 ):
     # The layer tests each candidate against the step's feasible box; that must be the
-    # SPEC's conditions at every predicted state, candidate by candidate.
+    # SPEC's conditions at every predicted state, candidate by candidate, on states where
+    # those conditions decide (limbs on the edge, on the braking curve).
     static, system, params = paper64
     static = dataclasses.replace(static, horizon=horizon, feasibility=rule)
-    dev = jnp.asarray(dev_frac) * DELTA
-    v = jnp.asarray(v_frac) * jnp.sqrt(2 * A_MAX * (DELTA - jnp.abs(dev)))
+    # Limb 0's kind is fixed per run, so that every rule meets a binding limb each time.
+    kinds = [first] + [k if k != "beyond" else "braking" for k in others]  # all can stop
+    state = [_bound_state(k, u, sign) for k, u, sign in zip(kinds, us, signs, strict=True)]
+    dev, v = jnp.asarray([x[0] for x in state]), jnp.asarray([x[1] for x in state])
     zeros = jnp.zeros((horizon + 1, 4))
     nominal = srl_jax.Nominal(theta=zeros, omega=zeros, alpha=zeros)
     alpha = jax.random.uniform(jax.random.key(seed), (400, 3), jnp.float64, -1.1, 1.1) * A_MAX
     scores = srl_jax.score_candidates(static, system, params, dev, v, nominal, alpha)
     tau = params.dt * jnp.arange(1, horizon + 1)
     th, om = jax.vmap(lambda a: predict(dev, v, a, tau))(alpha)  # (m, H, c)
-    band = jnp.all(band_ok(th, DELTA), axis=(1, 2)) & jnp.all(jnp.abs(alpha) <= A_MAX, axis=1)
+    in_box = jnp.all(jnp.abs(alpha) <= A_MAX, axis=1)
+    band = jnp.all(band_ok(th, DELTA), axis=(1, 2)) & in_box
     stop = jnp.all(braking_ok(th[:, -1], om[:, -1], A_MAX, DELTA), axis=1)
     expected = band & stop if rule == "braking" else band
     # Candidates within round-off of a boundary may go either way.
@@ -239,10 +267,18 @@ def test_scores_apply_the_band_and_braking_conditions(
     if rule == "braking":
         stop_gap = DELTA - jnp.abs(th[:, -1] + om[:, -1] * jnp.abs(om[:, -1]) / (2 * A_MAX))
         margin = jnp.minimum(margin, jnp.min(stop_gap, axis=1))
-    clear = jnp.abs(margin) > 1e-12
+    clear = np.asarray(jnp.abs(margin) > 1e-12)
     np.testing.assert_array_equal(
-        np.asarray(jnp.isfinite(scores))[np.asarray(clear)], np.asarray(expected)[np.asarray(clear)]
+        np.asarray(jnp.isfinite(scores))[clear], np.asarray(expected)[clear]
     )
+    # The rules decided: some candidates inside the box were rejected by the band or the
+    # braking condition.
+    rejected_by_rules = int(np.sum(np.asarray(in_box & ~expected)[clear]))
+    binding = "edge" in kinds or (rule == "braking" and "braking" in kinds)
+    accepted = int(np.sum(np.asarray(expected)))
+    event(f"binding limbs {binding}, some accepted {accepted > 0}")
+    if binding:
+        assert rejected_by_rules > 0
 
 
 def _edge_scenario(dev_frac, speed_frac, sign):
