@@ -21,10 +21,11 @@ core (median and 99th percentile over every step of a few episodes, each jitted 
 blocked on; measured in a child process pinned to one core before JAX starts), and
 episodes/s of the whole set as one vmapped, jitted call (second call, blocked on).
 
-Each planner runs with ``--planner-seeds`` PRNG seeds (0, 1, ..): the main table is seed
-0's; a second table gives, per planner, the range over the seeds of the mean, p95 and
-worst ratio, of the cases' ratios and of the share above uncompensated, so that a gap
-between two planners can be told from seed noise.
+The main table is PRNG seed 0's. The planners of ``SEEDED`` (the paper's, the refined
+paper planner, and the receding ones: sampling, gradient, the recommended hybrid) run
+again with seeds 1 .. ``--planner-seeds`` - 1, and a second table gives, per planner,
+the range over the seeds of the mean, p95 and worst ratio, of the cases' ratios and of the
+share above uncompensated, so that a gap between two planners can be told from seed noise.
 
 The offline optimum (float64, :mod:`srl_jax.offline`) starts from no compensation and from
 the best online plan of any planner here, so no online plan can beat it unless the
@@ -58,6 +59,8 @@ from srl_jax.rollout import Scenario, paper_nominal, rollout, uncompensated  # n
 
 CONFIGS = ROOT / "configs"
 RECOMMENDED = "rh_hybrid (recommended)"
+SEEDED = ("paper (held, random)", "held + refine (adam)", "rh_sampling", "rh_gradient", RECOMMENDED)
+"""The planners run with every seed of ``--planner-seeds`` (the others with seed 0 only)."""
 
 
 def planners(paper_static, recommended_static) -> dict:
@@ -371,7 +374,7 @@ def main() -> None:
         res, eps = run_planner(static, system, prm, batch, key)
         seeded[name] = [
             run_planner(static, system, prm, batch, jax.random.key(seed))[0]
-            for seed in range(1, args.planner_seeds)
+            for seed in range(1, args.planner_seeds if name in SEEDED else 1)
         ]
         seeded[name] = [
             dict(mean=r.moment_norm.mean(1), max=r.moment_norm.max(1)) for r in seeded[name]
@@ -439,6 +442,8 @@ def main() -> None:
     extra = []
     spread = []
     for name, r in results.items():
+        if name not in SEEDED:
+            continue
         runs = [r] + seeded[name]
         ratios = [x["mean"] / opt_mean for x in runs]
         spread.append(
