@@ -65,3 +65,76 @@ def test_help():
         check=False,
     )
     assert run.returncode == 2
+
+
+def _cli(*args):
+    from srl_jax import cli
+
+    return cli.main([str(a) for a in args])
+
+
+def _numbers(line):
+    import re
+
+    return [float(x) for x in re.findall(r"(-?\d+\.\d+) (?:N m|deg)", line)]
+
+
+def test_simulate_command_prints_what_simulate_gives(capsys):
+    import jax.numpy as jnp
+    import numpy as np
+
+    import srl_jax
+
+    assert _cli("simulate", "--config", PAPER, "--case", "2-1", "--seed", 3) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("case 2-1: max |M|")
+    result = srl_jax.simulate(srl_jax.load_config(PAPER), "2-1", seed=3, dtype=jnp.float32)
+    norm = np.asarray(result.moment_norm, float)
+    dev = np.degrees(np.abs(np.asarray(result.theta - result.theta_nominal, float)).max())
+    np.testing.assert_allclose(_numbers(line), [norm.max(), norm.mean(), dev], atol=5e-4)
+    assert line.endswith(f"fallback steps {int(np.asarray(result.fallback).sum())}")
+
+
+def test_optimum_command_reports_the_optimum_below_the_online_layer(tmp_path, capsys):
+    import yaml
+
+    data = yaml.safe_load(PAPER.read_text())
+    data["planner"].update(n_steps=60, n_candidates=256)
+    config = tmp_path / "short.yaml"
+    config.write_text(yaml.safe_dump(data))
+    assert _cli("optimum", "--config", config, "--case", "2-1") == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("case 2-1, offline optimum (mean |M|)")
+    assert lines[1].startswith("case 2-1, online layer (seed 0)")
+    best, online = _numbers(lines[0]), _numbers(lines[1])
+    assert best[1] <= online[1] + 1e-3  # mean |M|
+    assert best[2] <= 20.0 + 1e-3 and online[2] <= 20.0 + 1e-3  # deviations in the band
+
+
+def test_render_command_writes_fig1_and_the_episode_gif(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "render"
+    code = _cli(
+        "render",
+        "--config",
+        PAPER,
+        "--out",
+        out,
+        "--episode",
+        "2-1",
+        "--width",
+        96,
+        "--height",
+        72,
+    )
+    assert code == 0
+    assert "wrote" in capsys.readouterr().out
+    gif = Image.open(out / "episode.gif")
+    assert gif.n_frames == 50  # 250 steps, every 5th
+    first, last = (gif.seek(0), gif.convert("L").copy())[1], (gif.seek(49), gif.convert("L"))[1]
+    import numpy as np
+
+    assert np.abs(np.asarray(first, int) - np.asarray(last, int)).mean() > 0.5  # limbs moved
+    pngs = list(out.glob("*.png"))
+    assert len(pngs) == 1 and pngs[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
