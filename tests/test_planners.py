@@ -345,3 +345,26 @@ def test_candidate_draws_are_jax_random_bit_for_bit(shape):
         ours = jax.jit(_standard_normal, static_argnums=1)(key, shape)
         theirs = jax.random.normal(key, shape, jnp.float32)
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
+
+
+@pytest.mark.parametrize("name", ["sgd", "adam", "rmsprop"])
+def test_a_refined_step_is_never_worse_than_the_same_step_unrefined(paper64, name):
+    # Same key, same candidates: refinement starts from the sampled choice and keeps the
+    # best iterate, so each step's cost can only fall (checked over steps of an episode's
+    # states, on and off the band's edge).
+    static, system, params = paper64
+    plain = dataclasses.replace(static, n_candidates=64)
+    refined = dataclasses.replace(plain, refine_steps=5, refine_optimizer=name)
+    step = jax.jit(srl_jax.layer_step, static_argnums=0)
+    rng = np.random.default_rng(4)
+    zeros = jnp.zeros((2, 4))
+    nominal = srl_jax.Nominal(zeros, zeros, zeros)
+    improved = 0
+    for k in range(12):
+        dev, v = _state(rng.uniform(-0.99, 0.99, 3), rng.uniform(-1, 1, 3))
+        state = srl_jax.LayerState(jax.random.key(k), jnp.zeros(3))
+        _, _, a = step(plain, system, params, state, dev, v, nominal)
+        _, _, b = step(refined, system, params, state, dev, v, nominal)
+        assert float(b.cost) <= float(a.cost) + 1e-12, k
+        improved += float(b.cost) < float(a.cost) - 1e-9
+    assert improved > 0  # refinement did something

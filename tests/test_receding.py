@@ -274,3 +274,21 @@ def test_recommended_float32_agrees_with_float64_on_every_shipped_case():
         norm32, norm64 = (np.asarray(r.moment_norm, float) for r in runs)
         assert norm32.mean() == pytest.approx(norm64.mean(), rel=1e-3), case
         assert norm32.max() == pytest.approx(norm64.max(), rel=3e-2 if spec.compensate else 1e-6)
+
+
+def test_readme_table_is_what_the_recommended_planner_gives():
+    """A regression guard: the README's table of configs/recommended.yaml (float32), as
+    ``srl-jax paper`` computes it (the four cases in one vmapped call, 10 %BM)."""
+    config = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
+    text = (ROOT / "README.md").read_text()
+    block = text.split("srl-jax paper --config configs/recommended.yaml --out out/recommended`")[1]
+    rows = re.findall(r"^(\d-\d)\s+([\d.]+)\s+([\d.]+)\s", block.split("```")[1], re.MULTILINE)
+    assert len(rows) == 4
+    with jax.enable_x64(False):
+        study = srl_jax.paper_study(
+            srl_jax.replace(config, mass_sweep_percent_bm=[10.0]), seed=0, progress=False
+        )
+    for case, max_m, mean_m in rows:
+        metrics = study["metrics"][10.0][case]
+        assert f"{metrics['max_moment_nm']:.3f}" == max_m, case
+        assert f"{metrics['mean_moment_nm']:.3f}" == mean_m, case
