@@ -229,7 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="srl-jax",
         description="Moment-minimising motion planning for wearable robotic limbs (srl_jax). "
-        "Exit codes: 0 success, 1 failure, 2 bad usage or input.",
+        "Exit codes: 0 success, 1 failure while running, 2 bad input (an option, a value, an "
+        "output path; one line on stderr, before any work), 130 interrupted (Ctrl-C).",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
