@@ -256,7 +256,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate one case of the config and print its max and mean |M|.",
     )
     common(simulate)
-    simulate.add_argument("--case", default="2-1", help="case label (default: 2-1)")
+    simulate.add_argument(
+        "--case",
+        default="2-1",
+        help="a case label of the config: a key of its cases: mapping (configs/paper.yaml: "
+        "1-1, 1-2, 2-1, 2-2; a wrong label lists the config's own) (default: 2-1)",
+    )
     simulate.set_defaults(run=_cmd_simulate)
 
     opt = sub.add_parser(
@@ -266,7 +271,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(the reference the online layer is measured against).",
     )
     common(opt)
-    opt.add_argument("--case", default="2-1", help="case label (default: 2-1)")
+    opt.add_argument(
+        "--case",
+        default="2-1",
+        help="a case label of the config: a key of its cases: mapping (configs/paper.yaml: "
+        "1-1, 1-2, 2-1, 2-2; a wrong label lists the config's own) (default: 2-1)",
+    )
     opt.add_argument(
         "--objective",
         choices=("mean", "max"),
