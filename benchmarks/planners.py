@@ -372,13 +372,10 @@ def main() -> None:
     for name, static in planners(paper_static, rec_static).items():
         prm = params if static.kind == "held" else rec_params
         res, eps = run_planner(static, system, prm, batch, key)
-        seeded[name] = [
-            run_planner(static, system, prm, batch, jax.random.key(seed))[0]
-            for seed in range(1, args.planner_seeds if name in SEEDED else 1)
-        ]
-        seeded[name] = [
-            dict(mean=r.moment_norm.mean(1), max=r.moment_norm.max(1)) for r in seeded[name]
-        ]
+        seeded[name] = []
+        for seed in range(1, args.planner_seeds if name in SEEDED else 1):
+            again = run_planner(static, system, prm, batch, jax.random.key(seed))[0]
+            seeded[name].append(dict(mean=again.moment_norm.mean(1), max=again.moment_norm.max(1)))
         dev = np.abs(res.theta - res.theta_nominal)[..., comp]
         results[name] = dict(
             mean=res.moment_norm.mean(1),

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.checks import InputError
+from srl_jax.checks import InputError, InputTypeError
 from srl_jax.dynamics import system_moment
 from srl_jax.layer import LayerState, Nominal, StepInfo, init_layer, layer_step
 from srl_jax.system import PlannerConfig, PlannerParams
@@ -72,8 +72,6 @@ def nominal_window(nominal: Nominal, k: Array, horizon: int, dt) -> Nominal:
 
     Returns arrays (H + 1, n), as :func:`srl_jax.layer_step` takes them.
     """
-    from srl_jax.checks import InputError, InputTypeError
-
     if not isinstance(nominal, Nominal):
         raise InputTypeError(
             f"nominal_window: nominal: {type(nominal).__name__} is not allowed; allowed: a "

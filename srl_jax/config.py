@@ -660,8 +660,8 @@ def replace(config: Config, updates: Mapping[str, object] | None = None, /, **fi
                 if last:
                     node[part] = value
                 else:
-                    if not isinstance(node.get(part), dict | list):
-                        node[part] = {} if node.get(part) is None else node[part]
+                    if node.get(part) is None:  # e.g. an unset ``model``: a new mapping
+                        node[part] = {}
                     node = node[part]
             else:
                 raise ConfigError(

@@ -195,8 +195,6 @@ _force_jit = jax.jit(system_force)
 
 def _state_arrays(system, theta, omega, alpha):
     """Sequences to arrays (outside jit: a Python list would be traced number by number)."""
-    from srl_jax.checks import InputTypeError
-
     if not hasattr(system, "n_limbs"):
         raise InputTypeError(
             f"system: {type(system).__name__} is not allowed; allowed: a srl_jax.System or an "

@@ -137,6 +137,16 @@ class SweepSpec(_Strict):
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
+_AXIS_QUANTITIES = {
+    "theta0_deg": "angle_deg",
+    "omega0_deg_s": "rate_deg_s",
+    "mass_percent_bm": "mass_percent_bm",
+    "alpha_max_deg_s2": "alpha_max_deg_s2",
+    "delta_max_deg": "delta_max_deg",
+}
+"""Each axis's quantity in :data:`srl_jax.checks.QUANTITIES` (its unit and range)."""
+
+
 def _check_axes(spec: SweepSpec, config: Config) -> None:
     system_axes = {"mass_percent_bm", "com_fraction", "body_percentile"} & set(spec.axes)
     if config.backend != "analytic" and system_axes:
@@ -165,13 +175,7 @@ def _check_axes(spec: SweepSpec, config: Config) -> None:
                 f"{spec.source}: axes.seed: values {values} are not allowed; "
                 "allowed: a list of non-negative integers"
             )
-        quantity = {
-            "theta0_deg": "angle_deg",
-            "omega0_deg_s": "rate_deg_s",
-            "mass_percent_bm": "mass_percent_bm",
-            "alpha_max_deg_s2": "alpha_max_deg_s2",
-            "delta_max_deg": "delta_max_deg",
-        }.get(name.split(".")[0])
+        quantity = _AXIS_QUANTITIES.get(name.split(".")[0])
         problem = quantity and quantity_problem(quantity, values)
         if problem:
             raise ConfigError(f"{spec.source}: axes.{name}: {problem}")
