@@ -211,12 +211,13 @@ def test_recommended_planner_is_never_worse_than_no_compensation(recommended, st
     assert on_mean <= off_mean * (1 + 1e-9)
     # The chain itself: each step's chosen cost-to-go (a mean over the periods left) times
     # the periods left falls by at least the period's own |M|, to 1e-5 relative. Over 60
-    # random start states the largest rise was 5.4e-8; the example above (found by a CI
-    # run with new examples) rises by 2.0e-6 at steps 177 and 179, with the limbs near the
-    # band's edge (-19.5 deg): the shifted previous plan, re-filtered from the state the
-    # rollout measured, costs slightly more than predicted. Cause not established (a
-    # suspect: the filter's push inwards where a period's interval is empty by round-off,
-    # which is not continuous); the guarantee on the episode (the first assert) holds.
+    # random start states the largest rise is 5.4e-8 (benchmarks/cost_to_go.py); the
+    # example above (found by a CI run with new examples) rises by 2.0e-6 at steps 177 and
+    # 179, with the limbs near the band's edge (-19.5 deg): the shifted previous plan,
+    # re-filtered from the state the rollout measured, costs slightly more than predicted.
+    # Cause not established (a suspect: the filter's push inwards where a period's interval
+    # is empty by round-off, which is not continuous); the episode's guarantee (the first
+    # assert) holds.
     left = static.n_steps - np.arange(static.n_steps)
     to_go = np.asarray(result.cost) * left
     norm = np.asarray(result.moment_norm)
