@@ -9,6 +9,7 @@ from srl_jax.checks import InputError, InputTypeError, SuspiciousValueWarning
 from srl_jax.config import Config, ConfigError, load_config, parse_config, replace
 from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
 from srl_jax.experiments import episode_metrics, optimum, paper_study, simulate
+from srl_jax.figures import plot, plot_sweep
 from srl_jax.kinematics import com_acceleration, com_position, com_velocity
 from srl_jax.layer import (
     LayerState,
@@ -21,6 +22,7 @@ from srl_jax.layer import (
     step_problem,
 )
 from srl_jax.mjcf import to_mjcf
+from srl_jax.results import open_results, result_dataset, study_dataset
 from srl_jax.rollout import Result, Scenario, Summary, episode, rollout, summarize
 from srl_jax.sweeps import SweepSpec, load_sweep, run_sweep, sweep
 from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
@@ -63,16 +65,21 @@ __all__ = [
     "moment_norm",
     "nominal_from_samples",
     "nominal_window",
+    "open_results",
     "optimum",
     "paper_study",
     "parse_config",
     "plan_offline",
+    "plot",
+    "plot_sweep",
     "replace",
+    "result_dataset",
     "rollout",
     "run_sweep",
     "score_candidates",
     "simulate",
     "step_problem",
+    "study_dataset",
     "summarize",
     "sweep",
     "to_mjcf",

@@ -103,8 +103,26 @@ def _cmd_simulate(args) -> int:
 
     config = load_config(args.config)
     dtype = _precision(args)
-    _report_episode(f"case {args.case}", simulate(config, args.case, seed=args.seed, dtype=dtype))
+    result = simulate(
+        config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating
+    )
+    _report_episode(f"case {args.case}{_subset_label(args)}", result)
     return 0
+
+
+def _limb_list(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(
+            f"value {text!r} is not allowed; allowed: limb names separated by commas, e.g. 1,3"
+        )
+    return names
+
+
+def _subset_label(args) -> str:
+    return (
+        "" if args.compensating is None else f", limbs {'+'.join(args.compensating)} compensating"
+    )
 
 
 def _report_episode(label: str, result) -> None:
@@ -128,11 +146,19 @@ def _cmd_optimum(args) -> int:
     config = load_config(args.config)
     dtype = _precision(args)
     start = time.perf_counter()
-    best = optimum(config, args.case, objective=args.objective, seed=args.seed)
-    _report_episode(f"case {args.case}, offline optimum ({args.objective} |M|)", best)
+    best = optimum(
+        config,
+        args.case,
+        objective=args.objective,
+        seed=args.seed,
+        compensating=args.compensating,
+        progress=not args.quiet,
+    )
+    label = f"case {args.case}{_subset_label(args)}"
+    _report_episode(f"{label}, offline optimum ({args.objective} |M|)", best)
     _report_episode(
-        f"case {args.case}, online layer (seed {args.seed})",
-        simulate(config, args.case, seed=args.seed, dtype=dtype),
+        f"{label}, online layer (seed {args.seed})",
+        simulate(config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating),
     )
     print(f"in {time.perf_counter() - start:.1f} s")
     return 0
@@ -141,7 +167,7 @@ def _cmd_optimum(args) -> int:
 def _cmd_sweep(args) -> int:
     import xarray as xr
 
-    from srl_jax.report import plot_sweep
+    from srl_jax.figures import plot_sweep
     from srl_jax.sweeps import load_sweep, run_sweep
 
     spec, config = load_sweep(args.spec)
@@ -162,14 +188,18 @@ def _cmd_sweep(args) -> int:
             "run the same command again to resume"
         ) from None
     ds = xr.load_dataset(path, engine="h5netcdf")
-    figures = plot_sweep(ds, out)
+    figures, skipped = plot_sweep(ds, out)
     print(
         f"{ds.sizes['episode']} episodes; reduction of max |M|: mean "
         f"{float(ds.reduction_max_percent.mean()):.2f} %, of mean |M|: mean "
         f"{float(ds.reduction_mean_percent.mean()):.2f} %; steps outside the band: "
         f"{int(ds.steps_outside_band.sum())}"
     )
-    print(f"wrote {path} and {len(figures)} figures in {time.perf_counter() - start:.1f} s")
+    for line in skipped:
+        print(f"figures: {line}")
+    print(
+        f"wrote {path} and {len(figures)} figures in {out} in {time.perf_counter() - start:.1f} s"
+    )
     return 0
 
 
@@ -207,6 +237,17 @@ def _config_option(parser) -> None:
 
 def _seed_option(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="PRNG seed (default: 0)")
+
+
+def _compensating_option(parser) -> None:
+    parser.add_argument(
+        "--compensating",
+        type=_limb_list,
+        default=None,
+        metavar="NAMES",
+        help="only these limbs compensate, names separated by commas, e.g. 1,3 (the others "
+        "keep their nominal motion; default: the config's compensating limbs)",
+    )
 
 
 def _compute_options(parser) -> None:
@@ -262,6 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a case label of the config: a key of its cases: mapping (configs/paper.yaml: "
         "1-1, 1-2, 2-1, 2-2; a wrong label lists the config's own) (default: 2-1)",
     )
+    _compensating_option(simulate)
     simulate.set_defaults(run=_cmd_simulate)
 
     opt = sub.add_parser(
@@ -283,6 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="mean",
         help="minimise mean |M| or a smooth max of |M| (default: mean)",
     )
+    _compensating_option(opt)
+    opt.add_argument("--quiet", action="store_true", help="no progress bar")
     opt.set_defaults(run=_cmd_optimum)
 
     sw = sub.add_parser(

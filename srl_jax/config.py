@@ -348,7 +348,7 @@ class ModelConfig(_Strict):
 
 
 class CaseConfig(_Strict):
-    """Initial state of the compensating limbs (config order), and whether to compensate."""
+    """Initial state of the moving limbs (config order), and whether to compensate."""
 
     theta0_deg: tuple[_ranged("angle_deg"), ...]
     omega0_deg_s: tuple[_ranged("rate_deg_s"), ...]
@@ -360,6 +360,10 @@ class Config(_Strict):
 
     Attributes:
         source: the file the config came from (for error messages), or ``<string>``.
+        compensating: names of the limbs the layer may change (default: every limb but the
+            disturbing one and fixed joints). The others keep their nominal motion (the
+            case's initial angle and constant rate); cases still give every moving limb's
+            state.
         backend: how the moment is computed: ``analytic`` (the closed form) or ``mjx``
             (MuJoCo XLA's torque sensor on the model :func:`srl_jax.to_mjcf` builds).
     """
@@ -373,6 +377,7 @@ class Config(_Strict):
     model: ModelConfig | None = None
     joints: tuple[JointConfig, ...] = ()
     disturbance: DisturbanceConfig
+    compensating: tuple[Annotated[str, Field(min_length=1)], ...] | None = None
     planner: PlannerSettings = PlannerSettings()
     cases: dict[str, CaseConfig] = Field(default_factory=dict)
     mass_sweep_percent_bm: tuple[_ranged("mass_percent_bm"), ...] = (5.0, 10.0, 15.0, 20.0)
@@ -407,14 +412,27 @@ class Config(_Strict):
             raise ValueError(
                 f"disturbance.limb {self.disturbance.limb!r} is not a limb; allowed: {names}"
             )
-        n_comp = len(self.compensating_limbs)
+        if self.compensating is not None:
+            moving = [names[i] for i in self.moving_limbs]
+            bad = [n for n in self.compensating if n not in moving]
+            if (
+                bad
+                or not self.compensating
+                or len(set(self.compensating)) != len(self.compensating)
+            ):
+                raise ValueError(
+                    f"compensating: value {list(self.compensating)} is not allowed; allowed: "
+                    f"one or more distinct limb names of {moving} (the disturbing limb "
+                    f"{self.disturbance.limb!r} and fixed joints cannot compensate)"
+                )
+        n_comp = len(self.moving_limbs)
         for case_name, case in self.cases.items():
             for field in ("theta0_deg", "omega0_deg_s"):
                 if len(getattr(case, field)) != n_comp:
                     raise ValueError(
                         f"cases.{case_name}.{field} {list(getattr(case, field))} has "
                         f"{len(getattr(case, field))} values; allowed: {n_comp} (one per "
-                        "compensating limb)"
+                        "moving limb: every limb but the disturbing one and fixed joints)"
                     )
         self._warn_suspicious()
         return self
@@ -448,14 +466,30 @@ class Config(_Strict):
         return [x.name for x in (self.joints if self.model is not None else self.limbs)]
 
     @property
-    def compensating_limbs(self) -> tuple[int, ...]:
-        """Indices of the limbs (joints) the layer may change."""
+    def moving_limbs(self) -> tuple[int, ...]:
+        """Indices of the limbs with a case state: all but the disturbing one and fixed joints.
+
+        The cases' ``theta0_deg``/``omega0_deg_s`` give one value per moving limb, in order.
+        """
         fixed = {j.name for j in self.joints if j.role == "fixed"}
         return tuple(
             i
             for i, n in enumerate(self.limb_names)
             if n != self.disturbance.limb and n not in fixed
         )
+
+    @property
+    def compensating_limbs(self) -> tuple[int, ...]:
+        """Indices of the limbs (joints) the layer may change (``compensating``, in order)."""
+        if self.compensating is None:
+            return self.moving_limbs
+        chosen = set(self.compensating)
+        return tuple(i for i in self.moving_limbs if self.limb_names[i] in chosen)
+
+    @property
+    def passive_limbs(self) -> tuple[int, ...]:
+        """Indices of the moving limbs that do not compensate (they keep their nominal)."""
+        return tuple(i for i in self.moving_limbs if i not in self.compensating_limbs)
 
     @property
     def fixed_limbs(self) -> tuple[int, ...]:

@@ -6,6 +6,7 @@ core's SI pytrees.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 from collections.abc import Sequence
@@ -42,6 +43,7 @@ __all__ = [
     "paper_study",
     "scenario_of",
     "simulate",
+    "with_compensating",
     "with_limb_mass",
 ]
 
@@ -77,11 +79,13 @@ def scenario_of(
 ) -> Scenario:
     """The :class:`Scenario` of a named config case, or of explicit SI initial states.
 
-    ``theta_start``/``omega_start`` (c,) start the limbs off their nominal (default: on it);
-    they must lie inside the band and, under the braking rule, be able to stop inside it.
+    The state is one value per moving limb (``config.moving_limbs``: the compensating and
+    the passive ones). ``theta_start``/``omega_start`` (m,) start the compensating limbs off
+    their nominal (default: on it); they must lie inside the band and, under the braking
+    rule, be able to stop inside it. A passive limb starts on its nominal.
     """
     config, dtype = validated(config), check_dtype(dtype)
-    c = len(config.compensating_limbs)
+    c = len(config.moving_limbs)
     if case is not None:
         if not isinstance(case, str):
             raise InputTypeError(
@@ -124,6 +128,16 @@ def scenario_of(
 
 
 def _check_start(config: Config, dev: np.ndarray, v: np.ndarray) -> None:
+    passive = [n for n, i in enumerate(config.moving_limbs) if i in config.passive_limbs]
+    moved = [config.limb_names[config.moving_limbs[n]] for n in passive if dev[n] or v[n]]
+    if moved:
+        raise InputError(
+            f"theta_start/omega_start: limbs {moved} do not compensate and keep their nominal "
+            "motion; allowed: their theta0/omega0 values (start them off it in a config "
+            "where they compensate)"
+        )
+    keep = [n for n, i in enumerate(config.moving_limbs) if i in config.compensating_limbs]
+    dev, v = dev[keep], v[keep]
     delta = math.radians(config.planner.delta_max_deg)
     a_max = math.radians(config.planner.alpha_max_deg_s2)
     if np.any(np.abs(dev) > delta):
@@ -153,13 +167,17 @@ def simulate(
     theta_start=None,
     omega_start=None,
     key=None,
+    compensating: Sequence[str] | None = None,
 ) -> Result:
     """Simulate one episode of a config.
 
     Either name a case of the config (``simulate(config, "2-1")``) or give the initial
-    state of the compensating limbs, in config order, in SI units
-    (``simulate(config, theta0=[...], omega0=[...], compensate=True)``): one of the two is
-    required (there is no default state).
+    state of the moving limbs (every limb but the disturbing one), in config order, in SI
+    units (``simulate(config, theta0=[...], omega0=[...], compensate=True)``): one of the
+    two is required (there is no default state).
+
+    ``compensating=["1", "3"]`` lets only those limbs compensate; the others keep their
+    nominal motion (the config field ``compensating`` does the same).
 
     Args:
         config: a validated config (:func:`srl_jax.load_config`), or the path of one.
@@ -174,6 +192,7 @@ def simulate(
         omega_start: (c,) actual initial rates, if not on the nominal (rad/s).
         key: a PRNG key to use instead of ``seed``'s (e.g. a sweep episode's,
             :func:`srl_jax.sweeps.episode_keys`, to reproduce that row).
+        compensating: names of the limbs that compensate (default: the config's).
 
     Returns:
         The episode's :class:`~srl_jax.rollout.Result`.
@@ -182,7 +201,7 @@ def simulate(
         InputError: (a ValueError) a value out of range, a missing state, a bad dtype.
         InputTypeError: (a TypeError) an argument of the wrong kind.
     """
-    config = validated(config)
+    config = with_compensating(validated(config), compensating)
     if key is None:
         key = prng_key(seed)
     elif not (isinstance(key, jax.Array) and jnp.issubdtype(key.dtype, jax.dtypes.prng_key)):
@@ -205,6 +224,20 @@ def simulate(
     return episode(static, system, params, scenario, key)
 
 
+def with_compensating(config: Config, compensating: Sequence[str] | None) -> Config:
+    """``config`` with only the limbs named in ``compensating`` compensating (None: as is)."""
+    if compensating is None:
+        return config
+    if isinstance(compensating, str) or not all(isinstance(n, str) for n in compensating):
+        raise InputTypeError(
+            f"compensating: value {compensating!r} is not allowed; allowed: a list of limb "
+            f"names of {[config.limb_names[i] for i in config.moving_limbs]}, e.g. ['1', '3']"
+        )
+    from srl_jax.config import replace
+
+    return replace(config, {"compensating": list(compensating)})
+
+
 def optimum(
     config: Config,
     case: str | None = None,
@@ -214,6 +247,8 @@ def optimum(
     objective: str = "mean",
     terminal_braking: bool = True,
     seed: int = 0,
+    compensating: Sequence[str] | None = None,
+    progress: bool = False,
 ) -> Result:
     """The offline optimum of one episode (:mod:`srl_jax.offline`), in float64.
 
@@ -229,6 +264,8 @@ def optimum(
         objective: ``mean`` (mean |M|) or ``max`` (a smooth max of |M|).
         terminal_braking: require the braking condition at the episode's end.
         seed: seed of the online plan used as a start.
+        compensating: names of the limbs that compensate (default: the config's).
+        progress: show a progress bar with the current objective and violation.
 
     Returns:
         A :class:`~srl_jax.rollout.Result` (float64) like :func:`simulate`'s.
@@ -236,11 +273,16 @@ def optimum(
     Raises:
         RuntimeError: if no start converged to a feasible plan.
     """
-    from srl_jax.offline import VIOLATION_TOLERANCE, OptimumSettings, optimise_episode
+    from srl_jax.offline import (
+        VIOLATION_TOLERANCE,
+        OptimumSettings,
+        optimise_episode,
+        progress_bar,
+    )
 
     if objective not in ("mean", "max"):
         raise InputError(f"objective: value {objective!r} is not allowed; allowed: mean, max")
-    config, key = validated(config), prng_key(seed)
+    config, key = with_compensating(validated(config), compensating), prng_key(seed)
     with jax.enable_x64(True):
         scenario = scenario_of(
             config, case, theta0=theta0, omega0=omega0, compensate=True, dtype=jnp.float64
@@ -250,8 +292,15 @@ def optimum(
         online = episode(static, system, params, scenario, key)
         comp = jnp.asarray(static.compensating)
         starts = jnp.stack([jnp.zeros_like(online.alpha[:, comp]), online.alpha[:, comp]])
-        settings = OptimumSettings(objective=objective, terminal_braking=terminal_braking)
-        result, _, violation = optimise_episode(static, system, params, scenario, starts, settings)
+        settings = OptimumSettings(
+            objective=objective, terminal_braking=terminal_braking, progress=progress
+        )
+        with contextlib.ExitStack() as stack:
+            if progress:
+                stack.enter_context(progress_bar(settings.outer * len(starts)))
+            result, _, violation = optimise_episode(
+                static, system, params, scenario, starts, settings
+            )
         if float(violation) > VIOLATION_TOLERANCE:
             raise RuntimeError(
                 f"the offline optimum did not converge to a feasible plan (violation "

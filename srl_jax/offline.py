@@ -30,6 +30,7 @@ optimum may end the episode leaving the band at speed, which no online plan may)
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from typing import NamedTuple
 
@@ -38,7 +39,14 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
-from srl_jax.rollout import Result, Scenario, deviation_of, evaluate_plan, paper_nominal
+from srl_jax.rollout import (
+    Result,
+    Scenario,
+    deviation_of,
+    evaluate_plan,
+    paper_nominal,
+    start_deviation,
+)
 from srl_jax.system import PlannerConfig, PlannerParams, System
 
 __all__ = [
@@ -47,6 +55,7 @@ __all__ = [
     "deviation_of",
     "evaluate_plan",
     "optimise_episode",
+    "progress_bar",
     "solve_optimum",
 ]
 
@@ -64,6 +73,8 @@ class OptimumSettings(NamedTuple):
         rho_growth: penalty growth when the violation has not shrunk enough.
         shrink: the factor by which each update must shrink the violation.
         smooth_max_nm: temperature of the smooth max (N m).
+        progress: report each multiplier update (objective, violation) to the bar of
+            :func:`progress_bar` (a host callback; off: the same compiled solver as ever).
     """
 
     objective: str = "mean"
@@ -74,6 +85,30 @@ class OptimumSettings(NamedTuple):
     rho_growth: float = 2.0
     shrink: float = 0.5
     smooth_max_nm: float = 0.5
+    progress: bool = False
+
+
+_BARS: list = []
+
+
+def _report(value, violation) -> None:
+    if _BARS:
+        bar = _BARS[-1]
+        bar.set_postfix_str(f"objective {float(value):.4f} N m, violation {float(violation):.2e}")
+        bar.update(1)
+
+
+@contextlib.contextmanager
+def progress_bar(total: int, desc: str = "offline optimum"):
+    """A tqdm bar that solvers with ``OptimumSettings(progress=True)`` advance."""
+    from tqdm.auto import tqdm
+
+    with tqdm(total=total, desc=desc, unit="update") as bar:
+        _BARS.append(bar)
+        try:
+            yield bar
+        finally:
+            _BARS.remove(bar)
 
 
 def _objective(settings: OptimumSettings, norm: Array) -> Array:
@@ -107,8 +142,7 @@ def solve_optimum(
     comp = jnp.asarray(config.compensating)
     t = jnp.arange(config.n_steps, dtype=alpha_init.dtype) * params.dt
     alpha_nom = paper_nominal(config, params, scenario, t).alpha[:, comp]
-    dev0 = scenario.theta_start - scenario.theta0
-    v0 = scenario.omega_start - scenario.omega0
+    dev0, v0 = start_deviation(config, scenario)
 
     def objective(alpha):
         norm = evaluate_plan(config, system, params, scenario, alpha).moment_norm
@@ -152,6 +186,8 @@ def solve_optimum(
         violation = jnp.max(jnp.maximum(g, 0.0))
         # Raise the penalty only while the violation does not shrink fast enough.
         rho = jnp.where(violation > settings.shrink * last, rho * settings.rho_growth, rho)
+        if settings.progress:
+            jax.debug.callback(_report, objective(alpha), violation)
         return (alpha, lam, rho, jnp.minimum(violation, last)), None
 
     g0 = constraints(alpha_init)

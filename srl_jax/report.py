@@ -17,7 +17,6 @@ import numpy as np
 
 __all__ = [
     "format_summary",
-    "plot_sweep",
     "plot_fig2a",
     "plot_fig2b",
     "summary_table",
@@ -88,63 +87,12 @@ def format_summary(summary: dict, percent_bm: float = 10.0) -> str:
 def to_dataset(study: dict, config):
     """The study's time series as an :class:`xarray.Dataset` (angles in degrees).
 
-    Dimensions: ``mass_percent_bm``, ``case``, ``step``, ``limb``, ``axis``.
+    Dimensions: ``mass_percent_bm``, ``case``, ``step``, ``limb``, ``axis``; the same as
+    :func:`srl_jax.study_dataset` (kept under this name).
     """
-    import xarray as xr
+    from srl_jax.results import study_dataset
 
-    pcts, names = study["mass_percent_bm"], study["cases"]
-    results = study["results"]
-
-    def stack(field):
-        return np.stack(
-            [np.stack([np.asarray(getattr(results[p][n], field)) for n in names]) for p in pcts]
-        )
-
-    first = results[pcts[0]][names[0]]
-    deg = {"units": "deg"}
-    ds = xr.Dataset(
-        {
-            "moment_norm": (
-                ("mass_percent_bm", "case", "step"),
-                stack("moment_norm"),
-                {"units": "N m", "long_name": "|M| about T10"},
-            ),
-            "moment": (
-                ("mass_percent_bm", "case", "step", "axis"),
-                stack("moment"),
-                {"units": "N m", "long_name": "M about T10 in the body frame H"},
-            ),
-            "theta": (("mass_percent_bm", "case", "step", "limb"), np.degrees(stack("theta")), deg),
-            "theta_nominal": (
-                ("mass_percent_bm", "case", "step", "limb"),
-                np.degrees(stack("theta_nominal")),
-                deg,
-            ),
-            "omega": (
-                ("mass_percent_bm", "case", "step", "limb"),
-                np.degrees(stack("omega")),
-                {"units": "deg/s"},
-            ),
-            "alpha": (
-                ("mass_percent_bm", "case", "step", "limb"),
-                np.degrees(stack("alpha")),
-                {"units": "deg/s^2"},
-            ),
-            "n_feasible": (("mass_percent_bm", "case", "step"), stack("n_feasible")),
-            "active": (("mass_percent_bm", "case", "step"), stack("active").astype(np.int8)),
-            "fallback": (("mass_percent_bm", "case", "step"), stack("fallback").astype(np.int8)),
-        },
-        coords={
-            "mass_percent_bm": np.asarray(pcts, dtype=float),
-            "case": list(names),
-            "step": np.arange(first.t.shape[0]),
-            "t": ("step", np.asarray(first.t, dtype=float), {"units": "s"}),
-            "limb": config.limb_names,
-            "axis": ["x", "y", "z"],
-        },
-        attrs={"config": config.source, "frame": "H: origin T10, x anterior, y left, z up"},
-    )
-    return ds
+    return study_dataset(study, config)
 
 
 def _pairs(config) -> list[tuple[str, str | None, str]]:
@@ -263,66 +211,3 @@ def write_paper_outputs(study: dict, config, out: Path) -> dict[str, Path]:
     pct = 10.0 if 10.0 in study["mass_percent_bm"] else study["mass_percent_bm"][0]
     plot_fig2b(study, config, paths["fig2b"], percent_bm=pct)
     return paths
-
-
-def plot_sweep(ds, out: Path) -> list[Path]:
-    """Figures of a sweep; returns the files written.
-
-    The reductions of max and mean |M| over each axis (lines) and over every pair of axes
-    (heat maps), averaged over the other axes; axes with more than 50 distinct values (a
-    random sweep's) are left out.
-    """
-    import json as _json
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out)
-    axes = [a.replace(".", "_") for a in _json.loads(ds.attrs.get("axes", "[]"))]
-    axes = [a for a in axes if a in ds and np.unique(ds[a].values).size <= 50]
-    frame = ds[axes + ["reduction_max_percent", "reduction_mean_percent"]].to_dataframe()
-    written = []
-    for a in axes:
-        fig, ax = plt.subplots(figsize=(5, 3.5))
-        g = frame.groupby(a)[["reduction_max_percent", "reduction_mean_percent"]].mean()
-        ax.plot(g.index, g["reduction_max_percent"], "o-", label="max |M|")
-        ax.plot(g.index, g["reduction_mean_percent"], "s-", label="mean |M|")
-        ax.axhline(0, color="k", lw=0.8)
-        ax.set(xlabel=a, ylabel="reduction by compensation (%)")
-        ax.legend()
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        path = out / f"reduction_over_{a}.png"
-        write_atomic(path, lambda p, fig=fig: fig.savefig(p, dpi=120, format="png"))
-        plt.close(fig)
-        written.append(path)
-    for i, a in enumerate(axes):
-        for b in axes[i + 1 :]:
-            fig, panels = plt.subplots(1, 2, figsize=(10, 4))
-            for panel, key, title in zip(
-                panels,
-                ("reduction_max_percent", "reduction_mean_percent"),
-                ("max |M|", "mean |M|"),
-                strict=True,
-            ):
-                table = frame.groupby([b, a])[key].mean().unstack()
-                limit = float(np.nanmax(np.abs(table.values))) or 1.0
-                mesh = panel.pcolormesh(
-                    table.columns,
-                    table.index,
-                    table.values,
-                    cmap="RdBu",
-                    vmin=-limit,
-                    vmax=limit,
-                    shading="auto",
-                )
-                fig.colorbar(mesh, ax=panel, label="reduction (%)")
-                panel.set(xlabel=a, ylabel=b, title=f"reduction of {title}")
-            fig.tight_layout()
-            path = out / f"reduction_{a}_vs_{b}.png"
-            write_atomic(path, lambda p, fig=fig: fig.savefig(p, dpi=120, format="png"))
-            plt.close(fig)
-            written.append(path)
-    return written

@@ -19,7 +19,13 @@ from jax import Array
 from srl_jax.dynamics import system_moment
 from srl_jax.layer import LayerState, Nominal, init_layer, layer_step
 from srl_jax.motion import constant_velocity, disturbance_motion
-from srl_jax.system import PlannerConfig, PlannerParams, System
+from srl_jax.system import (
+    PlannerConfig,
+    PlannerParams,
+    System,
+    compensating_in_moving,
+    moving,
+)
 
 __all__ = [
     "BAND_TOLERANCE",
@@ -31,6 +37,7 @@ __all__ = [
     "evaluate_plan",
     "paper_nominal",
     "rollout",
+    "start_deviation",
     "summarize",
     "uncompensated",
 ]
@@ -42,12 +49,17 @@ BAND_TOLERANCE = 1e-6
 class Scenario(NamedTuple):
     """One episode's initial conditions (SI units).
 
+    The arrays hold one value per *moving* limb (:func:`srl_jax.system.moving`: the
+    compensating limbs and the passive ones, in limb order; without passive limbs, the
+    compensating limbs). A passive limb follows its nominal from ``theta0``/``omega0``.
+
     Attributes:
-        theta0: (c,) nominal initial angles of the compensating limbs (rad).
-        omega0: (c,) nominal (constant) rates of the compensating limbs (rad/s).
+        theta0: (m,) nominal initial angles of the moving limbs (rad).
+        omega0: (m,) nominal (constant) rates of the moving limbs (rad/s).
         compensate: () whether the layer runs.
-        theta_start: (c,) actual initial angles (usually ``theta0``).
-        omega_start: (c,) actual initial rates (usually ``omega0``).
+        theta_start: (m,) actual initial angles (usually ``theta0``; a passive limb's is
+            not used).
+        omega_start: (m,) actual initial rates (usually ``omega0``).
     """
 
     theta0: Array
@@ -73,10 +85,15 @@ class Result(NamedTuple):
         theta_nominal: (T, n) the nominal angles (the disturbance follows its own motion).
         moment: (T, 3) M(t_k) in H.
         moment_norm: (T,) |M(t_k)|.
+        moment_norm_off: (T,) |M(t_k)| of the uncompensated twin: the same start, the
+            compensating limbs keeping their nominal acceleration
+            (:func:`uncompensated`), for comparison (e.g. :func:`srl_jax.plot`).
         cost: (T,) the layer's horizon-mean |M| of each choice (+inf where it did not choose).
         n_feasible: (T,) feasible candidates per step.
         active: (T,) whether the layer optimised.
         fallback: (T,) whether it had to brake.
+        compensating: (n,) which limbs the layer may change (the others follow their
+            nominal motion).
     """
 
     t: Array
@@ -86,10 +103,32 @@ class Result(NamedTuple):
     theta_nominal: Array
     moment: Array
     moment_norm: Array
+    moment_norm_off: Array
     cost: Array
     n_feasible: Array
     active: Array
     fallback: Array
+    compensating: Array
+
+    def to_xarray(self, config=None):
+        """This episode as a labelled :class:`xarray.Dataset` (dims step, limb, axis).
+
+        Angles in degrees, units and descriptions in attrs; give the config for the limb
+        names and roles (see :func:`srl_jax.results.result_dataset`).
+        """
+        from srl_jax.results import result_dataset
+
+        return result_dataset(self, config)
+
+    def plot(self, config=None, **kwargs):
+        """Draw the episode (:func:`srl_jax.plot`); returns the figure.
+
+        The |M| profile with and without compensation, and the compensating limbs' angles
+        in their bands.
+        """
+        from srl_jax.figures import plot
+
+        return plot(self, config, **kwargs)
 
 
 def paper_nominal(
@@ -97,13 +136,15 @@ def paper_nominal(
 ) -> Nominal:
     """The nominal motion of every limb at times t (...,): arrays (..., n).
 
-    Compensating limbs at constant velocity from (theta0, omega0); the disturbing limb from
-    rest to its target at constant acceleration, then still (SPEC section 5).
+    Moving limbs (compensating and passive) at constant velocity from (theta0, omega0);
+    the disturbing limb from rest to its target at constant acceleration, then still (SPEC
+    section 5).
     """
-    n = len(config.compensating) + 1 + len(config.fixed)  # fixed joints rest at 0
+    limbs = moving(config)
+    n = len(limbs) + 1 + len(config.fixed)  # fixed joints rest at 0
     th_c, om_c, al_c = constant_velocity(scenario.theta0, scenario.omega0, t)
     th_d, om_d, al_d = disturbance_motion(params.disturbance_target, params.disturbance_duration, t)
-    comp = jnp.asarray(config.compensating)
+    comp = jnp.asarray(limbs)
 
     def assemble(comp_part, disturbance_part):
         out = jnp.zeros(jnp.shape(t) + (n,), comp_part.dtype)
@@ -123,6 +164,7 @@ def rollout(
     comp = jnp.asarray(config.compensating)
     dtype = scenario.theta0.dtype
     j = jnp.arange(config.horizon + 1, dtype=dtype)
+    dev0, rate0 = start_deviation(config, scenario)
 
     def step(carry, k):
         dev, dev_rate, layer = carry
@@ -150,15 +192,18 @@ def rollout(
         extra, dt = alpha_c - nominal.alpha[0, comp], params.dt
         carry = (dev + dev_rate * dt + 0.5 * extra * dt**2, dev_rate + extra * dt, layer)
         norm = jnp.linalg.norm(m)
-        out = (t_k, theta, omega, alpha, nominal.theta[0], m, norm, *info[:4])
+        theta_off = nominal.theta[0].at[comp].add(dev0 + rate0 * t_k)
+        omega_off = nominal.omega[0].at[comp].add(rate0)
+        norm_off = jnp.linalg.norm(system_moment(system, theta_off, omega_off, nominal.alpha[0]))
+        out = (t_k, theta, omega, alpha, nominal.theta[0], m, norm, norm_off, *info[:4])
         return carry, out
 
     layer0: LayerState = init_layer(
         key, len(config.compensating), dtype, config=config, params=params
     )
-    init = (scenario.theta_start - scenario.theta0, scenario.omega_start - scenario.omega0, layer0)
+    init = (dev0, rate0, layer0)
     _, series = jax.lax.scan(step, init, jnp.arange(config.n_steps))
-    return Result(*series)
+    return Result(*series, compensating=compensating_mask(config))
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -171,6 +216,21 @@ def episode(
 ) -> Result:
     """jit-compiled :func:`rollout`: one compiled call per episode (``config`` is static)."""
     return rollout(config, system, params, scenario, key)
+
+
+def compensating_mask(config: PlannerConfig) -> Array:
+    """(n,) True at the limbs the layer may change."""
+    n = len(moving(config)) + 1 + len(config.fixed)
+    return jnp.zeros(n, bool).at[jnp.asarray(config.compensating)].set(True)
+
+
+def start_deviation(config: PlannerConfig, scenario: Scenario) -> tuple[Array, Array]:
+    """(c,) deviation and rate of the compensating limbs from their nominal at the start."""
+    dev, rate = scenario.theta_start - scenario.theta0, scenario.omega_start - scenario.omega0
+    if not config.passive:
+        return dev, rate
+    sel = jnp.asarray(compensating_in_moving(config))
+    return dev[sel], rate[sel]
 
 
 def deviation_of(alpha_extra: Array, dev0: Array, v0: Array, dt: Array) -> tuple[Array, Array]:
@@ -197,18 +257,18 @@ def evaluate_plan(
     t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
     nominal = paper_nominal(config, params, scenario, t)
     planned = alpha_c is not None
-    alpha_c = nominal.alpha[:, comp] if alpha_c is None else alpha_c
-    dev, v = deviation_of(
-        alpha_c - nominal.alpha[:, comp],
-        scenario.theta_start - scenario.theta0,
-        scenario.omega_start - scenario.omega0,
-        params.dt,
-    )
-    theta = nominal.theta.at[:, comp].add(dev[:-1])
-    omega = nominal.omega.at[:, comp].add(v[:-1])
-    alpha = nominal.alpha.at[:, comp].set(alpha_c)
-    m = system_moment(system, theta, omega, alpha)
-    norm = jnp.linalg.norm(m, axis=-1)
+    start = start_deviation(config, scenario)
+
+    def series(alpha_c):
+        dev, v = deviation_of(alpha_c - nominal.alpha[:, comp], *start, params.dt)
+        theta = nominal.theta.at[:, comp].add(dev[:-1])
+        omega = nominal.omega.at[:, comp].add(v[:-1])
+        alpha = nominal.alpha.at[:, comp].set(alpha_c)
+        return theta, omega, alpha, system_moment(system, theta, omega, alpha)
+
+    off = series(nominal.alpha[:, comp])
+    theta, omega, alpha, m = series(alpha_c) if planned else off
+    norm, norm_off = jnp.linalg.norm(m, axis=-1), jnp.linalg.norm(off[3], axis=-1)
     n = config.n_steps
     return Result(
         t=t,
@@ -218,10 +278,12 @@ def evaluate_plan(
         theta_nominal=nominal.theta,
         moment=m,
         moment_norm=norm,
+        moment_norm_off=norm_off,
         cost=norm if planned else jnp.full(n, jnp.inf, dtype),
         n_feasible=jnp.zeros(n, jnp.int32),
         active=jnp.full(n, planned),
         fallback=jnp.zeros(n, bool),
+        compensating=compensating_mask(config),
     )
 
 

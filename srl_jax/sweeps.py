@@ -4,7 +4,9 @@ A sweep spec (YAML, validated like a config) names a base config and the axes to
 
 * ``theta0_deg.<limb>``, ``omega0_deg_s.<limb>``: a compensating limb's initial angle/rate;
 * ``mass_percent_bm`` (every limb), ``com_fraction`` (every limb), ``alpha_max_deg_s2``,
-  ``delta_max_deg``, ``body_percentile`` (5, 50, 95) and ``seed``.
+  ``delta_max_deg``, ``body_percentile`` (5, 50, 95) and ``seed``;
+* ``compensating``: which limbs compensate, ``values: [["1", "3"], ["1", "3", "4"]]``
+  (the others keep their nominal motion); the results label each set ``"1+3"``.
 
 ``mode: grid`` takes every combination of the axes' ``values``; ``mode: random`` draws
 ``episodes`` episodes, each axis uniformly in ``[low, high]`` (or from its ``values``).
@@ -45,6 +47,7 @@ from srl_jax.config import (
     validated,
 )
 from srl_jax.dynamics import is_analytic
+from srl_jax.results import describe_sweep
 from srl_jax.rollout import Scenario, rollout, summarize, uncompensated
 from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
 
@@ -69,9 +72,16 @@ SCALAR_AXES = (
 
 
 class AxisSpec(_Strict):
-    """One swept quantity: explicit ``values`` (grid, or random choice) or ``[low, high]``."""
+    """One swept quantity: explicit ``values`` (grid, or random choice) or ``[low, high]``.
 
-    values: tuple[Annotated[float, Field(strict=True)], ...] | None = None
+    The ``compensating`` axis takes lists of limb names as its values.
+    """
+
+    values: (
+        tuple[Annotated[float, Field(strict=True)], ...]
+        | tuple[tuple[Annotated[str, Field(min_length=1)], ...], ...]
+        | None
+    ) = None
     low: Annotated[float, Field(strict=True)] | None = None
     high: Annotated[float, Field(strict=True)] | None = None
 
@@ -155,14 +165,34 @@ def _check_axes(spec: SweepSpec, config: Config) -> None:
             f"{config.backend!r} (its model is fixed); allowed: initial states, "
             "alpha_max_deg_s2, delta_max_deg, seed"
         )
-    comp_names = [config.limb_names[i] for i in config.compensating_limbs]
-    allowed = list(SCALAR_AXES) + [
-        f"{q}.{n}" for q in ("theta0_deg", "omega0_deg_s") for n in comp_names
+    moving_names = [config.limb_names[i] for i in config.moving_limbs]
+    allowed = [*SCALAR_AXES, "compensating"] + [
+        f"{q}.{n}" for q in ("theta0_deg", "omega0_deg_s") for n in moving_names
     ]
     for name, axis in spec.axes.items():
         if name not in allowed:
             raise ConfigError(f"{spec.source}: axes.{name}: unknown axis; allowed: {allowed}")
         values = axis.values if axis.values is not None else (axis.low, axis.high)
+        names_given = any(isinstance(v, tuple) for v in values)
+        if name == "compensating":
+            if axis.values is None or not names_given:
+                raise ConfigError(
+                    f"{spec.source}: axes.compensating: values {values} are not allowed; "
+                    f"allowed: lists of limb names of {moving_names}, e.g. values: "
+                    f"[{moving_names[:2]}, {moving_names}]"
+                )
+            for subset in values:
+                try:
+                    config.replace(compensating=list(subset))
+                except ConfigError as error:
+                    message = str(error).split("compensating: ", 1)[-1]
+                    raise ConfigError(f"{spec.source}: axes.compensating: {message}") from None
+            continue
+        if names_given:
+            raise ConfigError(
+                f"{spec.source}: axes.{name}: values {list(values)} are not allowed; allowed: "
+                "numbers (lists of limb names are for the 'compensating' axis)"
+            )
         if name == "body_percentile" and (
             axis.values is None or not set(values) <= {5.0, 50.0, 95.0}
         ):
@@ -237,7 +267,7 @@ def _episode_columns(spec: SweepSpec, config: Config, index: np.ndarray) -> dict
         shape = [len(spec.axes[n].values) for n in names]
         multi = np.unravel_index(index, shape) if names else ()
         for n, m in zip(names, multi, strict=True):
-            columns[n] = np.asarray(spec.axes[n].values, dtype=float)[m]
+            columns[n] = _axis_values(spec, n)[m]
         return columns
     key = jax.random.key(spec.seed)
     keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.asarray(index, jnp.uint32))
@@ -248,10 +278,22 @@ def _episode_columns(spec: SweepSpec, config: Config, index: np.ndarray) -> dict
         axis = spec.axes[n]
         if axis.values is not None:
             choice = np.minimum((u[:, j] * len(axis.values)).astype(int), len(axis.values) - 1)
-            columns[n] = np.asarray(axis.values, dtype=float)[choice]
+            columns[n] = _axis_values(spec, n)[choice]
         else:
             columns[n] = axis.low + (axis.high - axis.low) * u[:, j]
     return columns
+
+
+def subset_label(names) -> str:
+    """The label of a set of compensating limbs in a sweep's results: ``"1+3"``."""
+    return "+".join(names)
+
+
+def _axis_values(spec: SweepSpec, name: str) -> np.ndarray:
+    values = spec.axes[name].values
+    if name == "compensating":
+        return np.asarray([subset_label(v) for v in values], dtype=object)
+    return np.asarray(values, dtype=float)
 
 
 def _at_percentile(config: Config, percentile: int) -> Config:
@@ -260,11 +302,12 @@ def _at_percentile(config: Config, percentile: int) -> Config:
     )
 
 
-def _episode_inputs(spec: SweepSpec, config: Config, columns: dict[str, np.ndarray], dtype):
-    """Batched (System, PlannerParams, Scenario) for the episodes of ``columns``."""
-    size = len(next(iter(columns.values()))) if columns else 0
+def _episode_inputs(
+    spec: SweepSpec, config: Config, columns: dict[str, np.ndarray], size: int, dtype
+):
+    """Batched (System, PlannerParams, Scenario) for ``size`` episodes of ``columns``."""
     base_case = config.cases[spec.base_case] if spec.base_case else None
-    comp = config.compensating_limbs
+    comp = config.moving_limbs
     static, base_params = build_planner(config)
     if config.backend != "analytic":
         system = build_system(config)  # one model, shared by every episode
@@ -395,7 +438,34 @@ def _pad(tree, size: int):
 
 def _chunk_results(spec, config, index: np.ndarray, devices, dtype) -> dict[str, np.ndarray]:
     columns = _episode_columns(spec, config, index)
-    static, system, params, scenario, seeds = _episode_inputs(spec, config, columns, dtype)
+    if "compensating" not in columns:
+        return {**columns, **_run_episodes(spec, config, columns, index, devices, dtype)}
+    # Each set of compensating limbs is its own compiled planner: run the episodes of each
+    # set together and put their rows back in episode order.
+    labels, out = columns["compensating"], {}
+    numeric = {k: v for k, v in columns.items() if k != "compensating"}
+    for subset in spec.axes["compensating"].values:
+        rows = np.flatnonzero(labels == subset_label(subset))
+        if rows.size == 0:
+            continue
+        part = _run_episodes(
+            spec,
+            config.replace(compensating=list(subset)),
+            {k: v[rows] for k, v in numeric.items()},
+            index[rows],
+            devices,
+            dtype,
+        )
+        for k, v in part.items():
+            out.setdefault(k, np.zeros((len(index), *v.shape[1:]), v.dtype))[rows] = v
+    return {**columns, **out}
+
+
+def _run_episodes(spec, config, columns, index, devices, dtype) -> dict[str, np.ndarray]:
+    """The compiled sweep of the episodes ``index`` (one set of compensating limbs)."""
+    static, system, params, scenario, seeds = _episode_inputs(
+        spec, config, columns, len(index), dtype
+    )
     keys = episode_keys(spec.seed, np.asarray(seeds, np.uint32), np.asarray(index, np.uint32))
     n_dev = len(devices)
     per_device = -(-len(index) // n_dev)
@@ -427,8 +497,7 @@ def _chunk_results(spec, config, index: np.ndarray, devices, dtype) -> dict[str,
         out = sweep_chunk(static, spec.time_series, batch, system, *batched)
     else:
         out = sweep_chunk(static, spec.time_series, batch, *batched)
-    out = {k: np.asarray(v)[: len(index)] for k, v in out.items()}
-    return {**columns, **out}
+    return {k: np.asarray(v)[: len(index)] for k, v in out.items()}
 
 
 def _to_dataset(results: dict[str, np.ndarray], index: np.ndarray, spec: SweepSpec):
@@ -442,9 +511,12 @@ def _to_dataset(results: dict[str, np.ndarray], index: np.ndarray, spec: SweepSp
     ds["reduction_max_percent"] = 100 * (1 - ds.max_moment_nm / ds.max_moment_off_nm)
     ds["reduction_mean_percent"] = 100 * (1 - ds.mean_moment_nm / ds.mean_moment_off_nm)
     ds.attrs.update(
-        sweep=spec.source, fingerprint=spec.fingerprint(), axes=json.dumps(list(spec.axes))
+        sweep=spec.source,
+        fingerprint=spec.fingerprint(),
+        axes=json.dumps(list(spec.axes)),
+        mode=spec.mode,
     )
-    return ds
+    return describe_sweep(ds)
 
 
 def run_sweep(
@@ -564,6 +636,14 @@ def _resumable(spec: SweepSpec, out: Path, dtype) -> SweepSpec:
     return spec
 
 
+def _strings_as_objects(ds):
+    """Text columns as Python strings: concatenating fixed-width ones truncates to the first."""
+    for name in ds.data_vars:
+        if ds[name].dtype.kind == "U":
+            ds[name] = ds[name].astype(object)
+    return ds
+
+
 def merge_chunks(out: Path, n_chunks: int) -> Path:
     """Concatenate the chunk files into ``out/results.nc`` (atomically)."""
     import xarray as xr
@@ -574,7 +654,7 @@ def merge_chunks(out: Path, n_chunks: int) -> Path:
     missing = [p.name for p in paths if not p.exists()]
     if missing:
         raise RuntimeError(f"{out}: chunks not written yet: {missing[:5]}...")
-    parts = [xr.load_dataset(p, engine="h5netcdf") for p in paths]
+    parts = [_strings_as_objects(xr.load_dataset(p, engine="h5netcdf")) for p in paths]
     merged = xr.concat(parts, dim="episode")
     write_atomic(out / "results.nc", lambda p: merged.to_netcdf(p, engine="h5netcdf"))
     return out / "results.nc"

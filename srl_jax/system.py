@@ -29,7 +29,9 @@ __all__ = [
     "build_analytic_system",
     "build_planner",
     "build_system",
+    "compensating_in_moving",
     "mount_point",
+    "moving",
     "t10_height",
 ]
 
@@ -98,6 +100,10 @@ class PlannerConfig:
         compensating: indices of the limbs the layer may change.
         disturbing: index of the limb whose sudden motion is compensated.
         fixed: indices of joints that hold their nominal (at rest at 0).
+        passive: indices of limbs that move on their nominal (constant velocity from the
+            scenario's state) and that the layer does not change. A :class:`Scenario`
+            holds the state of the *moving* limbs, :func:`moving` (compensating and
+            passive, in limb order).
         sampler: ``uniform`` (the paper), ``mppi`` or ``cem``.
         cem_iterations: CEM rounds per step (the N candidates are split between them).
         cem_elite_fraction: CEM's elite fraction of a round.
@@ -119,6 +125,7 @@ class PlannerConfig:
     compensating: tuple[int, ...] = (0, 2, 3)
     disturbing: int = 1
     fixed: tuple[int, ...] = ()
+    passive: tuple[int, ...] = ()
     sampler: Literal["uniform", "mppi", "cem"] = "uniform"
     cem_iterations: int = 5
     cem_elite_fraction: float = 0.1
@@ -128,6 +135,24 @@ class PlannerConfig:
     knot_periods: int = 10
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: float = 0.0
+
+
+def moving(config: PlannerConfig) -> tuple[int, ...]:
+    """The limbs a :class:`~srl_jax.rollout.Scenario` describes: compensating and passive.
+
+    In limb order; without passive limbs, ``config.compensating`` as it is.
+    """
+    return (
+        tuple(sorted(config.compensating + config.passive))
+        if config.passive
+        else config.compensating
+    )
+
+
+def compensating_in_moving(config: PlannerConfig) -> tuple[int, ...]:
+    """Where the compensating limbs sit among :func:`moving`'s (positions in a Scenario)."""
+    limbs = moving(config)
+    return tuple(limbs.index(i) for i in config.compensating)
 
 
 def body_of(config: Config) -> Body:
@@ -256,6 +281,7 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         compensating=config.compensating_limbs,
         disturbing=config.disturbing_limb,
         fixed=config.fixed_limbs,
+        passive=config.passive_limbs,
         sampler=p.sampler.kind,
         cem_iterations=p.sampler.cem_iterations,
         cem_elite_fraction=p.sampler.cem_elite_fraction,

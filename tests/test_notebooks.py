@@ -30,10 +30,19 @@ assert float(on.moment_norm.mean()) < 50.0
 show(mass_percent=15.0, delta_max=10.0)  # what a slider move draws (widgets keep their own)
 """,
     "03_sweep": """
+import numpy as np
 assert ds.sizes["episode"] == len(values) ** 2
 assert int(ds.steps_outside_band.sum()) == 0
 assert table.shape == (len(values), len(values))
 assert float(ds.reduction_mean_percent.max()) > 10.0
+assert list(episode.role.values) == ["compensating", "disturbing", "compensating", "passive"]
+assert np.array_equal(episode.theta.sel(limb="4"), episode.theta_nominal.sel(limb="4"))
+assert float(episode.moment_norm.mean()) < float(episode.moment_norm_off.mean())
+assert len(fig.axes) == 3  # |M| and the two compensating limbs
+assert random_ds.sizes["episode"] == random_spec["episodes"]
+assert set(random_ds.compensating.values) == {"1+3", "1+3+4"}
+assert len(figures.written) == 1 + 3 + 3 and not figures.skipped
+assert float(by_set.sel(compensating="1+3+4")) > float(by_set.sel(compensating="1+3"))
 """,
     "04_other_planner": """
 import numpy as np
