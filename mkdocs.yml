@@ -7,6 +7,7 @@ nav:
   - Modelling choices: model.md
   - Planners compared: planners.md
   - Performance: performance.md
+  - Scaling: scaling.md
   - Reliability: reliability.md
   - API reference: api.md
 plugins:

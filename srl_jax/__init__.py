@@ -22,7 +22,7 @@ from srl_jax.layer import (
     step_problem,
 )
 from srl_jax.mjcf import to_mjcf
-from srl_jax.results import open_results, result_dataset, study_dataset
+from srl_jax.results import open_results, population_summary, result_dataset, study_dataset
 from srl_jax.rollout import Result, Scenario, Summary, episode, rollout, summarize
 from srl_jax.sweeps import SweepSpec, load_sweep, run_sweep, sweep
 from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
@@ -72,6 +72,7 @@ __all__ = [
     "plan_offline",
     "plot",
     "plot_sweep",
+    "population_summary",
     "replace",
     "result_dataset",
     "rollout",

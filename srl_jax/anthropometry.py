@@ -14,7 +14,16 @@ from typing import NamedTuple
 
 from srl_jax.checks import InputError
 
-__all__ = ["Body", "PERCENTILES", "body_from_table", "percentile_table"]
+__all__ = [
+    "Body",
+    "PERCENTILES",
+    "SUBJECTS",
+    "body_from_table",
+    "body_of_subject",
+    "n_subjects",
+    "percentile_table",
+    "subject_table",
+]
 
 PERCENTILES = (5, 50, 95)
 
@@ -72,3 +81,34 @@ def body_from_table(percentile: int) -> Body:
         raise InputError(f"percentile {percentile!r} is not tabulated; allowed: {PERCENTILES}")
     table = percentile_table()
     return Body(**{name: table[col][percentile] for name, col in _COLUMNS.items()})
+
+
+SUBJECTS = "ansur2_male"
+"""The shipped population: every man of the ANSUR II survey (4,082 subjects)."""
+
+
+@functools.cache
+def subject_table() -> dict[str, tuple[float, ...]]:
+    """The shipped subjects (`srl_jax/data/ansur2_male_subjects.csv`) as columns, SI units.
+
+    One row per ANSUR II man, in the public file's order (``subject`` 0..4081; the
+    survey's ``subject_id``); the columns of :class:`Body`.
+    """
+    text = resources.files("srl_jax").joinpath("data/ansur2_male_subjects.csv").read_text()
+    rows = list(csv.DictReader(text.splitlines()))
+    out = {name: tuple(float(row[name]) for row in rows) for name in Body._fields}
+    out["subject_id"] = tuple(int(row["subject_id"]) for row in rows)
+    return out
+
+
+def n_subjects() -> int:
+    """How many subjects the shipped population has."""
+    return len(subject_table()["body_mass"])
+
+
+def body_of_subject(subject: int) -> Body:
+    """The body of one ANSUR II man (``subject``: his row, 0..n_subjects() - 1)."""
+    table = subject_table()
+    if not 0 <= subject < n_subjects():
+        raise InputError(f"subject {subject!r} is not allowed; allowed: 0..{n_subjects() - 1}")
+    return Body(**{name: table[name][subject] for name in Body._fields})

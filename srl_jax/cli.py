@@ -36,6 +36,18 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"value {text!r} is not allowed; allowed: an integer >= 0"
+        ) from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"value {value} is not allowed; allowed: >= 0")
+    return value
+
+
 def _output_dir(path: str, option: str = "--out") -> Path:
     """The output folder, created now: a bad path fails before any work starts."""
     from srl_jax.checks import InputError
@@ -176,8 +188,11 @@ def _cmd_sweep(args) -> int:
     if args.batch is not None:
         spec = spec.model_copy(update={"batch": args.batch})
     out = _output_dir(args.out)
-    dtype = _precision(args)
+    from srl_jax.processes import join
+
     start = time.perf_counter()
+    process, processes = join(args.coordinator, args.num_processes, args.process_id)
+    dtype = _precision(args)
     try:
         path = run_sweep(spec, config, out, progress=not args.quiet, dtype=dtype)
     except KeyboardInterrupt:
@@ -187,6 +202,9 @@ def _cmd_sweep(args) -> int:
             f"interrupted: {done} of {total} chunks are written in {out / 'chunks'}; "
             "run the same command again to resume"
         ) from None
+    if process != 0:
+        print(f"process {process} of {processes}: its chunks are written; process 0 merged them")
+        return 0
     ds = xr.load_dataset(path, engine="h5netcdf")
     figures, skipped = plot_sweep(ds, out)
     print(
@@ -195,6 +213,18 @@ def _cmd_sweep(args) -> int:
         f"{float(ds.reduction_mean_percent.mean()):.2f} %; steps outside the band: "
         f"{int(ds.steps_outside_band.sum())}"
     )
+    if "subject" in ds:
+        import json
+
+        from srl_jax.report import write_atomic
+        from srl_jax.results import format_population, population_summary
+
+        population = population_summary(ds, by="case" if "case" in ds else None)
+        print(format_population(population))
+        write_atomic(
+            out / "population.json",
+            lambda p: p.write_text(json.dumps(population, indent=2, allow_nan=False) + "\n"),
+        )
     for line in skipped:
         print(f"figures: {line}")
     print(
@@ -352,6 +382,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _compute_options(sw)
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument(
+        "--coordinator",
+        metavar="HOST:PORT",
+        default=None,
+        help="run as one of several processes (jax.distributed): the address of process 0; "
+        "with --num-processes and --process-id. Under srun or mpirun none are needed: they "
+        "are read from the environment (docs/scaling.md)",
+    )
+    sw.add_argument(
+        "--num-processes", type=_positive_int, default=None, help="processes of the job"
+    )
+    sw.add_argument(
+        "--process-id",
+        type=_non_negative_int,
+        default=None,
+        help="this process's id, 0..N-1 (0 merges the results)",
+    )
     sw.set_defaults(run=_cmd_sweep)
 
     render = sub.add_parser(

@@ -123,7 +123,8 @@ def _axis(ds, name: str, frame) -> _Axis:
     values = frame[name].to_numpy()
     label = quantity_label(name, dict(ds[name].attrs))
     if values.dtype.kind in "OUS":
-        cats = sorted({str(v) for v in values})
+        # Sets of limbs ("1+3") by size, then by name.
+        cats = sorted({str(v) for v in values}, key=lambda c: (c.count("+"), c))
         codes = np.asarray([cats.index(str(v)) for v in values], float)
         return _Axis(name, label, codes, np.arange(len(cats), dtype=float), cats, False)
     values = values.astype(float)
@@ -144,7 +145,8 @@ def plot_sweep(ds, out: Path) -> SweepFigures:
     over the episodes at each value, or in each bin of a random sweep's axis) and the share
     of episodes where compensation helps. For each pair of axes: a heat map of the mean
     reduction (grid) or of the median in bins (random). Always: the distribution of the
-    reduction over all episodes.
+    reduction over all episodes; with a ``subject`` axis, the distribution of max |M| across
+    the wearers, and the reduction against their body mass and stature.
     """
     import matplotlib
 
@@ -154,6 +156,9 @@ def plot_sweep(ds, out: Path) -> SweepFigures:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = [a.replace(".", "_") for a in json.loads(ds.attrs.get("axes", "[]"))]
+    if "subject" in names:  # a wearer is drawn against his body mass and stature
+        i = names.index("subject")
+        names[i : i + 1] = [n for n in ("body_mass_kg", "stature_m") if n in ds]
     frame = ds[[n for n in names if n in ds] + [r for r, _, _ in _REDUCTIONS]].to_dataframe()
     finite = np.isfinite(frame[[r for r, _, _ in _REDUCTIONS]].to_numpy()).all(axis=1)
     written, skipped = [], []
@@ -166,6 +171,8 @@ def plot_sweep(ds, out: Path) -> SweepFigures:
     if len(frame) == 0:
         return SweepFigures([], skipped + ["no episode has a defined reduction: no figure drawn"])
     written.append(_distribution(frame, out / "reduction_distribution.png", plt))
+    if "body_mass_kg" in ds:
+        written.append(_population(ds, out / "population_max_moment.png", plt))
     axes = []
     for name in names:
         if name not in frame:
@@ -206,6 +213,39 @@ def _distribution(frame, path: Path, plt) -> Path:
         )
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
+def _population(ds, path: Path, plt) -> Path:
+    """Across wearers: the distribution (CDF) of max |M| with and without compensation."""
+    groups = {"": ds} if "case" not in ds else {f", case {k}": g for k, g in ds.groupby("case")}
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for (label, g), color in zip(groups.items(), ("C0", "C1", "C2", "C3", "C4"), strict=False):
+        for var, style, what in (
+            ("max_moment_off_nm", "--", "without"),
+            ("max_moment_nm", "-", "with"),
+        ):
+            values = np.sort(np.asarray(g[var].values, float))
+            share = 100 * np.arange(1, values.size + 1) / values.size
+            p95 = np.percentile(values, 95)
+            ax.plot(
+                values,
+                share,
+                style,
+                color=color,
+                label=f"{what} compensation{label}: p95 {p95:.1f} N m",
+            )
+    ax.axhline(95, color="k", lw=0.8, ls=":")
+    ax.set(
+        xlabel="max |M| about T10 over the episode (N m)",
+        ylabel="wearers at or below (%)",
+        title=f"max |M| across {int(np.unique(ds.subject.values).size)} wearers (ANSUR II men)",
+    )
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)

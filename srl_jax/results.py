@@ -21,7 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["describe_sweep", "open_results", "quantity_label", "result_dataset", "study_dataset"]
+__all__ = [
+    "describe_sweep",
+    "format_population",
+    "open_results",
+    "population_summary",
+    "quantity_label",
+    "result_dataset",
+    "study_dataset",
+]
 
 FRAME = "H: origin T10, x anterior, y left, z up"
 
@@ -60,6 +68,10 @@ _SWEEP = {
     "body_percentile": ("percentile", "wearer's body size"),
     "seed": ("1", "seed"),
     "compensating": ("", "compensating limbs"),
+    "case": ("", "case"),
+    "subject": ("1", "subject (row of the ANSUR II men)"),
+    "body_mass_kg": ("kg", "wearer's body mass"),
+    "stature_m": ("m", "wearer's stature"),
 }
 _PER_LIMB = {"theta0_deg": ("deg", "initial angle"), "omega0_deg_s": ("deg/s", "initial rate")}
 
@@ -196,3 +208,60 @@ def open_results(path: str | Path):
     if not path.exists():
         raise InputError(f"{path}: no such file; allowed: a netCDF file or a results folder")
     return xr.load_dataset(path, engine="h5netcdf")
+
+
+PERCENTILES = (5, 50, 95)
+
+
+def population_summary(ds, by: str | None = None) -> dict:
+    """How compensation does across the wearers of a sweep with a ``subject`` axis.
+
+    For all episodes, or for each value of ``by`` (e.g. ``"case"``): the number of
+    episodes, the 5th/50th/95th percentiles across them of max and mean |M| with and
+    without compensation (N m) and of the reductions (%), the share of episodes where
+    compensation lowers max and mean |M|, and the worst-off wearer's figures: the 95th
+    percentile of max |M| (the load 1 in 20 wearers meets or exceeds), with and without.
+
+    Returns ``{group: {...}}``, JSON-ready (``"all"`` when ``by`` is None).
+    """
+    groups = {"all": ds} if by is None else {str(k): g for k, g in ds.groupby(by)}
+    out = {}
+    for name, g in groups.items():
+
+        def pct(var, g=g):
+            values = np.asarray(g[var].values, float)
+            return {f"p{p:02d}": float(np.percentile(values, p)) for p in PERCENTILES}
+
+        out[name] = {
+            "episodes": int(g.sizes["episode"]),
+            "wearers": int(np.unique(g["subject"].values).size) if "subject" in g else None,
+            "max_moment_nm": pct("max_moment_nm"),
+            "max_moment_off_nm": pct("max_moment_off_nm"),
+            "mean_moment_nm": pct("mean_moment_nm"),
+            "mean_moment_off_nm": pct("mean_moment_off_nm"),
+            "reduction_max_percent": pct("reduction_max_percent"),
+            "reduction_mean_percent": pct("reduction_mean_percent"),
+            "helped_max_percent": 100.0 * float((g.reduction_max_percent > 0).mean()),
+            "helped_mean_percent": 100.0 * float((g.reduction_mean_percent > 0).mean()),
+        }
+    return out
+
+
+def format_population(summary: dict) -> str:
+    """A text table of :func:`population_summary`: one row per group."""
+    head = (
+        f"{'group':<10}{'episodes':>9}{'max|M| p50':>12}{'p95':>8}{'off p95':>9}"
+        f"{'mean|M| p50':>13}{'red.max p50 %':>15}{'red.mean p50 %':>16}{'helped %':>10}"
+    )
+    rows = [
+        "across wearers (N m; p95: the 95th percentile, what 1 wearer in 20 meets or exceeds)",
+        head,
+    ]
+    for name, s in summary.items():
+        rows.append(
+            f"{name:<10}{s['episodes']:>9d}{s['max_moment_nm']['p50']:>12.2f}"
+            f"{s['max_moment_nm']['p95']:>8.2f}{s['max_moment_off_nm']['p95']:>9.2f}"
+            f"{s['mean_moment_nm']['p50']:>13.2f}{s['reduction_max_percent']['p50']:>15.2f}"
+            f"{s['reduction_mean_percent']['p50']:>16.2f}{s['helped_mean_percent']:>10.1f}"
+        )
+    return "\n".join(rows)

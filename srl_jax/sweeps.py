@@ -6,18 +6,29 @@ A sweep spec (YAML, validated like a config) names a base config and the axes to
 * ``mass_percent_bm`` (every limb), ``com_fraction`` (every limb), ``alpha_max_deg_s2``,
   ``delta_max_deg``, ``body_percentile`` (5, 50, 95) and ``seed``;
 * ``compensating``: which limbs compensate, ``values: [["1", "3"], ["1", "3", "4"]]``
-  (the others keep their nominal motion); the results label each set ``"1+3"``.
+  (the others keep their nominal motion); the results label each set ``"1+3"``;
+* ``case``: which of the config's cases gives the initial state, ``values: ["1-1", "2-1"]``;
+* ``subject``: the wearer, a man of the ANSUR II survey (``population: ansur2_male``: drawn
+  at random, or every one of the 4,082 in a grid; ``count: 1000``: that many distinct men
+  drawn with the spec's seed; or ``values``: their rows). Each
+  episode's body (mass, stature, reach, mounts, T10) is his; the results add his
+  ``body_mass_kg`` and ``stature_m``.
 
 ``mode: grid`` takes every combination of the axes' ``values``; ``mode: random`` draws
 ``episodes`` episodes, each axis uniformly in ``[low, high]`` (or from its ``values``).
 Axes not named keep the base case's value (``base_case``) or the base config's.
 
-Every episode runs with the layer on and is compared with its uncompensated twin (closed
-form). Episode i's draws and PRNG key depend on (seed, i) only, so results do not depend on
-the chunk size or the number of devices. The sweep runs as chunks: one compiled function
+Every episode runs with the layer on and is compared with its uncompensated twin (the
+same start without compensation, computed in the episode's own scan,
+``Result.moment_norm_off``). Episode i's draws and PRNG key depend on (seed, i) only, so
+results do not depend on the chunk size or the number of processes (nor, but for rare
+last-bit differences, on the number of devices: docs/scaling.md). The sweep
+runs as chunks: one compiled function
 vmapped over a chunk, each chunk sharded over all local devices along a 1-D mesh
 (``jax.sharding.NamedSharding``), each chunk's results written atomically as its own netCDF
 file, so host and device memory stay bounded and a killed sweep resumes where it stopped.
+As one of several processes (:mod:`srl_jax.processes`, ``jax.distributed``), each process
+runs its share of the chunks and process 0 merges them (docs/scaling.md).
 """
 
 from __future__ import annotations
@@ -48,7 +59,7 @@ from srl_jax.config import (
 )
 from srl_jax.dynamics import is_analytic
 from srl_jax.results import describe_sweep
-from srl_jax.rollout import Scenario, rollout, summarize, uncompensated
+from srl_jax.rollout import Scenario, rollout, summarize
 from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
 
 __all__ = [
@@ -74,19 +85,42 @@ SCALAR_AXES = (
 class AxisSpec(_Strict):
     """One swept quantity: explicit ``values`` (grid, or random choice) or ``[low, high]``.
 
-    The ``compensating`` axis takes lists of limb names as its values.
+    The ``compensating`` axis takes lists of limb names as its values, ``case`` case labels,
+    and ``subject`` a ``population`` (or subjects' rows as ``values``).
     """
 
     values: (
         tuple[Annotated[float, Field(strict=True)], ...]
         | tuple[tuple[Annotated[str, Field(min_length=1)], ...], ...]
+        | tuple[Annotated[str, Field(min_length=1)], ...]
         | None
     ) = None
     low: Annotated[float, Field(strict=True)] | None = None
     high: Annotated[float, Field(strict=True)] | None = None
+    population: Literal["ansur2_male"] | None = None
+    count: Annotated[int, Field(strict=True, ge=1)] | None = None
+
+    @property
+    def size(self) -> int:
+        """How many values a grid takes from this axis."""
+        if self.population is not None:
+            from srl_jax.anthropometry import n_subjects
+
+            return self.count or n_subjects()
+        return len(self.values)
 
     @model_validator(mode="after")
     def _check(self) -> AxisSpec:
+        if self.population is not None:
+            if self.values is not None or self.low is not None or self.high is not None:
+                raise ValueError("give either 'population' or 'values'/'low'/'high', not both")
+            from srl_jax.anthropometry import n_subjects
+
+            if self.count is not None and self.count > n_subjects():
+                raise ValueError(f"count {self.count} exceeds the {n_subjects()} subjects")
+            return self
+        if self.count is not None:
+            raise ValueError("'count' is for a 'population' (a sample of its subjects)")
         if self.values is None and (self.low is None or self.high is None):
             raise ValueError("give 'values', or both 'low' and 'high'")
         if self.values is not None and (self.low is not None or self.high is not None):
@@ -125,7 +159,7 @@ class SweepSpec(_Strict):
         if self.mode == "grid":
             if self.episodes is not None:
                 raise ValueError("mode 'grid' takes no 'episodes' (it is the grid's size)")
-            bad = [k for k, a in self.axes.items() if a.values is None]
+            bad = [k for k, a in self.axes.items() if a.values is None and a.population is None]
             if bad:
                 raise ValueError(f"mode 'grid' needs 'values' on every axis, not on {bad}")
             if self.n_episodes > MAX_EPISODES:
@@ -139,11 +173,22 @@ class SweepSpec(_Strict):
         """How many episodes the sweep has."""
         if self.mode == "random":
             return self.episodes
-        return math.prod(len(a.values) for a in self.axes.values())
+        return math.prod(a.size for a in self.axes.values())
+
+    def dump(self, exclude: set[str]) -> dict:
+        """The spec's fields, leaving out the axes' unset ``population``.
+
+        So a spec written before the subject axis existed keeps its fingerprint.
+        """
+        data = self.model_dump(exclude=exclude)
+        for axis in data.get("axes", {}).values():
+            if axis.get("population") is None:
+                axis.pop("population", None)
+        return data
 
     def fingerprint(self) -> str:
         """A hash of everything that determines the results (not the chunk size)."""
-        data = self.model_dump(exclude={"chunk_size", "batch", "source"})
+        data = self.dump(exclude={"chunk_size", "batch", "source"})
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -166,13 +211,49 @@ def _check_axes(spec: SweepSpec, config: Config) -> None:
             "alpha_max_deg_s2, delta_max_deg, seed"
         )
     moving_names = [config.limb_names[i] for i in config.moving_limbs]
-    allowed = [*SCALAR_AXES, "compensating"] + [
+    if "subject" in spec.axes and config.backend != "analytic":
+        raise ConfigError(
+            f"{spec.source}: axes.subject: not allowed with backend {config.backend!r} (its "
+            "model is fixed); allowed: the analytic backend"
+        )
+    if "subject" in spec.axes and "body_percentile" in spec.axes:
+        raise ConfigError(
+            f"{spec.source}: axes: subject and body_percentile both choose the body; "
+            "allowed: one of them"
+        )
+    if "case" in spec.axes and spec.base_case is not None:
+        raise ConfigError(
+            f"{spec.source}: base_case {spec.base_case!r} and axes.case both choose the "
+            "initial state; allowed: one of them"
+        )
+    allowed = [*SCALAR_AXES, "compensating", "case", "subject"] + [
         f"{q}.{n}" for q in ("theta0_deg", "omega0_deg_s") for n in moving_names
     ]
     for name, axis in spec.axes.items():
         if name not in allowed:
             raise ConfigError(f"{spec.source}: axes.{name}: unknown axis; allowed: {allowed}")
+        if axis.population is not None and name != "subject":
+            raise ConfigError(
+                f"{spec.source}: axes.{name}: population is not allowed; allowed: on the "
+                "'subject' axis"
+            )
+        if name == "subject":
+            _check_subjects(spec, axis)
+            continue
         values = axis.values if axis.values is not None else (axis.low, axis.high)
+        if name == "case":
+            bad = [v for v in values if not isinstance(v, str) or v not in config.cases]
+            if axis.values is None or bad:
+                raise ConfigError(
+                    f"{spec.source}: axes.case: values {list(values)} are not allowed; "
+                    f"allowed: case labels of {config.source}, {sorted(config.cases)}"
+                )
+            continue
+        if any(isinstance(v, str) for v in values):
+            raise ConfigError(
+                f"{spec.source}: axes.{name}: values {list(values)} are not allowed; allowed: "
+                "numbers (labels are for the 'case' axis)"
+            )
         names_given = any(isinstance(v, tuple) for v in values)
         if name == "compensating":
             if axis.values is None or not names_given:
@@ -234,6 +315,23 @@ def _check_axes(spec: SweepSpec, config: Config) -> None:
         )
 
 
+def _check_subjects(spec: SweepSpec, axis: AxisSpec) -> None:
+    from srl_jax.anthropometry import n_subjects
+
+    if axis.population is not None:
+        return
+    n = n_subjects()
+    values = axis.values if axis.values is not None else (axis.low, axis.high)
+    if axis.values is None or any(
+        not isinstance(v, float | int) or v != int(v) or not 0 <= v < n for v in values
+    ):
+        raise ConfigError(
+            f"{spec.source}: axes.subject: values {list(values)} are not allowed; allowed: "
+            f"'population: ansur2_male' (every subject, or drawn at random), or values: "
+            f"rows 0..{n - 1} of srl_jax/data/ansur2_male_subjects.csv"
+        )
+
+
 def load_sweep(path: str | Path) -> tuple[SweepSpec, Config]:
     """Read and validate a sweep spec and its base config.
 
@@ -264,11 +362,11 @@ def _episode_columns(spec: SweepSpec, config: Config, index: np.ndarray) -> dict
     names = list(spec.axes)
     columns: dict[str, np.ndarray] = {}
     if spec.mode == "grid":
-        shape = [len(spec.axes[n].values) for n in names]
+        shape = [spec.axes[n].size for n in names]
         multi = np.unravel_index(index, shape) if names else ()
         for n, m in zip(names, multi, strict=True):
             columns[n] = _axis_values(spec, n)[m]
-        return columns
+        return _with_bodies(columns)
     key = jax.random.key(spec.seed)
     keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.asarray(index, jnp.uint32))
     u = np.asarray(
@@ -276,11 +374,22 @@ def _episode_columns(spec: SweepSpec, config: Config, index: np.ndarray) -> dict
     )
     for j, n in enumerate(names):
         axis = spec.axes[n]
-        if axis.values is not None:
-            choice = np.minimum((u[:, j] * len(axis.values)).astype(int), len(axis.values) - 1)
+        if axis.values is not None or axis.population is not None:
+            choice = np.minimum((u[:, j] * axis.size).astype(int), axis.size - 1)
             columns[n] = _axis_values(spec, n)[choice]
         else:
             columns[n] = axis.low + (axis.high - axis.low) * u[:, j]
+    return _with_bodies(columns)
+
+
+def _with_bodies(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """With a subject axis: each episode's wearer's body mass (kg) and stature (m) too."""
+    if "subject" in columns:
+        from srl_jax.anthropometry import subject_table
+
+        table, rows = subject_table(), columns["subject"].astype(int)
+        columns["body_mass_kg"] = np.asarray(table["body_mass"])[rows]
+        columns["stature_m"] = np.asarray(table["stature"])[rows]
     return columns
 
 
@@ -290,16 +399,31 @@ def subset_label(names) -> str:
 
 
 def _axis_values(spec: SweepSpec, name: str) -> np.ndarray:
-    values = spec.axes[name].values
+    axis = spec.axes[name]
     if name == "compensating":
-        return np.asarray([subset_label(v) for v in values], dtype=object)
-    return np.asarray(values, dtype=float)
+        return np.asarray([subset_label(v) for v in axis.values], dtype=object)
+    if name == "case":
+        return np.asarray(axis.values, dtype=object)
+    if axis.population is not None:
+        from srl_jax.anthropometry import n_subjects
+
+        if axis.count is None:
+            return np.arange(n_subjects())
+        # ``count`` distinct subjects, a function of the spec's seed (in subject order).
+        order = jax.random.permutation(jax.random.key(spec.seed), n_subjects())
+        return np.sort(np.asarray(order)[: axis.count])
+    return np.asarray(axis.values, dtype=int if name == "subject" else float)
 
 
-def _at_percentile(config: Config, percentile: int) -> Config:
-    return config.model_copy(
-        update={"human": config.human.model_copy(update={"percentile": percentile})}
-    )
+def _with_body(config: Config, kind: str, which: int) -> Config:
+    """``config`` with the body of a percentile or of one surveyed subject."""
+    if kind == "percentile":
+        human = config.human.model_copy(update={"percentile": which})
+    else:
+        from srl_jax.anthropometry import body_of_subject
+
+        human = config.human.model_copy(update={"overrides": body_of_subject(which)._asdict()})
+    return config.model_copy(update={"human": human})
 
 
 def _episode_inputs(
@@ -316,15 +440,20 @@ def _episode_inputs(
             system,
             *_numeric_inputs(spec, config, columns, size, base_params, base_case, comp, dtype),
         )
-    pct = columns.get("body_percentile", np.full(size, float(config.human.percentile)))
-    systems = {int(p): build_system(_at_percentile(config, int(p))) for p in np.unique(pct)}
+    if "subject" in columns:
+        bodies = [("subject", int(x)) for x in columns["subject"]]
+    else:
+        pct = columns.get("body_percentile", np.full(size, float(config.human.percentile)))
+        bodies = [("percentile", int(p)) for p in pct]
+    configs = {key: _with_body(config, *key) for key in set(bodies)}
+    systems = {key: build_system(c) for key, c in configs.items()}
     stack = {
-        f: np.stack([np.asarray(getattr(systems[int(p)], f)) for p in pct])
+        f: np.stack([np.asarray(getattr(systems[key], f)) for key in bodies])
         for f in ("pivot", "axis", "zero_direction", "com_distance", "mass", "gravity")
     }
     if "mass_percent_bm" in columns:
-        body_mass = {p: body_of(_at_percentile(config, p)).body_mass for p in systems}
-        bm = np.asarray([body_mass[int(p)] for p in pct])
+        body_mass = {key: body_of(c).body_mass for key, c in configs.items()}
+        bm = np.asarray([body_mass[key] for key in bodies])
         stack["mass"] = np.repeat(
             (columns["mass_percent_bm"] / 100 * bm)[:, None], len(config.limbs), 1
         )
@@ -357,15 +486,20 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
         delta_max=jnp.deg2rad(scalar("delta_max_deg", config.planner.delta_max_deg)),
     )
 
-    def per_limb(quantity, base):
+    def per_limb(quantity, field):
+        if "case" in columns:  # each episode's own case
+            base = np.asarray([getattr(config.cases[c], field) for c in columns["case"]], float)
+        else:
+            row = getattr(base_case, field) if base_case else [0.0] * len(comp)
+            base = np.broadcast_to(np.asarray(row, float), (size, len(comp)))
         cols = []
         for n, i in enumerate(comp):
             name = f"{quantity}.{config.limb_names[i]}"
-            cols.append(columns[name] if name in columns else np.full(size, base[n]))
+            cols.append(columns[name] if name in columns else base[:, n])
         return jnp.asarray(np.radians(np.stack(cols, axis=1)), dtype)
 
-    theta0 = per_limb("theta0_deg", base_case.theta0_deg if base_case else [0.0] * len(comp))
-    omega0 = per_limb("omega0_deg_s", base_case.omega0_deg_s if base_case else [0.0] * len(comp))
+    theta0 = per_limb("theta0_deg", "theta0_deg")
+    omega0 = per_limb("omega0_deg_s", "omega0_deg_s")
     scenario = Scenario(theta0, omega0, jnp.ones(size, bool), theta0, omega0)
     seeds = columns.get("seed", np.zeros(size))
     return params, scenario, seeds
@@ -376,7 +510,9 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
 
 def _summary(config: PlannerConfig, with_series: bool, system, params, scenario, key):
     on = rollout(config, system, params, scenario, key)
-    off = uncompensated(config, system, params, scenario)
+    # The uncompensated twin from the same scan (dev0 + v0 t, no cumulative sum; a
+    # cumulative sum here rounded differently on 1 and 2 devices).
+    off = on._replace(moment_norm=on.moment_norm_off)
     s = summarize(on, off, config.compensating, params.delta_max)
     out = dict(
         max_moment_nm=s.max_moment,
@@ -389,7 +525,7 @@ def _summary(config: PlannerConfig, with_series: bool, system, params, scenario,
     )
     if with_series:
         out["moment_norm"] = on.moment_norm
-        out["moment_norm_off"] = off.moment_norm
+        out["moment_norm_off"] = on.moment_norm_off
     return out
 
 
@@ -401,7 +537,7 @@ def sweep_chunk(
 
     The episodes are vmapped ``batch`` at a time (``lax.map`` with ``batch_size``), so every
     episode is computed by the same compiled code whatever the chunk's size: results do not
-    change with the chunk size or the number of devices, to the bit.
+    change with the chunk size, to the bit.
     """
     if not is_analytic(system):  # one MJX model for every episode: closed over, not mapped
         summary = functools.partial(_summary, config, with_series, system)
@@ -462,42 +598,43 @@ def _chunk_results(spec, config, index: np.ndarray, devices, dtype) -> dict[str,
 
 
 def _run_episodes(spec, config, columns, index, devices, dtype) -> dict[str, np.ndarray]:
-    """The compiled sweep of the episodes ``index`` (one set of compensating limbs)."""
+    """The compiled sweep of the episodes ``index`` (one set of compensating limbs).
+
+    The episodes go through in groups of ``batch`` per device: every device runs exactly
+    one batch per call, the same compiled program whatever the chunk size and the number
+    of devices (a loop of one trip or of several compiles differently, and the bits of a
+    decision on the band's edge could differ).
+    """
     static, system, params, scenario, seeds = _episode_inputs(
         spec, config, columns, len(index), dtype
     )
     keys = episode_keys(spec.seed, np.asarray(seeds, np.uint32), np.asarray(index, np.uint32))
-    n_dev = len(devices)
-    per_device = -(-len(index) // n_dev)
-    batch = spec.batch  # fixed, not the chunk's size: the same code for every episode
-    padded = -(-per_device // batch) * batch * n_dev
-    shared = not is_analytic(system)
-    batched = _pad((params, scenario, keys) if shared else (system, params, scenario, keys), padded)
-    if n_dev > 1:
-        mesh = jax.sharding.Mesh(np.asarray(devices), ("episodes",))
-        spec_ = jax.sharding.PartitionSpec("episodes")
-        if shared:
-            run = jax.shard_map(
-                lambda *xs: sweep_chunk(static, spec.time_series, batch, system, *xs),
-                mesh=mesh,
-                in_specs=spec_,
-                out_specs=spec_,
-                check_vma=False,
-            )
-        else:
-            run = jax.shard_map(
-                functools.partial(sweep_chunk, static, spec.time_series, batch),
-                mesh=mesh,
-                in_specs=spec_,
-                out_specs=spec_,
-                check_vma=False,
-            )
-        out = jax.jit(run)(*_shard(batched, mesh))
-    elif shared:
-        out = sweep_chunk(static, spec.time_series, batch, system, *batched)
-    else:
-        out = sweep_chunk(static, spec.time_series, batch, *batched)
-    return {k: np.asarray(v)[: len(index)] for k, v in out.items()}
+    shared = not is_analytic(system)  # one MJX model for every episode: replicated
+    run, mesh = _per_batch(static, spec.time_series, spec.batch, tuple(devices), shared)
+    group = spec.batch * len(devices)
+    batched = _pad(
+        (params, scenario, keys) if shared else (system, params, scenario, keys),
+        -(-len(index) // group) * group,
+    )
+    whole = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
+    model = jax.device_put(system, whole) if shared else None
+    outs = []
+    n_rows = jax.tree.leaves(batched)[0].shape[0]
+    for start in range(0, n_rows, group):
+        piece = _shard(jax.tree.map(lambda x, s=start: x[s : s + group], batched), mesh)
+        outs.append(jax.device_get(run(model, *piece) if shared else run(*piece)))
+    return {k: np.concatenate([o[k] for o in outs])[: len(index)] for k in outs[0]}
+
+
+@functools.lru_cache(maxsize=64)
+def _per_batch(static: PlannerConfig, with_series: bool, batch: int, devices: tuple, shared: bool):
+    """jit(shard_map(sweep_chunk)) over the devices' mesh, ``batch`` episodes per device."""
+    mesh = jax.sharding.Mesh(np.asarray(devices), ("episodes",))
+    part, whole = jax.sharding.PartitionSpec("episodes"), jax.sharding.PartitionSpec()
+    body = functools.partial(sweep_chunk, static, with_series, batch)
+    specs = (whole, part, part, part) if shared else (part,) * 4  # system, params, scenario, keys
+    run = jax.shard_map(body, mesh=mesh, in_specs=specs, out_specs=part, check_vma=False)
+    return jax.jit(run), mesh
 
 
 def _to_dataset(results: dict[str, np.ndarray], index: np.ndarray, spec: SweepSpec):
@@ -527,18 +664,23 @@ def run_sweep(
     devices=None,
     progress: bool = True,
     dtype=None,
-    process_index: int | None = None,
-    process_count: int | None = None,
 ) -> Path:
     """Run (or resume) a sweep into ``out``; returns the merged ``results.nc``.
 
     Each chunk k covers episodes [k chunk_size, (k + 1) chunk_size) and is written as
     ``out/chunks/chunk_{k:06d}.nc`` through a temporary file and an atomic rename; chunks
-    already there are skipped. With several processes (``jax.distributed``), process p runs
-    the chunks k with k % process_count == p on its local devices; process 0 merges.
+    already there are skipped.
+
+    As one of N processes of a job (:func:`srl_jax.processes.join`, ``jax.distributed``;
+    ``out`` on a file system they share), process p runs the missing chunks k with
+    k % N == p on its local devices; when all are written, process 0 merges them, and every
+    process returns once ``results.nc`` is there. The chunks do not depend on N, so a job
+    killed in any process completes when rerun with any number of processes, every
+    episode exactly once.
     """
     from tqdm.auto import tqdm
 
+    from srl_jax.processes import barrier
     from srl_jax.report import write_atomic
 
     config, dtype = validated(config), check_dtype(dtype)
@@ -546,22 +688,23 @@ def run_sweep(
     spec = _resumable(spec, out, dtype)
     chunks_dir = out / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
+    p_index, p_count = jax.process_index(), jax.process_count()
     manifest = out / "sweep.json"
-    if not manifest.exists():
-        info = dict(
-            fingerprint=spec.fingerprint(),
-            n_episodes=spec.n_episodes,
-            chunk_size=spec.chunk_size,
-            dtype=_dtype_name(dtype),
-            spec=spec.model_dump(exclude={"source"}),
-        )
-        write_atomic(manifest, lambda p: p.write_text(json.dumps(info, indent=2)))
-    for stale in chunks_dir.glob(".*.tmp"):
-        stale.unlink(missing_ok=True)
+    if p_index == 0:
+        if not manifest.exists():
+            info = dict(
+                fingerprint=spec.fingerprint(),
+                n_episodes=spec.n_episodes,
+                chunk_size=spec.chunk_size,
+                dtype=_dtype_name(dtype),
+                spec=spec.dump(exclude={"source"}),
+            )
+            write_atomic(manifest, lambda p: p.write_text(json.dumps(info, indent=2)))
+        for stale in chunks_dir.glob(".*.tmp"):  # a killed run's half-written files
+            stale.unlink(missing_ok=True)
+    barrier("srl_jax.sweep: set up")  # nobody writes before the stale files are gone
 
     devices = list(jax.local_devices() if devices is None else devices)
-    p_index = jax.process_index() if process_index is None else process_index
-    p_count = jax.process_count() if process_count is None else process_count
     n_chunks = -(-spec.n_episodes // spec.chunk_size)
     mine = [k for k in range(n_chunks) if k % p_count == p_index]
     todo = [k for k in mine if not (chunks_dir / f"chunk_{k:06d}.nc").exists()]
@@ -572,7 +715,7 @@ def run_sweep(
         total=sum(min(spec.chunk_size, spec.n_episodes - k * spec.chunk_size) for k in mine),
         initial=done_episodes,
         unit="episode",
-        desc="sweep",
+        desc="sweep" if p_count == 1 else f"sweep, process {p_index}/{p_count}",
         disable=not progress,
         smoothing=0.1,
     )
@@ -584,9 +727,11 @@ def run_sweep(
         )
         bar.update(len(index))
     bar.close()
-    if p_index != 0:
-        return out / "results.nc"
-    return merge_chunks(out, n_chunks)
+    barrier("srl_jax.sweep: chunks written")
+    if p_index == 0:
+        merge_chunks(out, n_chunks)
+    barrier("srl_jax.sweep: merged")
+    return out / "results.nc"
 
 
 def _dtype_name(dtype) -> str:
@@ -605,7 +750,7 @@ def _resumable(spec: SweepSpec, out: Path, dtype) -> SweepSpec:
         return spec
     old = json.loads(manifest.read_text())
     if old["fingerprint"] != spec.fingerprint():
-        mine = json.loads(json.dumps(spec.model_dump(exclude={"chunk_size", "batch", "source"})))
+        mine = json.loads(json.dumps(spec.dump(exclude={"chunk_size", "batch", "source"})))
         theirs = {k: v for k, v in old.get("spec", {}).items() if k not in ("chunk_size", "batch")}
         fields = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
         raise InputError(
@@ -676,8 +821,57 @@ def sweep(config: Config, spec: SweepSpec | dict, *, devices=None, dtype=None):
             raise ConfigError(format_validation_error("<sweep>", error)) from None
     _check_axes(spec, config)
     devices = list(jax.local_devices() if devices is None else devices)
-    parts = []
-    for start in range(0, spec.n_episodes, spec.chunk_size):
-        index = np.arange(start, min(start + spec.chunk_size, spec.n_episodes))
-        parts.append(_to_dataset(_chunk_results(spec, config, index, devices, dtype), index, spec))
-    return xr.concat(parts, dim="episode")
+    chunks = [
+        np.arange(start, min(start + spec.chunk_size, spec.n_episodes))
+        for start in range(0, spec.n_episodes, spec.chunk_size)
+    ]
+    if jax.process_count() == 1:
+        parts = [
+            _to_dataset(_chunk_results(spec, config, index, devices, dtype), index, spec)
+            for index in chunks
+        ]
+        return xr.concat(parts, dim="episode")
+    return _to_dataset(
+        _gathered(spec, config, chunks, devices, dtype), np.arange(spec.n_episodes), spec
+    )
+
+
+def _gathered(spec, config, chunks, devices, dtype) -> dict[str, np.ndarray]:
+    """Every episode's results, on every process of the job.
+
+    Process p runs the chunks k with k % N == p; their outputs are gathered across the
+    processes (the axes' values are a function of the episode index: recomputed). A
+    process with no chunk runs episode 0 for the outputs' shapes and discards it.
+    """
+    from srl_jax.processes import allgather
+
+    p_index, p_count = jax.process_index(), jax.process_count()
+    share = lambda p: [index for k, index in enumerate(chunks) if k % p_count == p]  # noqa: E731
+    longest = max(max(1, sum(map(len, share(p)))) for p in range(p_count))
+    mine = share(p_index)
+    parts = [
+        _chunk_results(spec, config, index, devices, dtype) for index in mine or [chunks[0][:1]]
+    ]
+    outputs = {
+        name: np.concatenate([part[name] for part in parts])
+        for name in parts[0]
+        if name not in spec.axes
+    }
+    index = np.full(longest, -1)
+    if mine:
+        index[: sum(map(len, mine))] = np.concatenate(mine)
+
+    def pad(value):
+        return np.concatenate(
+            [value, np.zeros((longest - len(value), *value.shape[1:]), value.dtype)]
+        )
+
+    gathered, where = allgather(({n: pad(v if mine else v[:0]) for n, v in outputs.items()}, index))
+    full = _episode_columns(spec, config, np.arange(spec.n_episodes))
+    for name, values in gathered.items():
+        result = np.zeros((spec.n_episodes, *values.shape[2:]), values.dtype)
+        for p in range(p_count):
+            valid = where[p] >= 0
+            result[where[p][valid]] = values[p][valid]
+        full[name] = result
+    return full

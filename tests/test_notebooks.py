@@ -44,6 +44,13 @@ assert set(random_ds.compensating.values) == {"1+3", "1+3+4"}
 assert len(figures.written) == 1 + 3 + 3 and not figures.skipped
 assert float(by_set.sel(compensating="1+3+4")) > float(by_set.sel(compensating="1+3"))
 """,
+    "05_population": """
+assert ds.sizes["episode"] == 2 * spec["axes"]["subject"]["count"]
+assert set(summary) == {"1-1", "2-1"}
+assert summary["2-1"]["max_moment_nm"]["p95"] < summary["2-1"]["max_moment_off_nm"]["p95"]
+assert slope > 0.5  # heavier wearers, heavier limbs: a larger moment
+assert ds.body_mass_kg.values.min() < 75 < ds.body_mass_kg.values.max()
+""",
     "04_other_planner": """
 import numpy as np
 assert float(np.mean(plan.moment_norm)) < float(np.mean(plan.nominal_moment_norm))
@@ -53,8 +60,8 @@ assert np.abs(np.degrees(np.asarray(plan.theta))[:, [0, 2, 3]]).max() <= 20.0 + 
 }
 
 
-def test_there_are_four_notebooks():
-    assert len(NOTEBOOKS) == 4
+def test_there_are_five_notebooks():
+    assert len(NOTEBOOKS) == 5
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])

@@ -117,31 +117,35 @@ def test_sweep_rows_equal_simulate(small_config):
     assert len(set(ds.mass_percent_bm.values[[0, 5, 11]])) == 3  # the rows really differ
 
 
-def test_devices_do_not_change_results(tmp_path, small_config):
-    spec_path = _spec(tmp_path, small_config)
-    spec, config = load_sweep(spec_path)
-    one = sweep(config, spec)
-    script = textwrap.dedent(f"""
-        import jax
-        jax.config.update("jax_enable_x64", True)  # as in this test session (conftest)
-        from srl_jax.sweeps import load_sweep, run_sweep
-        assert len(jax.devices()) == 4, jax.devices()
-        spec, config = load_sweep({str(spec_path)!r})
-        run_sweep(spec.model_copy(update={{"chunk_size": 12}}), config, {str(tmp_path / "four")!r},
-                  progress=False)
-    """)
-    env = {
-        **os.environ,
-        "XLA_FLAGS": "--xla_force_host_platform_device_count=4",
-        "JAX_PLATFORMS": "cpu",
-    }
-    run = subprocess.run(
-        [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=False
+def test_devices_do_not_change_results(tmp_path):
+    # float32 (the CLI's default) over the paper's full 250 steps, where an earlier
+    # closed-form reference (a cumulative sum) rounded differently on 2 and 4 devices: 1
+    # device and 4, chunks of 8 and 12, the same file to the bit.
+    data = yaml.safe_load(PAPER.read_text())
+    data["planner"].update(n_candidates=64)
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(data))
+    spec_path = _spec(tmp_path, tmp_path / "c.yaml", episodes=24, batch=4)
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    for devices, chunk in ((1, 8), (4, 12)):
+        env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
+        args = ["sweep", str(spec_path), "--out", str(tmp_path / f"d{devices}"), "--quiet"]
+        args += ["--chunk-size", str(chunk)]
+        code = (
+            f"import sys, jax; assert len(jax.devices()) == {devices}, jax.devices(); "
+            "from srl_jax.cli import main; sys.exit(main(sys.argv[1:]))"
+        )
+        run = subprocess.run(
+            [sys.executable, "-c", code, *args],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert run.returncode == 0, run.stderr[-2000:]
+    one, four = (
+        xr.load_dataset(tmp_path / f"d{d}" / "results.nc", engine="h5netcdf") for d in (1, 4)
     )
-    assert run.returncode == 0, run.stderr[-2000:]
-    four = xr.load_dataset(tmp_path / "four" / "results.nc", engine="h5netcdf")
-    for name in METRICS:
-        np.testing.assert_array_equal(one[name].values, four[name].values, err_msg=name)
+    assert one.identical(four), [v for v in one.data_vars if not one[v].equals(four[v])]
 
 
 def test_killed_sweep_resumes_exactly(tmp_path, small_config):

@@ -1,0 +1,126 @@
+"""Sweeps over real wearers: the shipped ANSUR II subjects, the subject and case axes, and
+the population report (issue 17, part 3)."""
+
+import numpy as np
+import pytest
+import yaml
+from conftest import PAPER
+
+import srl_jax
+from srl_jax.anthropometry import (
+    Body,
+    body_from_table,
+    body_of_subject,
+    n_subjects,
+    percentile_table,
+    subject_table,
+)
+from srl_jax.results import format_population, population_summary
+from srl_jax.sweeps import episode_keys, sweep
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    data = yaml.safe_load(PAPER.read_text())
+    data["planner"].update(n_candidates=64, n_steps=40)
+    path = tmp_path_factory.mktemp("cfg") / "small.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return srl_jax.load_config(path)
+
+
+def test_shipped_subjects_give_the_percentile_table():
+    # The subjects' 5th/50th/95th percentiles are the shipped percentile table (both made
+    # from the same public file), column by column.
+    table, pct = subject_table(), percentile_table()
+    columns = {"body_mass": "weightkg", "stature": "stature", "thumb_tip_reach": "thumbtipreach",
+               "acromial_height": "acromialheight", "iliocristale_height": "iliocristaleheight",
+               "biacromial_breadth": "biacromialbreadth", "hip_breadth": "hipbreadth",
+               "chest_depth": "chestdepth"}  # fmt: skip
+    assert n_subjects() == 4082 and len(set(table["subject_id"])) == 4082
+    for name, column in columns.items():
+        got = np.percentile(table[name], [5, 50, 95])
+        np.testing.assert_allclose(got, [pct[column][p] for p in (5, 50, 95)], atol=1e-9)
+    assert isinstance(body_of_subject(0), Body) and body_of_subject(0).body_mass == 81.5
+    with pytest.raises(srl_jax.InputError, match="0..4081"):
+        body_of_subject(4082)
+    assert body_from_table(50).body_mass == 84.6
+
+
+def test_subject_rows_are_their_wearers(small):
+    # A random sweep over wearers and cases: each row equals simulate() on the config with
+    # that man's body (human.overrides) and that case's state, at the row's key.
+    spec = dict(
+        mode="random",
+        episodes=8,
+        seed=4,
+        chunk_size=8,
+        batch=4,
+        axes={"subject": {"population": "ansur2_male"}, "case": {"values": ["1-1", "2-1"]}},
+    )
+    ds = sweep(small, spec)
+    assert set(ds.case.values) == {"1-1", "2-1"} and ds.subject.dtype.kind == "i"
+    for i in range(8):
+        row = ds.isel(episode=i)
+        body = body_of_subject(int(row.subject))
+        assert float(row.body_mass_kg) == body.body_mass and float(row.stature_m) == body.stature
+        wearer = srl_jax.replace(small, {"human.overrides": body._asdict()})
+        on = srl_jax.simulate(wearer, str(row.case.values), key=episode_keys(4, 0, i))
+        np.testing.assert_allclose(float(row.max_moment_nm), float(on.moment_norm.max()), rtol=1e-9)
+        np.testing.assert_allclose(
+            float(row.mean_moment_off_nm), float(on.moment_norm_off.mean()), rtol=1e-9
+        )
+    heavy = ds.body_mass_kg.values.argmax()
+    light = ds.body_mass_kg.values.argmin()
+    assert ds.body_mass_kg.values[heavy] > ds.body_mass_kg.values[light]
+
+
+def test_population_grid_and_report(small, tmp_path):
+    spec = dict(
+        mode="grid",
+        seed=1,
+        chunk_size=16,
+        batch=8,
+        axes={
+            "subject": {"population": "ansur2_male", "count": 12},
+            "case": {"values": ["1-1", "2-1"]},
+        },
+    )
+    ds = sweep(small, spec)
+    assert ds.sizes["episode"] == 24 and np.unique(ds.subject.values).size == 12
+    again = sweep(small, {**spec, "chunk_size": 5})  # the sample is the seed's, not the chunk's
+    assert np.array_equal(again.subject.values, ds.subject.values)
+    other = sweep(small, {**spec, "seed": 2})
+    assert not np.array_equal(other.subject.values, ds.subject.values)
+    summary = population_summary(ds, by="case")
+    assert set(summary) == {"1-1", "2-1"} and summary["1-1"]["wearers"] == 12
+    one = ds.where(ds.case == "2-1", drop=True)
+    want = np.percentile(one.max_moment_nm.values, 95)
+    assert summary["2-1"]["max_moment_nm"]["p95"] == pytest.approx(want)
+    share = 100 * np.mean(one.reduction_mean_percent.values > 0)
+    assert summary["2-1"]["helped_mean_percent"] == pytest.approx(share)
+    assert "2-1" in format_population(summary)
+    figures = srl_jax.plot_sweep(ds, tmp_path)
+    names = {p.name for p in figures.written}
+    assert {"population_max_moment.png", "reduction_over_body_mass_kg.png",
+            "reduction_over_stature_m.png", "reduction_over_case.png"} <= names  # fmt: skip
+
+
+def test_population_axes_are_validated(small):
+    base = dict(mode="random", episodes=4, chunk_size=4, batch=4)
+    bad = [
+        ({"subject": {"values": [4082]}}, "axes.subject: values"),
+        (
+            {"subject": {"population": "ansur2_male"}, "body_percentile": {"values": [5]}},
+            "one of them",
+        ),
+        ({"case": {"values": ["3-1"]}}, "axes.case: values"),
+        ({"mass_percent_bm": {"values": ["1-1"]}}, "labels are for the 'case' axis"),
+        ({"seed": {"population": "ansur2_male"}}, "population is not allowed"),
+    ]
+    for axes, message in bad:
+        with pytest.raises(srl_jax.ConfigError, match=message):
+            sweep(small, {**base, "axes": axes})
+    with pytest.raises(srl_jax.ConfigError, match="count 5000 exceeds"):
+        sweep(small, {**base, "axes": {"subject": {"population": "ansur2_male", "count": 5000}}})
+    with pytest.raises(srl_jax.ConfigError, match="both choose the initial state"):
+        sweep(small, {**base, "base_case": "2-1", "axes": {"case": {"values": ["1-1"]}}})
