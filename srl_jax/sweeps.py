@@ -60,7 +60,14 @@ from srl_jax.config import (
 from srl_jax.dynamics import is_analytic
 from srl_jax.results import describe_sweep
 from srl_jax.rollout import Scenario, rollout, summarize
-from srl_jax.system import PlannerConfig, System, body_of, build_planner, build_system
+from srl_jax.system import (
+    PlannerConfig,
+    System,
+    body_of,
+    build_analytic_system,
+    build_planner,
+    build_system,
+)
 
 __all__ = [
     "AxisSpec",
@@ -415,15 +422,14 @@ def _axis_values(spec: SweepSpec, name: str) -> np.ndarray:
     return np.asarray(axis.values, dtype=int if name == "subject" else float)
 
 
-def _with_body(config: Config, kind: str, which: int) -> Config:
-    """``config`` with the body of a percentile or of one surveyed subject."""
+def _body(config: Config, kind: str, which: int):
+    """The body of a percentile (with the config's overrides) or of one surveyed subject."""
     if kind == "percentile":
         human = config.human.model_copy(update={"percentile": which})
-    else:
-        from srl_jax.anthropometry import body_of_subject
+        return body_of(config.model_copy(update={"human": human}))
+    from srl_jax.anthropometry import body_of_subject
 
-        human = config.human.model_copy(update={"overrides": body_of_subject(which)._asdict()})
-    return config.model_copy(update={"human": human})
+    return body_of_subject(which)
 
 
 def _episode_inputs(
@@ -445,15 +451,14 @@ def _episode_inputs(
     else:
         pct = columns.get("body_percentile", np.full(size, float(config.human.percentile)))
         bodies = [("percentile", int(p)) for p in pct]
-    configs = {key: _with_body(config, *key) for key in set(bodies)}
-    systems = {key: build_system(c) for key, c in configs.items()}
+    wearers = {key: _body(config, *key) for key in set(bodies)}
+    systems = {key: build_analytic_system(config, body=b) for key, b in wearers.items()}
     stack = {
         f: np.stack([np.asarray(getattr(systems[key], f)) for key in bodies])
         for f in ("pivot", "axis", "zero_direction", "com_distance", "mass", "gravity")
     }
     if "mass_percent_bm" in columns:
-        body_mass = {key: body_of(c).body_mass for key, c in configs.items()}
-        bm = np.asarray([body_mass[key] for key in bodies])
+        bm = np.asarray([wearers[key].body_mass for key in bodies])
         stack["mass"] = np.repeat(
             (columns["mass_percent_bm"] / 100 * bm)[:, None], len(config.limbs), 1
         )

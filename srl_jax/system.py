@@ -160,12 +160,15 @@ def body_of(config: Config) -> Body:
     return body_from_table(config.human.percentile)._replace(**config.human.overrides)
 
 
-def t10_height(config: Config) -> float:
-    """Height of T10 above the floor (m): explicit, or fraction x stature, rounded."""
+def t10_height(config: Config, body: Body | None = None) -> float:
+    """Height of T10 above the floor (m): explicit, or fraction x stature, rounded.
+
+    ``body``: the wearer (default: the config's, :func:`body_of`).
+    """
     human = config.human
     if human.t10_height_m is not None:
         return human.t10_height_m
-    estimate = human.t10_height_fraction * body_of(config).stature
+    estimate = human.t10_height_fraction * (body or body_of(config)).stature
     step = human.t10_height_rounding_m
     return round(estimate / step) * step if step > 0 else estimate
 
@@ -247,15 +250,18 @@ def _mjcf_system(config: Config):
     return system
 
 
-def build_analytic_system(config: Config, *, dtype=None) -> System:
-    """The closed-form :class:`System` pytree of a config, whatever its backend."""
+def build_analytic_system(config: Config, *, dtype=None, body: Body | None = None) -> System:
+    """The closed-form :class:`System` pytree of a config, whatever its backend.
+
+    ``body``: the wearer, in place of the config's (a population sweep's subject).
+    """
     if config.model is not None:
         raise ConfigError(
             f"{config.source}: model: an MJCF model has no closed form; "
             "allowed: a config with 'limbs'"
         )
-    body = body_of(config)
-    t10 = t10_height(config)
+    body = body or body_of(config)
+    t10 = t10_height(config, body)
     rows = [_limb_numbers(limb, body, t10, config.human.harness_offset_m) for limb in config.limbs]
     for name, row in zip((limb.name for limb in config.limbs), rows, strict=True):
         if not all(math.isfinite(x) for x in (*row["pivot"], row["mass"], row["com_distance"])):
