@@ -24,28 +24,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"value {text!r} is not allowed; allowed: a positive integer"
-        ) from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"value {value} is not allowed; allowed: >= 1")
-    return value
+def _int_at_least(minimum: int):
+    """An argparse type: an integer >= minimum, refused with the value and the range."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"value {text!r} is not allowed; allowed: an integer >= {minimum}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"value {value} is not allowed; allowed: >= {minimum}")
+        return value
+
+    return parse
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"value {text!r} is not allowed; allowed: an integer >= 0"
-        ) from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"value {value} is not allowed; allowed: >= 0")
-    return value
+_positive_int, _non_negative_int = _int_at_least(1), _int_at_least(0)
 
 
 def _output_dir(path: str, option: str = "--out") -> Path:

@@ -43,3 +43,23 @@ def paper64(paper_config):
 
     static, params = srl_jax.build_planner(paper_config, dtype=jnp.float64)
     return static, srl_jax.build_system(paper_config, dtype=jnp.float64), params
+
+
+@pytest.fixture(scope="session")
+def small_config(tmp_path_factory):
+    """The paper system with 64 candidates and 40 steps (a sweep test runs in seconds): a path."""
+    import yaml
+
+    data = yaml.safe_load(PAPER.read_text())
+    data["planner"].update(n_candidates=64, n_steps=40)
+    path = tmp_path_factory.mktemp("cfg") / "small.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="session")
+def small_paper(small_config):
+    """:func:`small_config`, loaded."""
+    import srl_jax
+
+    return srl_jax.load_config(small_config)

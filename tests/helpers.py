@@ -36,3 +36,31 @@ def spec_moment(pivot, u, d, l, m, g, theta, omega, alpha):
         a = l[i] * alpha[i] * tangent - l[i] * omega[i] ** 2 * radial
         total += np.cross(r, m[i] * (g - a))
     return total
+
+
+def kill_at_chunk(n: int, process: str | None = None) -> str:
+    """Python code for ``python -c CODE srl-jax-arguments...``: it runs the CLI and SIGKILLs
+    itself in the middle of writing its n-th chunk file (a partial temporary file left on
+    disk, n - 1 chunks complete), wherever the timing is. ``process``: only the process
+    whose last argument (its --process-id) is this does so."""
+    only = "True" if process is None else f"argv[-1] == {process!r}"
+    return f"""
+import os, signal, sys
+import srl_jax.report as report
+argv = sys.argv[1:]
+real, chunks = report.write_atomic, []
+
+def write_atomic(path, write):
+    if path.name.startswith("chunk_") and {only}:
+        chunks.append(path)
+        if len(chunks) == {n}:
+            def write_half_then_die(tmp):
+                tmp.write_bytes(b"CDF half a chunk")
+                os.kill(os.getpid(), signal.SIGKILL)
+            return real(path, write_half_then_die)
+    return real(path, write)
+
+report.write_atomic = write_atomic
+from srl_jax.cli import main
+sys.exit(main(argv))
+"""

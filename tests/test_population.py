@@ -3,8 +3,6 @@ the population report (issue 17, part 3)."""
 
 import numpy as np
 import pytest
-import yaml
-from conftest import PAPER
 
 import srl_jax
 from srl_jax.anthropometry import (
@@ -17,15 +15,6 @@ from srl_jax.anthropometry import (
 )
 from srl_jax.results import format_population, population_summary
 from srl_jax.sweeps import episode_keys, sweep
-
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    data = yaml.safe_load(PAPER.read_text())
-    data["planner"].update(n_candidates=64, n_steps=40)
-    path = tmp_path_factory.mktemp("cfg") / "small.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return srl_jax.load_config(path)
 
 
 def test_shipped_subjects_give_the_percentile_table():
@@ -46,7 +35,7 @@ def test_shipped_subjects_give_the_percentile_table():
     assert body_from_table(50).body_mass == 84.6
 
 
-def test_subject_rows_are_their_wearers(small):
+def test_subject_rows_are_their_wearers(small_paper):
     # A random sweep over wearers and cases: each row equals simulate() on the config with
     # that man's body (human.overrides) and that case's state, at the row's key.
     spec = dict(
@@ -57,13 +46,13 @@ def test_subject_rows_are_their_wearers(small):
         batch=4,
         axes={"subject": {"population": "ansur2_male"}, "case": {"values": ["1-1", "2-1"]}},
     )
-    ds = sweep(small, spec)
+    ds = sweep(small_paper, spec)
     assert set(ds.case.values) == {"1-1", "2-1"} and ds.subject.dtype.kind == "i"
     for i in range(8):
         row = ds.isel(episode=i)
         body = body_of_subject(int(row.subject))
         assert float(row.body_mass_kg) == body.body_mass and float(row.stature_m) == body.stature
-        wearer = srl_jax.replace(small, {"human.overrides": body._asdict()})
+        wearer = srl_jax.replace(small_paper, {"human.overrides": body._asdict()})
         on = srl_jax.simulate(wearer, str(row.case.values), key=episode_keys(4, 0, i))
         np.testing.assert_allclose(float(row.max_moment_nm), float(on.moment_norm.max()), rtol=1e-9)
         np.testing.assert_allclose(
@@ -74,7 +63,7 @@ def test_subject_rows_are_their_wearers(small):
     assert ds.body_mass_kg.values[heavy] > ds.body_mass_kg.values[light]
 
 
-def test_population_grid_and_report(small, tmp_path):
+def test_population_grid_and_report(small_paper, tmp_path):
     spec = dict(
         mode="grid",
         seed=1,
@@ -85,11 +74,13 @@ def test_population_grid_and_report(small, tmp_path):
             "case": {"values": ["1-1", "2-1"]},
         },
     )
-    ds = sweep(small, spec)
+    ds = sweep(small_paper, spec)
     assert ds.sizes["episode"] == 24 and np.unique(ds.subject.values).size == 12
-    again = sweep(small, {**spec, "chunk_size": 5})  # the sample is the seed's, not the chunk's
+    again = sweep(
+        small_paper, {**spec, "chunk_size": 5}
+    )  # the sample is the seed's, not the chunk's
     assert np.array_equal(again.subject.values, ds.subject.values)
-    other = sweep(small, {**spec, "seed": 2})
+    other = sweep(small_paper, {**spec, "seed": 2})
     assert not np.array_equal(other.subject.values, ds.subject.values)
     summary = population_summary(ds, by="case")
     assert set(summary) == {"1-1", "2-1"} and summary["1-1"]["wearers"] == 12
@@ -105,7 +96,7 @@ def test_population_grid_and_report(small, tmp_path):
             "reduction_over_stature_m.png", "reduction_over_case.png"} <= names  # fmt: skip
 
 
-def test_population_axes_are_validated(small):
+def test_population_axes_are_validated(small_paper):
     base = dict(mode="random", episodes=4, chunk_size=4, batch=4)
     bad = [
         ({"subject": {"values": [4082]}}, "axes.subject: values"),
@@ -119,8 +110,10 @@ def test_population_axes_are_validated(small):
     ]
     for axes, message in bad:
         with pytest.raises(srl_jax.ConfigError, match=message):
-            sweep(small, {**base, "axes": axes})
+            sweep(small_paper, {**base, "axes": axes})
     with pytest.raises(srl_jax.ConfigError, match="count 5000 exceeds"):
-        sweep(small, {**base, "axes": {"subject": {"population": "ansur2_male", "count": 5000}}})
+        sweep(
+            small_paper, {**base, "axes": {"subject": {"population": "ansur2_male", "count": 5000}}}
+        )
     with pytest.raises(srl_jax.ConfigError, match="both choose the initial state"):
-        sweep(small, {**base, "base_case": "2-1", "axes": {"case": {"values": ["1-1"]}}})
+        sweep(small_paper, {**base, "base_case": "2-1", "axes": {"case": {"values": ["1-1"]}}})

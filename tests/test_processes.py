@@ -13,20 +13,17 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from conftest import PAPER
+from helpers import kill_at_chunk
 
 import srl_jax
 from srl_jax.processes import join
 
 
 @pytest.fixture(scope="module")
-def spec_path(tmp_path_factory):
+def spec_path(tmp_path_factory, small_config):
     folder = tmp_path_factory.mktemp("procs")
-    data = yaml.safe_load(PAPER.read_text())
-    data["planner"].update(n_candidates=64, n_steps=40)
-    (folder / "small.yaml").write_text(yaml.safe_dump(data))
     spec = dict(
-        config=str(folder / "small.yaml"),
+        config=str(small_config),
         mode="random",
         episodes=44,
         seed=2,
@@ -124,26 +121,7 @@ def test_killed_process_resumes_with_another_count(spec_path, single, tmp_path):
     # then cancelled (process 0 killed too, as srun would). Rerun as 3 processes: every
     # episode once, the chunks already written kept as they were, the single-process bits.
     out = tmp_path / "killed"
-    code = textwrap.dedent("""
-        import os, signal, sys
-        import srl_jax.report as report
-        argv = sys.argv[1:]
-        real, chunks = report.write_atomic, []
-
-        def write_atomic(path, write):
-            if path.name.startswith("chunk_") and argv[-1] == "1":
-                chunks.append(path)
-                if len(chunks) == 3:
-                    def write_half_then_die(tmp):
-                        tmp.write_bytes(b"CDF half a chunk")
-                        os.kill(os.getpid(), signal.SIGKILL)
-                    return real(path, write_half_then_die)
-            return real(path, write)
-
-        report.write_atomic = write_atomic
-        from srl_jax.cli import main
-        sys.exit(main(argv))
-    """)
+    code = kill_at_chunk(3, process="1")
     zero, one = _launch(2, ["sweep", str(spec_path), "--out", str(out), "--quiet"], code=code)
     one.communicate(timeout=400)
     assert one.returncode == -signal.SIGKILL

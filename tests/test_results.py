@@ -13,16 +13,6 @@ import srl_jax
 from srl_jax.figures import quantity_label
 from srl_jax.sweeps import episode_keys, load_sweep, run_sweep, sweep
 
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    data = yaml.safe_load(PAPER.read_text())
-    data["planner"].update(n_candidates=64, n_steps=40)
-    path = tmp_path_factory.mktemp("cfg") / "small.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return srl_jax.load_config(path)
-
-
 # --- a subset of compensating limbs --------------------------------------------------
 
 
@@ -38,10 +28,10 @@ def test_compensating_field_is_validated(paper_config):
         srl_jax.simulate(paper_config, "2-1", compensating="13")
 
 
-def test_passive_limbs_keep_their_nominal(small):
-    sub = srl_jax.simulate(small, "2-1", compensating=["1", "3"])
-    same = srl_jax.simulate(srl_jax.replace(small, compensating=["1", "3"]), "2-1")
-    off = srl_jax.simulate(small, "2-2")
+def test_passive_limbs_keep_their_nominal(small_paper):
+    sub = srl_jax.simulate(small_paper, "2-1", compensating=["1", "3"])
+    same = srl_jax.simulate(srl_jax.replace(small_paper, compensating=["1", "3"]), "2-1")
+    off = srl_jax.simulate(small_paper, "2-2")
     for field in ("theta", "alpha", "moment_norm"):
         assert np.array_equal(np.asarray(getattr(sub, field)), np.asarray(getattr(same, field)))
     theta, nominal = np.asarray(sub.theta), np.asarray(sub.theta_nominal)
@@ -51,39 +41,42 @@ def test_passive_limbs_keep_their_nominal(small):
     assert np.abs(theta - nominal).max() <= np.radians(20.0) + 1e-6
     assert list(np.asarray(sub.compensating)) == [True, False, True, False]
     # The series is the physics of its own state (SPEC formulas in NumPy, no srl_jax code).
-    system = srl_jax.build_system(small)
+    system = srl_jax.build_system(small_paper)
     args = [np.asarray(x, float) for x in system[:-1]] + [np.asarray(system.gravity, float)]
     k = 31
     want = spec_moment(*args, *(np.asarray(x, float)[k] for x in (sub.theta, sub.omega, sub.alpha)))
     np.testing.assert_allclose(np.asarray(sub.moment)[k], want, rtol=1e-4, atol=1e-3)
     # With every moving limb named, it is the default planner, to the bit.
-    full = srl_jax.simulate(small, "2-1", compensating=["1", "3", "4"])
+    full = srl_jax.simulate(small_paper, "2-1", compensating=["1", "3", "4"])
     assert np.array_equal(
-        np.asarray(full.moment_norm), np.asarray(srl_jax.simulate(small, "2-1").moment_norm)
+        np.asarray(full.moment_norm), np.asarray(srl_jax.simulate(small_paper, "2-1").moment_norm)
     )
     assert float(sub.moment_norm.mean()) < float(off.moment_norm.mean())
 
 
-def test_uncompensated_twin_is_in_the_result(small):
-    on, off = srl_jax.simulate(small, "2-1"), srl_jax.simulate(small, "2-2")
+def test_uncompensated_twin_is_in_the_result(small_paper):
+    on, off = srl_jax.simulate(small_paper, "2-1"), srl_jax.simulate(small_paper, "2-2")
     np.testing.assert_allclose(
         np.asarray(on.moment_norm_off), np.asarray(off.moment_norm), rtol=1e-5
     )
     # Started off its nominal: the twin drifts with the same start (dev0 + v0 t).
     kw = dict(theta0=[0.5, -1.0, -0.3], omega0=[0.1, -0.1, 0.3], theta_start=[0.6, -1.0, -0.3])
-    on, off = srl_jax.simulate(small, **kw), srl_jax.simulate(small, **kw, compensate=False)
+    on, off = (
+        srl_jax.simulate(small_paper, **kw),
+        srl_jax.simulate(small_paper, **kw, compensate=False),
+    )
     np.testing.assert_allclose(
         np.asarray(on.moment_norm_off), np.asarray(off.moment_norm), rtol=1e-5
     )
-    best = srl_jax.optimum(small.replace({"planner.n_steps": 20}), "2-1")
+    best = srl_jax.optimum(small_paper.replace({"planner.n_steps": 20}), "2-1")
     assert (
         best.moment_norm_off.shape == (20,)
         and best.moment_norm.mean() < best.moment_norm_off.mean()
     )
 
 
-def test_a_passive_limb_cannot_start_off_its_nominal(small):
-    two = srl_jax.replace(small, compensating=["1", "3"])
+def test_a_passive_limb_cannot_start_off_its_nominal(small_paper):
+    two = srl_jax.replace(small_paper, compensating=["1", "3"])
     with pytest.raises(srl_jax.InputError, match=r"limbs \['4'\] do not compensate"):
         srl_jax.simulate(two, theta0=[0.0, 0.0, 0.0], omega0=[0.0] * 3, theta_start=[0, 0, 0.1])
     srl_jax.simulate(two, theta0=[0.0, 0.0, 0.0], omega0=[0.0] * 3, theta_start=[0.1, 0, 0])
@@ -101,7 +94,7 @@ def test_cli_compensating(capsys):
     assert "the disturbing limb '2'" in capsys.readouterr().err
 
 
-def test_sweep_axis_of_compensating_limbs(small, tmp_path):
+def test_sweep_axis_of_compensating_limbs(small_paper, tmp_path):
     spec = dict(
         mode="random",
         episodes=10,
@@ -114,14 +107,14 @@ def test_sweep_axis_of_compensating_limbs(small, tmp_path):
             "theta0_deg.1": {"low": -40, "high": 40},
         },
     )
-    ds = sweep(small, spec)
+    ds = sweep(small_paper, spec)
     assert set(ds.compensating.values) == {"1+3", "1+3+4", "4"}
     for i in range(10):
         row = ds.isel(episode=i)
         names = str(row.compensating.values).split("+")
         theta0 = np.radians([float(row.theta0_deg_1), -70.0, -20.0])
         on = srl_jax.simulate(
-            small,
+            small_paper,
             theta0=theta0,
             omega0=np.radians([10.0, -10.0, 20.0]),
             key=episode_keys(3, 0, i),
@@ -133,7 +126,7 @@ def test_sweep_axis_of_compensating_limbs(small, tmp_path):
         )
     # Chunked to files and merged: the same rows, the labels kept.
     path = tmp_path / "spec.yaml"
-    path.write_text(yaml.safe_dump({**spec, "config": small.source}))
+    path.write_text(yaml.safe_dump({**spec, "config": small_paper.source}))
     loaded, config = load_sweep(path)
     merged = srl_jax.open_results(
         run_sweep(loaded, config, tmp_path / "out", progress=False).parent
@@ -141,19 +134,19 @@ def test_sweep_axis_of_compensating_limbs(small, tmp_path):
     assert list(merged.compensating.values) == list(ds.compensating.values)
     assert np.array_equal(merged.max_moment_nm.values, ds.max_moment_nm.values)
     with pytest.raises(srl_jax.ConfigError, match="axes.compensating: value \\['2'\\]"):
-        sweep(small, {**spec, "axes": {"compensating": {"values": [["2"]]}}})
+        sweep(small_paper, {**spec, "axes": {"compensating": {"values": [["2"]]}}})
     with pytest.raises(srl_jax.ConfigError, match="axes.compensating: values"):
-        sweep(small, {**spec, "axes": {"compensating": {"low": 0, "high": 1}}})
+        sweep(small_paper, {**spec, "axes": {"compensating": {"low": 0, "high": 1}}})
     with pytest.raises(srl_jax.ConfigError, match="axes.seed: .*lists of limb names"):
-        sweep(small, {**spec, "axes": {"seed": {"values": [["1"]]}}})
+        sweep(small_paper, {**spec, "axes": {"seed": {"values": [["1"]]}}})
 
 
 # --- labelled results ----------------------------------------------------------------
 
 
-def test_result_to_xarray(small, tmp_path):
-    result = srl_jax.simulate(small, "2-1", compensating=["1", "3"])
-    ds = result.to_xarray(small)
+def test_result_to_xarray(small_paper, tmp_path):
+    result = srl_jax.simulate(small_paper, "2-1", compensating=["1", "3"])
+    ds = result.to_xarray(small_paper)
     assert dict(ds.sizes) == {"step": 40, "limb": 4, "axis": 3}
     assert list(ds.limb.values) == ["1", "2", "3", "4"]
     assert list(ds.role.values) == ["compensating", "disturbing", "compensating", "passive"]
@@ -171,18 +164,18 @@ def test_result_to_xarray(small, tmp_path):
     assert list(bare.limb.values) == ["0", "1", "2", "3"] and "role" not in bare.coords
 
 
-def test_study_and_sweep_open_the_same_way(small, tmp_path):
+def test_study_and_sweep_open_the_same_way(small_paper, tmp_path):
     study = srl_jax.paper_study(
-        srl_jax.replace(small, mass_sweep_percent_bm=[5, 10]), progress=False
+        srl_jax.replace(small_paper, mass_sweep_percent_bm=[5, 10]), progress=False
     )
-    ds = srl_jax.study_dataset(study, small)
+    ds = srl_jax.study_dataset(study, small_paper)
     assert dict(ds.sizes) == {"mass_percent_bm": 2, "case": 4, "step": 40, "limb": 4, "axis": 3}
-    one = study["results"][10.0]["2-1"].to_xarray(small)
+    one = study["results"][10.0]["2-1"].to_xarray(small_paper)
     assert np.array_equal(ds.theta.sel(mass_percent_bm=10.0, case="2-1").values, one.theta.values)
     assert ds.theta.attrs == one.theta.attrs and ds.mass_percent_bm.attrs["units"] == "%BM"
     from srl_jax.report import write_paper_outputs
 
-    write_paper_outputs(study, small, tmp_path / "paper")
+    write_paper_outputs(study, small_paper, tmp_path / "paper")
     assert np.array_equal(
         srl_jax.open_results(tmp_path / "paper").moment_norm.values, ds.moment_norm.values
     )
@@ -197,9 +190,9 @@ def test_study_and_sweep_open_the_same_way(small, tmp_path):
 # --- figures ---------------------------------------------------------------------------
 
 
-def test_plot_one_result(small, tmp_path):
-    result = srl_jax.simulate(small, "2-1", compensating=["1", "3"])
-    fig = srl_jax.plot(result, small, path=tmp_path / "episode.png")
+def test_plot_one_result(small_paper, tmp_path):
+    result = srl_jax.simulate(small_paper, "2-1", compensating=["1", "3"])
+    fig = srl_jax.plot(result, small_paper, path=tmp_path / "episode.png")
     assert len(fig.axes) == 3  # |M|, and limbs #1 and #3 in their bands
     assert [ax.get_ylabel() for ax in fig.axes[1:]] == [
         "angle of limb #1 (deg)",
@@ -223,7 +216,7 @@ def test_axis_labels_read():
     assert quantity_label("compensating") == "compensating limbs"
 
 
-def test_plot_sweep_random_and_grid(small, tmp_path):
+def test_plot_sweep_random_and_grid(small_paper, tmp_path):
     spec = dict(
         mode="random",
         episodes=48,
@@ -236,7 +229,7 @@ def test_plot_sweep_random_and_grid(small, tmp_path):
             "seed": {"values": [0]},
         },
     )
-    figures = srl_jax.plot_sweep(sweep(small, spec), tmp_path / "random")
+    figures = srl_jax.plot_sweep(sweep(small_paper, spec), tmp_path / "random")
     names = sorted(p.name for p in figures.written)
     assert names == sorted(
         [
@@ -257,15 +250,15 @@ def test_plot_sweep_random_and_grid(small, tmp_path):
         batch=8,
         axes={"theta0_deg.1": {"values": [-20, 20]}, "theta0_deg.4": {"values": [-20, 0, 20]}},
     )
-    figures = srl_jax.plot_sweep(sweep(small, grid), tmp_path / "grid")
+    figures = srl_jax.plot_sweep(sweep(small_paper, grid), tmp_path / "grid")
     assert len(figures.written) == 1 + 2 + 1 and not figures.skipped
 
 
-def test_cli_sweep_says_what_it_drew(small, tmp_path, capsys):
+def test_cli_sweep_says_what_it_drew(small_paper, tmp_path, capsys):
     from srl_jax.cli import main
 
     spec = dict(
-        config=small.source,
+        config=small_paper.source,
         mode="random",
         episodes=20,
         chunk_size=20,
@@ -283,14 +276,14 @@ def test_cli_sweep_says_what_it_drew(small, tmp_path, capsys):
 # --- the optimum's progress ------------------------------------------------------------
 
 
-def test_optimum_progress_reports_each_update(small):
+def test_optimum_progress_reports_each_update(small_paper):
     import jax
     import jax.numpy as jnp
 
     from srl_jax.experiments import scenario_of
     from srl_jax.offline import OptimumSettings, optimise_episode, progress_bar
 
-    config = small.replace({"planner.n_steps": 15})
+    config = small_paper.replace({"planner.n_steps": 15})
     with jax.enable_x64(True):
         static, params = srl_jax.build_planner(config, dtype=jnp.float64)
         system = srl_jax.build_system(config, dtype=jnp.float64)

@@ -6,13 +6,13 @@ import re
 import signal
 import subprocess
 import sys
-import textwrap
 
 import numpy as np
 import pytest
 import xarray as xr
 import yaml
 from conftest import PAPER
+from helpers import kill_at_chunk
 
 import srl_jax
 from srl_jax.checks import InputError
@@ -28,16 +28,6 @@ METRICS = [
     "steps_outside_band",
     "fallback_steps",
 ]
-
-
-@pytest.fixture(scope="module")
-def small_config(tmp_path_factory):
-    """The paper system with fewer candidates and steps, so a sweep test runs in seconds."""
-    data = yaml.safe_load(PAPER.read_text())
-    data["planner"].update(n_candidates=64, n_steps=40)
-    path = tmp_path_factory.mktemp("cfg") / "small.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
 
 
 def _spec(tmp_path, config, **extra):
@@ -155,27 +145,11 @@ def test_killed_sweep_resumes_exactly(tmp_path, small_config):
     out = tmp_path / "killed"
     args = ["sweep", str(spec_path), "--out", str(out), "--quiet"]
     cmd = [sys.executable, "-m", "srl_jax.cli", *args]
-    killer = textwrap.dedent(f"""
-        import os, signal, sys
-        import srl_jax.report as report
-        real, chunks = report.write_atomic, []
-
-        def write_atomic(path, write):
-            if path.name.startswith("chunk_"):
-                chunks.append(path)
-                if len(chunks) == 4:
-                    def write_half_then_die(tmp):
-                        tmp.write_bytes(b"CDF half a chunk")
-                        os.kill(os.getpid(), signal.SIGKILL)
-                    return real(path, write_half_then_die)
-            return real(path, write)
-
-        report.write_atomic = write_atomic
-        from srl_jax.cli import main
-        sys.exit(main({args!r}))
-    """)
     proc = subprocess.run(
-        [sys.executable, "-c", killer], capture_output=True, text=True, check=False
+        [sys.executable, "-c", kill_at_chunk(4), *args],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
     chunks = out / "chunks"
