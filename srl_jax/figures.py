@@ -35,6 +35,7 @@ def _save(fig, path) -> None:
     from srl_jax.report import write_atomic
 
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, lambda p: fig.savefig(p, dpi=120, format="png"))
 
 
