@@ -295,9 +295,8 @@ def optimum(
         settings = OptimumSettings(
             objective=objective, terminal_braking=terminal_braking, progress=progress
         )
-        with contextlib.ExitStack() as stack:
-            if progress:
-                stack.enter_context(progress_bar(settings.outer * len(starts)))
+        bar = progress_bar(settings.outer * len(starts)) if progress else contextlib.nullcontext()
+        with bar:
             result, _, violation = optimise_episode(
                 static, system, params, scenario, starts, settings
             )

@@ -104,6 +104,14 @@ def _bands(config) -> dict[int, float]:
     return {i: own.get(i, config.planner.delta_max_deg) for i in config.moving_limbs}
 
 
+def _written(fig, path: Path, plt) -> Path:
+    """Lay out, write and close a sweep figure; its path."""
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
 class SweepFigures(NamedTuple):
     """What :func:`plot_sweep` did: the files written, and one line per figure not drawn."""
 
@@ -214,10 +222,7 @@ def _distribution(frame, path: Path, plt) -> Path:
         )
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _written(fig, path, plt)
 
 
 def _population(ds, path: Path, plt) -> Path:
@@ -247,10 +252,7 @@ def _population(ds, path: Path, plt) -> Path:
     )
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _written(fig, path, plt)
 
 
 def _over_axis(frame, axis: _Axis, path: Path, plt) -> Path:
@@ -283,10 +285,7 @@ def _over_axis(frame, axis: _Axis, path: Path, plt) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(f"{per} episodes {'per bin' if axis.binned else 'per value'}", fontsize=9)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _written(fig, path, plt)
 
 
 def _over_pair(frame, a: _Axis, b: _Axis, grid: bool, path: Path, plt) -> Path:
@@ -316,10 +315,7 @@ def _over_pair(frame, a: _Axis, b: _Axis, grid: bool, path: Path, plt) -> Path:
             panel.set_xticks(a.positions, a.ticks)
         if b.ticks is not None:
             panel.set_yticks(b.positions, b.ticks)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-    return path
+    return _written(fig, path, plt)
 
 
 def _edges(centres: np.ndarray) -> np.ndarray:

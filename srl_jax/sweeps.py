@@ -491,11 +491,11 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
         delta_max=jnp.deg2rad(scalar("delta_max_deg", config.planner.delta_max_deg)),
     )
 
-    def per_limb(quantity, field):
+    def per_limb(quantity):  # theta0_deg or omega0_deg_s: a case field and an axis prefix
         if "case" in columns:  # each episode's own case
-            base = np.asarray([getattr(config.cases[c], field) for c in columns["case"]], float)
+            base = np.asarray([getattr(config.cases[c], quantity) for c in columns["case"]], float)
         else:
-            row = getattr(base_case, field) if base_case else [0.0] * len(comp)
+            row = getattr(base_case, quantity) if base_case else [0.0] * len(comp)
             base = np.broadcast_to(np.asarray(row, float), (size, len(comp)))
         cols = []
         for n, i in enumerate(comp):
@@ -503,8 +503,8 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
             cols.append(columns[name] if name in columns else base[:, n])
         return jnp.asarray(np.radians(np.stack(cols, axis=1)), dtype)
 
-    theta0 = per_limb("theta0_deg", "theta0_deg")
-    omega0 = per_limb("omega0_deg_s", "omega0_deg_s")
+    theta0 = per_limb("theta0_deg")
+    omega0 = per_limb("omega0_deg_s")
     scenario = Scenario(theta0, omega0, jnp.ones(size, bool), theta0, omega0)
     seeds = columns.get("seed", np.zeros(size))
     return params, scenario, seeds
@@ -617,15 +617,12 @@ def _run_episodes(spec, config, columns, index, devices, dtype) -> dict[str, np.
     shared = not is_analytic(system)  # one MJX model for every episode: replicated
     run, mesh = _per_batch(static, spec.time_series, spec.batch, tuple(devices), shared)
     group = spec.batch * len(devices)
-    batched = _pad(
-        (params, scenario, keys) if shared else (system, params, scenario, keys),
-        -(-len(index) // group) * group,
-    )
+    padded = -(-len(index) // group) * group
+    batched = _pad((params, scenario, keys) if shared else (system, params, scenario, keys), padded)
     whole = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
     model = jax.device_put(system, whole) if shared else None
     outs = []
-    n_rows = jax.tree.leaves(batched)[0].shape[0]
-    for start in range(0, n_rows, group):
+    for start in range(0, padded, group):
         piece = _shard(jax.tree.map(lambda x, s=start: x[s : s + group], batched), mesh)
         outs.append(jax.device_get(run(model, *piece) if shared else run(*piece)))
     return {k: np.concatenate([o[k] for o in outs])[: len(index)] for k in outs[0]}
@@ -845,7 +842,7 @@ def _gathered(spec, config, chunks, devices, dtype) -> dict[str, np.ndarray]:
     """Every episode's results, on every process of the job.
 
     Process p runs the chunks k with k % N == p; their outputs are gathered across the
-    processes (the axes' values are a function of the episode index: recomputed). A
+    processes (the columns are a function of the episode index: recomputed). A
     process with no chunk runs episode 0 for the outputs' shapes and discards it.
     """
     from srl_jax.processes import allgather
@@ -857,10 +854,11 @@ def _gathered(spec, config, chunks, devices, dtype) -> dict[str, np.ndarray]:
     parts = [
         _chunk_results(spec, config, index, devices, dtype) for index in mine or [chunks[0][:1]]
     ]
-    outputs = {
+    full = _episode_columns(spec, config, np.arange(spec.n_episodes))
+    outputs = {  # the computed ones: the columns (axes, a wearer's body) are in ``full``
         name: np.concatenate([part[name] for part in parts])
         for name in parts[0]
-        if name not in spec.axes
+        if name not in full
     }
     index = np.full(longest, -1)
     if mine:
@@ -872,7 +870,6 @@ def _gathered(spec, config, chunks, devices, dtype) -> dict[str, np.ndarray]:
         )
 
     gathered, where = allgather(({n: pad(v if mine else v[:0]) for n, v in outputs.items()}, index))
-    full = _episode_columns(spec, config, np.arange(spec.n_episodes))
     for name, values in gathered.items():
         result = np.zeros((spec.n_episodes, *values.shape[2:]), values.dtype)
         for p in range(p_count):
