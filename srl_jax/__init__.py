@@ -22,6 +22,7 @@ from srl_jax.layer import (
     step_problem,
 )
 from srl_jax.mjcf import to_mjcf
+from srl_jax.objective import Objective, objective_report, objective_series, objective_terms
 from srl_jax.results import open_results, population_summary, result_dataset, study_dataset
 from srl_jax.rollout import Result, Scenario, Summary, episode, rollout, summarize
 from srl_jax.sweeps import SweepSpec, load_sweep, run_sweep, sweep
@@ -36,6 +37,7 @@ __all__ = [
     "InputTypeError",
     "LayerState",
     "Nominal",
+    "Objective",
     "OfflinePlan",
     "PlannerConfig",
     "PlannerParams",
@@ -65,6 +67,9 @@ __all__ = [
     "moment_norm",
     "nominal_from_samples",
     "nominal_window",
+    "objective_report",
+    "objective_series",
+    "objective_terms",
     "open_results",
     "optimum",
     "paper_study",

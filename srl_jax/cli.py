@@ -107,14 +107,18 @@ def _cmd_paper(args) -> int:
 
 def _cmd_simulate(args) -> int:
     from srl_jax.config import load_config
-    from srl_jax.experiments import simulate
+    from srl_jax.experiments import simulate, with_compensating
 
     config = load_config(args.config)
     dtype = _precision(args)
     result = simulate(
         config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating
     )
-    _report_episode(f"case {args.case}{_subset_label(args)}", result)
+    _report_episode(
+        f"case {args.case}{_subset_label(args)}",
+        result,
+        with_compensating(config, args.compensating),
+    )
     return 0
 
 
@@ -133,10 +137,12 @@ def _subset_label(args) -> str:
     )
 
 
-def _report_episode(label: str, result) -> None:
+def _report_episode(label: str, result, config=None) -> None:
     import math
 
     import numpy as np
+
+    from srl_jax.objective import objective_report
 
     norm = np.asarray(result.moment_norm)
     dev = np.abs(np.asarray(result.theta - result.theta_nominal))
@@ -145,11 +151,15 @@ def _report_episode(label: str, result) -> None:
         f"largest deviation {math.degrees(dev.max()):.3f} deg, "
         f"fallback steps {int(np.asarray(result.fallback).sum())}"
     )
+    report = objective_report(config, result) if config is not None else {}
+    if report:
+        terms = ", ".join(f"{k} {v:.4g}" for k, v in report.items() if k != "objective")
+        print(f"  objective (mean) {report['objective']:.4f} N m: {terms}")
 
 
 def _cmd_optimum(args) -> int:
     from srl_jax.config import load_config
-    from srl_jax.experiments import optimum, simulate
+    from srl_jax.experiments import optimum, simulate, with_compensating
 
     config = load_config(args.config)
     dtype = _precision(args)
@@ -163,10 +173,13 @@ def _cmd_optimum(args) -> int:
         progress=not args.quiet,
     )
     label = f"case {args.case}{_subset_label(args)}"
-    _report_episode(f"{label}, offline optimum ({args.objective} |M|)", best)
+    what = "|M|" if config.objective is None else "objective"
+    chosen = with_compensating(config, args.compensating)
+    _report_episode(f"{label}, offline optimum ({args.objective} {what})", best, chosen)
     _report_episode(
         f"{label}, online layer (seed {args.seed})",
         simulate(config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating),
+        chosen,
     )
     print(f"in {time.perf_counter() - start:.1f} s")
     return 0

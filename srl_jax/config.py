@@ -35,6 +35,8 @@ __all__ = [
     "JointConfig",
     "LimbConfig",
     "ModelConfig",
+    "ObjectiveConfig",
+    "ObjectiveTerm",
     "PlanConfig",
     "PlannerSettings",
     "RefineConfig",
@@ -66,6 +68,7 @@ def _ranged(quantity: str):
 
 Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 PositiveReal = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
+NonNegativeReal = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
 Fraction = Annotated[float, Field(strict=True, gt=0, le=1, allow_inf_nan=False)]
 Vector3 = tuple[Real, Real, Real]
 Length = Annotated[float, Field(strict=True, gt=0, le=10.0, allow_inf_nan=False)]
@@ -123,6 +126,10 @@ class HumanConfig(_Strict):
         harness_offset_m: distance of the limb mounts behind T10 (back surface + harness).
         overrides: body quantities (SI: kg, m) that replace the table's, e.g.
             ``{body_mass: 82.2}``.
+        l5s1_height_m: an explicit L5/S1 height above the floor (objective term
+            ``l5s1_moment``), instead of the estimate ...
+        l5s1_below_iliac_crest_m: ... iliocristale height minus this (the intercristal line
+            is at L4/L5; L5/S1 is one lumbar level, about 0.04 m, below it).
     """
 
     table: Literal["ansur2_male"] = "ansur2_male"
@@ -132,6 +139,10 @@ class HumanConfig(_Strict):
     t10_height_m: PositiveReal | None = None
     harness_offset_m: Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)] = 0.13
     overrides: dict[BodyQuantity, PositiveReal] = Field(default_factory=dict)
+    l5s1_height_m: PositiveReal | None = None
+    l5s1_below_iliac_crest_m: Annotated[
+        float, Field(strict=True, ge=0, le=0.5, allow_inf_nan=False)
+    ] = 0.04
 
 
 class LimbConfig(_Strict):
@@ -347,6 +358,71 @@ class ModelConfig(_Strict):
     mjcf: Annotated[str, Field(min_length=1)]
 
 
+ObjectiveKind = Literal["t10_moment", "l5s1_moment", "moment", "cop_shift", "jerk"]
+_POINT_KINDS = ("l5s1_moment", "moment", "cop_shift")
+
+
+class ObjectiveTerm(_Strict):
+    """One term of the layer's objective (:mod:`srl_jax.objective`).
+
+    Attributes:
+        kind: ``t10_moment`` (|M| about T10, N m), ``l5s1_moment`` (the moment about
+            L5/S1), ``moment`` (about ``point_m``), ``cop_shift`` (the shift of the centre
+            of pressure under the feet, m) or ``jerk`` (the compensating limbs' jerk,
+            rad/s^3).
+        weight: the term's weight (N m per unit of the term).
+        axis_weights: weights of the x, y, z components (a moment's; the CoP shift's x, y)
+            inside the norm; not for ``jerk``.
+        point_m: the point in H (m): required for ``moment``; for ``l5s1_moment`` and
+            ``cop_shift`` it replaces the anthropometric estimate (L5/S1; the floor below
+            T10).
+    """
+
+    kind: ObjectiveKind
+    weight: PositiveReal = 1.0
+    axis_weights: tuple[NonNegativeReal, NonNegativeReal, NonNegativeReal] | None = None
+    point_m: tuple[Coordinate, Coordinate, Coordinate] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> ObjectiveTerm:
+        if self.kind == "jerk" and self.axis_weights is not None:
+            raise ValueError(
+                f"axis_weights {list(self.axis_weights)} is not allowed for kind 'jerk'; "
+                "allowed: for the moment and CoP terms"
+            )
+        if self.kind == "moment" and self.point_m is None:
+            raise ValueError("point_m: missing: kind 'moment' needs the point (m, in H)")
+        if self.point_m is not None and self.kind not in _POINT_KINDS:
+            raise ValueError(
+                f"point_m {list(self.point_m)} is not allowed for kind {self.kind!r}; "
+                f"allowed for: {', '.join(_POINT_KINDS)}"
+            )
+        if self.axis_weights is not None and not any(self.axis_weights):
+            raise ValueError(
+                f"axis_weights {list(self.axis_weights)} is not allowed: at least one must "
+                "be positive"
+            )
+        return self
+
+
+class ObjectiveConfig(_Strict):
+    """What the layer minimises, a weighted sum of terms (default: |M| about T10).
+
+    The offline optimum minimises the same objective. ``jerk`` may appear once.
+    """
+
+    terms: Annotated[tuple[ObjectiveTerm, ...], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _check(self) -> ObjectiveConfig:
+        kinds = [t.kind for t in self.terms]
+        if kinds.count("jerk") > 1:
+            raise ValueError(
+                f"terms: kinds {kinds} are not allowed: 'jerk' may appear once (sum the weights)"
+            )
+        return self
+
+
 class CaseConfig(_Strict):
     """Initial state of the moving limbs (config order), and whether to compensate."""
 
@@ -366,6 +442,8 @@ class Config(_Strict):
             state.
         backend: how the moment is computed: ``analytic`` (the closed form) or ``mjx``
             (MuJoCo XLA's torque sensor on the model :func:`srl_jax.to_mjcf` builds).
+        objective: what the layer (and the offline optimum) minimises; default (None):
+            |M| about T10, as the paper.
     """
 
     name: str = "srl"
@@ -379,6 +457,7 @@ class Config(_Strict):
     disturbance: DisturbanceConfig
     compensating: tuple[Annotated[str, Field(min_length=1)], ...] | None = None
     planner: PlannerSettings = PlannerSettings()
+    objective: ObjectiveConfig | None = None
     cases: dict[str, CaseConfig] = Field(default_factory=dict)
     mass_sweep_percent_bm: tuple[_ranged("mass_percent_bm"), ...] = (5.0, 10.0, 15.0, 20.0)
 

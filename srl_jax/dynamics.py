@@ -34,6 +34,8 @@ __all__ = [
     "moment_norm",
     "system_force",
     "system_moment",
+    "system_wrench",
+    "wrench_basis",
 ]
 
 
@@ -70,11 +72,13 @@ def moment_norm(system: System, theta: Array, omega: Array, alpha: Array) -> Arr
 
 
 class MomentBasis(NamedTuple):
-    """M as a linear map of per-limb features (see :func:`moment_basis`).
+    """M (or any linear function of the wrench) as a linear map of per-limb features.
+
+    See :func:`moment_basis` (K = 3 columns: M) and :func:`wrench_basis` (K = 6: M, F).
 
     Attributes:
-        constant: (3,) sum_i m_i p_i x g (N m).
-        basis: (n, 5, 3) the vectors multiplying the features [cos theta, sin theta, A, B,
+        constant: (K,) the part without features (for M: sum_i m_i p_i x g, N m).
+        basis: (n, 5, K) the vectors multiplying the features [cos theta, sin theta, A, B,
             alpha] of each limb.
     """
 
@@ -107,10 +111,29 @@ def moment_basis(system: System) -> MomentBasis:
     return MomentBasis(constant=constant, basis=m[:, None, :] * jnp.stack(rows, axis=1))
 
 
+def wrench_basis(system: System) -> MomentBasis:
+    """The wrench (M, F) on the wearer at T10 as a linear function of the same features.
+
+    F = sum_i m_i (g - a_i) = sum_i m_i g - A m_i l d - B m_i l e, so the force columns
+    (3..5) hold zeros for cos theta, sin theta and alpha. Columns 0..2 are
+    :func:`moment_basis`'s.
+    """
+    moment = moment_basis(system)
+    d, e = swing_frame(system)
+    ml = (system.mass * system.com_distance)[:, None]
+    zero = jnp.zeros_like(d)
+    rows = jnp.stack([zero, zero, -ml * d, -ml * e, zero], axis=1)
+    weight = jnp.sum(system.mass) * system.gravity
+    return MomentBasis(
+        constant=jnp.concatenate([moment.constant, weight]),
+        basis=jnp.concatenate([moment.basis, rows], axis=-1),
+    )
+
+
 def moment_components(
     basis: MomentBasis, theta: Array, omega: Array, alpha: Array
-) -> tuple[Array, Array, Array]:
-    """The three components (Mx, My, Mz) of M, each (...), from a :class:`MomentBasis`.
+) -> tuple[Array, ...]:
+    """The K components of a :class:`MomentBasis`, each (...): (Mx, My, Mz) for M's.
 
     The sum over limbs and features is written out as products of batch-shaped arrays with
     scalars, so the whole evaluation is one elementwise loop over the batch. An einsum over
@@ -125,7 +148,7 @@ def moment_components(
     return tuple(
         basis.constant[k]
         + sum(x[..., i] * basis.basis[i, f, k] for f, x in enumerate(features) for i in range(n))
-        for k in range(3)
+        for k in range(basis.constant.shape[-1])
     )
 
 
@@ -187,6 +210,17 @@ def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
     from srl_jax.mjx_backend import mjx_force
 
     return mjx_force(system, theta, omega, alpha)
+
+
+def system_wrench(system, theta: Array, omega: Array, alpha: Array) -> Array:
+    """(M, F) (..., 6) of either backend: the moment about T10 (N m), then the force (N)."""
+    check_state(system, theta, omega, alpha)
+    if is_analytic(system):
+        r, f = _loads(system, theta, omega, alpha)
+        return jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
+    from srl_jax.mjx_backend import mjx_wrench
+
+    return mjx_wrench(system, theta, omega, alpha)
 
 
 _moment_jit = jax.jit(system_moment)

@@ -26,6 +26,8 @@ any other) are evaluated once per step, not once per candidate.
 
 from __future__ import annotations
 
+import functools
+import operator
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -34,10 +36,12 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.dynamics import (
+    force_at_t10,
     is_analytic,
     moment_about_t10,
     moment_basis,
     moment_components,
+    wrench_basis,
 )
 from srl_jax.feasibility import feasible_interval, predict
 from srl_jax.system import PlannerConfig, PlannerParams, System
@@ -52,6 +56,7 @@ __all__ = [
     "score_candidates",
     "select_limbs",
     "step_problem",
+    "term_models",
 ]
 
 
@@ -149,11 +154,44 @@ def _fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Ar
     )
 
 
+def _fixed_wrench(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
+    """(H + 1, 6) wrench (M, F) of the limbs the layer does not change, at t_k + j dt."""
+    others = _others(config, system.n_limbs)
+    if not others:
+        return jnp.zeros(nominal.theta.shape[:1] + (6,), nominal.theta.dtype)
+    sub, idx = select_limbs(system, others), jnp.asarray(others)
+    state = (nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx])
+    return jnp.concatenate([moment_about_t10(sub, *state), force_at_t10(sub, *state)], -1)
+
+
+def term_models(config: PlannerConfig, system: System, params: PlannerParams, nominal: Nominal):
+    """Each wrench term of the objective as (fixed (H + 1, 3), :class:`MomentBasis`).
+
+    Analytic backend only: the term's value at a state is |fixed[row] + basis(state)| with
+    the compensating limbs' features in the basis. Without an objective: the moment about
+    T10 (:func:`_fixed_moment`, :func:`moment_basis`).
+    """
+    if not config.objective:
+        return [
+            (
+                _fixed_moment(config, system, nominal),
+                moment_basis(select_limbs(system, config.compensating)),
+            )
+        ]
+    from srl_jax.objective import term_bases, term_maps
+
+    maps = term_maps(config.objective, params.objective, system)
+    fixed = _fixed_wrench(config, system, nominal)
+    bases = term_bases(maps, wrench_basis(select_limbs(system, config.compensating)))
+    return [(fixed @ k.T, basis) for k, basis in zip(maps, bases, strict=True)]
+
+
 class StepProblem(NamedTuple):
     """One control step's optimisation problem over a held acceleration alpha (c,).
 
     Attributes:
-        cost: alpha -> () horizon-mean |M| (N m), ignoring feasibility (differentiable).
+        cost: alpha -> () horizon-mean |M| (N m), or of the config's objective (plus its
+            jerk term), ignoring feasibility (differentiable).
         score: alpha -> () the cost where feasible and finite, +inf elsewhere.
         lo: (c,) lower ends of the exact feasible box.
         hi: (c,) upper ends (lo > hi where a limb has no feasible acceleration).
@@ -176,6 +214,7 @@ def step_problem(
     theta: Array,
     omega: Array,
     nominal: Nominal,
+    previous: Array | None = None,
 ) -> StepProblem:
     """The cost, the feasibility-aware score and the feasible box of one control step.
 
@@ -186,12 +225,14 @@ def step_problem(
         theta: (c,) measured angles of the compensating limbs (rad).
         omega: (c,) their measured rates (rad/s).
         nominal: planned motion of every limb over the horizon.
+        previous: (c,) the previous step's acceleration, for an objective's jerk term
+            (default: 0).
     """
     comp_idx = jnp.asarray(config.compensating)
     tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=theta.dtype)
     theta_nom = nominal.theta[1:, comp_idx]
     omega_nom_end = nominal.omega[-1, comp_idx]
-    norm_at = _norm_model(config, system, nominal)
+    norm_at = _norm_model(config, system, nominal, params)
     rows = jnp.arange(1, config.horizon + 1)
     theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
     lo, hi = feasible_interval(
@@ -205,7 +246,13 @@ def step_problem(
 
     def cost(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
-        return jnp.mean(norm_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)))
+        value = jnp.mean(norm_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)))
+        if "jerk" in config.objective:
+            from srl_jax.objective import jerk_term
+
+            last = jnp.zeros_like(alpha) if previous is None else previous
+            value = value + jerk_term(params.objective, alpha, last, params.dt)
+        return value
 
     def score(alpha: Array) -> Array:
         # The feasible set is the box [lo, hi] (srl_jax.feasibility): testing a candidate
@@ -225,13 +272,15 @@ def score_candidates(
     omega: Array,
     nominal: Nominal,
     candidates: Array,
+    previous: Array | None = None,
 ) -> Array:
     """Scores (m,) of candidate accelerations (m, c) for one step, in one vmapped call.
 
     +inf marks an infeasible or non-finite candidate. A candidate's score does not depend
-    on the others or on its place in the batch.
+    on the others or on its place in the batch. ``previous``: the previous step's
+    acceleration (c,), for an objective's jerk term (default: 0).
     """
-    problem = step_problem(config, system, params, theta, omega, nominal)
+    problem = step_problem(config, system, params, theta, omega, nominal, previous)
     return jax.vmap(problem.score)(candidates)
 
 
@@ -368,33 +417,44 @@ def _nominal_rise_rate(norm_at, theta, omega, alpha_nom, tau) -> Array:
     return (norm[1] - norm[0]) / tau[-1]
 
 
-def _norm_model(config: PlannerConfig, system, nominal: Nominal):
+def _norm_model(config: PlannerConfig, system, nominal: Nominal, params=None):
     """The step's moment model, ``norm_at(rows, theta_c, omega_c, alpha_c) -> (K,)``.
 
     |M| at the nominal rows (K,) with the compensating limbs at the given states (K, c) and
-    the other limbs on their nominal.
+    the other limbs on their nominal; with an objective, the sum of its wrench terms
+    (:mod:`srl_jax.objective`; ``params`` holds their numbers).
 
     Analytic backend: the other limbs' moment once per step plus the compensating limbs'
-    :class:`~srl_jax.dynamics.MomentBasis`, component by component. MJX backend: inverse
-    dynamics of the whole model per evaluation.
+    :class:`~srl_jax.dynamics.MomentBasis`, component by component (one basis per term).
+    MJX backend: inverse dynamics of the whole model per evaluation.
     """
     comp_idx = jnp.asarray(config.compensating)
     if is_analytic(system):
-        fixed_all = _fixed_moment(config, system, nominal)
-        basis = moment_basis(select_limbs(system, config.compensating))
+        terms = term_models(config, system, params, nominal)
 
         def analytic(rows, theta_c, omega_c, alpha_c):
-            parts = moment_components(basis, theta_c, omega_c, alpha_c)
-            fixed = fixed_all[rows]
-            return jnp.sqrt(sum((fixed[:, k] + part) ** 2 for k, part in enumerate(parts)))
+            values = []
+            for fixed_all, basis in terms:
+                parts = moment_components(basis, theta_c, omega_c, alpha_c)
+                fixed = fixed_all[rows]
+                values.append(
+                    jnp.sqrt(sum((fixed[:, k] + part) ** 2 for k, part in enumerate(parts)))
+                )
+            return functools.reduce(operator.add, values)
 
         return analytic
-    from srl_jax.mjx_backend import mjx_moment
+    from srl_jax.mjx_backend import mjx_moment, mjx_wrench
 
     def mjx(rows, theta_c, omega_c, alpha_c):
         theta = nominal.theta[rows].at[:, comp_idx].set(theta_c)
         omega = nominal.omega[rows].at[:, comp_idx].set(omega_c)
         alpha = nominal.alpha[rows].at[:, comp_idx].set(alpha_c)
-        return jnp.linalg.norm(mjx_moment(system, theta, omega, alpha), axis=-1)
+        if not config.objective:
+            return jnp.linalg.norm(mjx_moment(system, theta, omega, alpha), axis=-1)
+        from srl_jax.objective import term_maps
+
+        maps = term_maps(config.objective, params.objective, system)
+        wrench = mjx_wrench(system, theta, omega, alpha)
+        return jnp.sum(jnp.linalg.norm(jnp.einsum("tij,kj->kti", maps, wrench), axis=-1), -1)
 
     return mjx

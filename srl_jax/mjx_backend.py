@@ -25,7 +25,15 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-__all__ = ["MjxSystem", "mjx_force", "mjx_moment", "mjx_system", "mjx_system_from_xml"]
+__all__ = [
+    "MjxSystem",
+    "mjx_system_from_model",
+    "mjx_force",
+    "mjx_moment",
+    "mjx_system",
+    "mjx_system_from_xml",
+    "mjx_wrench",
+]
 
 
 def _import_mjx():
@@ -39,7 +47,7 @@ def _import_mjx():
 
 @functools.partial(
     jax.tree_util.register_dataclass,
-    data_fields=["model"],
+    data_fields=["model", "joint_range", "torque_limit"],
     meta_fields=["torque_adr", "force_adr", "n_limbs", "joint_names"],
 )
 @dataclasses.dataclass(frozen=True)
@@ -48,48 +56,93 @@ class MjxSystem:
 
     Attributes:
         model: the ``mjx.Model``.
-        torque_adr: sensordata address of the T10 torque sensor.
-        force_adr: sensordata address of the T10 force sensor.
-        n_limbs: number of joints (hinges; one angle each).
+        torque_adr: sensordata addresses of the T10 torque sensors (one per mount site;
+            their moments, all about T10 in H's axes, add up).
+        force_adr: sensordata addresses of the T10 force sensors.
+        n_limbs: number of joints (hinges or slides; one coordinate each).
         joint_names: the joints, in qpos order.
+        joint_range: (n, 2) each joint's range (rad or m), -inf/inf where unlimited.
+        torque_limit: (n,) each joint's actuator force limit (N m or N), inf where none.
     """
 
     model: object
-    torque_adr: int
-    force_adr: int
+    torque_adr: tuple[int, ...]
+    force_adr: tuple[int, ...]
     n_limbs: int
     joint_names: tuple[str, ...]
+    joint_range: object = None
+    torque_limit: object = None
+
+
+def _joint_limits(model) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2) ranges and (n,) actuator force limits of a compiled model's joints.
+
+    The force limit is the joint's ``actuatorfrcrange`` (URDF's ``effort``), else what
+    its actuators can give (``forcerange``, or ``ctrlrange`` times the gear).
+    """
+    n = model.njnt
+    ranges = np.where(model.jnt_limited[:, None] > 0, model.jnt_range, [-np.inf, np.inf])
+    limit = np.full(n, np.inf)
+    for j in range(n):
+        if model.jnt_actfrclimited[j]:
+            limit[j] = np.max(np.abs(model.jnt_actfrcrange[j]))
+    for a in range(model.nu):
+        j, gear = model.actuator_trnid[a, 0], abs(model.actuator_gear[a, 0])
+        if model.actuator_trntype[a] != 0 or j < 0 or np.isfinite(limit[j]):
+            continue  # only joint transmissions; a joint's own limit wins
+        if model.actuator_forcelimited[a]:
+            limit[j] = np.max(np.abs(model.actuator_forcerange[a]))
+        elif model.actuator_ctrllimited[a]:
+            limit[j] = gear * np.max(np.abs(model.actuator_ctrlrange[a]))
+    return ranges, limit
+
+
+def mjx_system_from_model(model, sensors) -> MjxSystem:
+    """An :class:`MjxSystem` of a compiled ``mujoco.MjModel``.
+
+    ``sensors``: the (force, torque) sensor names of each T10 site.
+
+    Raises:
+        ValueError: a missing sensor, or a joint with more than one coordinate.
+    """
+    import mujoco
+
+    from srl_jax.models import joint_names
+
+    mjx = _import_mjx()
+    adr = {}
+    for pair in sensors:
+        for sensor in pair[::-1]:  # torque first
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, sensor)
+            if sid < 0:
+                raise ValueError(
+                    f"MJCF: sensor {sensor!r} is missing; allowed: a model with "
+                    "'t10_torque' and 't10_force' sensors on the T10 site"
+                )
+            adr[sensor] = int(model.sensor_adr[sid])
+    joints = tuple(joint_names(model))
+    ranges, limit = _joint_limits(model)
+    dtype = jnp.result_type(float)
+    return MjxSystem(
+        model=mjx.put_model(model),
+        torque_adr=tuple(adr[t] for _, t in sensors),
+        force_adr=tuple(adr[f] for f, _ in sensors),
+        n_limbs=int(model.nq),
+        joint_names=joints,
+        joint_range=jnp.asarray(ranges, dtype),
+        torque_limit=jnp.asarray(limit, dtype),
+    )
 
 
 def mjx_system_from_xml(xml: str) -> MjxSystem:
     """An :class:`MjxSystem` from MJCF text with ``t10_torque`` and ``t10_force`` sensors.
 
     Raises:
-        ValueError: a missing sensor, or a joint that is not a hinge.
+        ValueError: a missing sensor, or a joint that is not a hinge or slide.
     """
     import mujoco
 
-    mjx = _import_mjx()
-    model = mujoco.MjModel.from_xml_string(xml)
-    names = {}
-    for sensor in ("t10_torque", "t10_force"):
-        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, sensor)
-        if sid < 0:
-            raise ValueError(
-                f"MJCF: sensor {sensor!r} is missing; allowed: a model with "
-                "'t10_torque' and 't10_force' sensors on the T10 site"
-            )
-        names[sensor] = int(model.sensor_adr[sid])
-    if not np.all(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE):
-        raise ValueError("MJCF: joint types other than hinge are not allowed (one angle each)")
-    joints = tuple(model.joint(i).name for i in range(model.njnt))
-    return MjxSystem(
-        model=mjx.put_model(model),
-        torque_adr=names["t10_torque"],
-        force_adr=names["t10_force"],
-        n_limbs=int(model.nq),
-        joint_names=joints,
-    )
+    return mjx_system_from_model(mujoco.MjModel.from_xml_string(xml), [("t10_force", "t10_torque")])
 
 
 def mjx_system(system) -> MjxSystem:
@@ -116,13 +169,27 @@ def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array
     return out.reshape(batch + out.shape[-1:]).astype(jnp.result_type(theta, omega, alpha))
 
 
+def _read(sensordata: Array, addresses: tuple[int, ...]) -> Array:
+    """Minus the sum of 3-vector sensors (what the wearer receives, over every site)."""
+    return -sum(sensordata[..., a : a + 3] for a in addresses)
+
+
 def mjx_moment(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
     """M (..., 3) about T10 from MJX's torque sensor (N m); inputs (..., n_limbs)."""
-    s = _sensors(msys, theta, omega, alpha)
-    return -s[..., msys.torque_adr : msys.torque_adr + 3]
+    return _read(_sensors(msys, theta, omega, alpha), msys.torque_adr)
 
 
 def mjx_force(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
     """F (..., 3) at T10 from MJX's force sensor (N)."""
+    return _read(_sensors(msys, theta, omega, alpha), msys.force_adr)
+
+
+def mjx_wrench(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+    """(M, F) (..., 6) from one inverse-dynamics call: M about T10 (N m), then F (N)."""
     s = _sensors(msys, theta, omega, alpha)
-    return -s[..., msys.force_adr : msys.force_adr + 3]
+    return jnp.concatenate([_read(s, msys.torque_adr), _read(s, msys.force_adr)], -1)
+
+
+def device_mass(msys: MjxSystem) -> Array:
+    """The model's total mass (kg): everything the harness carries."""
+    return jnp.sum(msys.model.body_mass)

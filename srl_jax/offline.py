@@ -20,6 +20,8 @@ which is minimised by L-BFGS (``optax.lbfgs``); then lambda <- max(0, lambda + r
 rho grows geometrically. The
 series is evaluated exactly as an online episode's (state at t_k, accelerations applied from
 t_k). ``objective="max"`` minimises the smooth maximum tau log mean exp(|M|/tau) instead.
+With a config's objective (:mod:`srl_jax.objective`) |M(t_k)| is replaced by the step's
+objective, the same the online layer minimises: the optimum is its reference.
 
 It is a reference, not a certificate: the problem is not convex (|M| is trigonometric in the
 angles), so it is solved from several starts (no compensation, and the online layer's
@@ -39,6 +41,7 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
+from srl_jax.objective import objective_series
 from srl_jax.rollout import (
     Result,
     Scenario,
@@ -145,8 +148,8 @@ def solve_optimum(
     dev0, v0 = start_deviation(config, scenario)
 
     def objective(alpha):
-        norm = evaluate_plan(config, system, params, scenario, alpha).moment_norm
-        return _objective(settings, norm)
+        result = evaluate_plan(config, system, params, scenario, alpha)
+        return _objective(settings, objective_series(config, system, params, result))
 
     def constraints(alpha):
         dev, v = deviation_of(alpha - alpha_nom, dev0, v0, params.dt)

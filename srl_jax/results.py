@@ -61,6 +61,8 @@ _SWEEP = {
     "reduction_mean_percent": ("%", "reduction of mean |M| by compensation"),
     "moment_norm": ("N m", "|M| about T10, compensated"),
     "moment_norm_off": ("N m", "|M| about T10, uncompensated"),
+    "mean_objective": ("N m", "mean of the config's objective, compensated"),
+    "mean_objective_off": ("N m", "mean of the config's objective, uncompensated"),
     "mass_percent_bm": ("%BM", "limb mass"),
     "com_fraction": ("1", "COM position as a fraction of limb length"),
     "alpha_max_deg_s2": ("deg/s^2", "acceleration limit"),

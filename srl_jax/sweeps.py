@@ -58,8 +58,9 @@ from srl_jax.config import (
     validated,
 )
 from srl_jax.dynamics import is_analytic
+from srl_jax.objective import build_objective
 from srl_jax.results import describe_sweep
-from srl_jax.rollout import Scenario, rollout, summarize
+from srl_jax.rollout import Scenario, evaluate_plan, rollout, summarize
 from srl_jax.system import (
     PlannerConfig,
     System,
@@ -466,12 +467,15 @@ def _episode_inputs(
         lengths = stack["com_distance"] / np.asarray([limb.com_fraction for limb in config.limbs])
         stack["com_distance"] = lengths * columns["com_fraction"][:, None]
     system = System(**{k: jnp.asarray(v, dtype) for k, v in stack.items()})
-
-    return (
-        static,
-        system,
-        *_numeric_inputs(spec, config, columns, size, base_params, base_case, comp, dtype),
+    params, *rest = _numeric_inputs(
+        spec, config, columns, size, base_params, base_case, comp, dtype
     )
+    if static.objective:  # each wearer's own L5/S1, T10 height and weight
+        objectives = {k: build_objective(config, body=b, dtype=dtype) for k, b in wearers.items()}
+        params = params._replace(
+            objective=jax.tree.map(lambda *xs: jnp.stack(xs), *(objectives[k] for k in bodies))
+        )
+    return static, system, params, *rest
 
 
 def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, dtype):
@@ -480,15 +484,16 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
     def scalar(name, base):
         return jnp.asarray(columns[name] if name in columns else np.full(size, float(base)), dtype)
 
-    params = base_params._replace(
-        **{
-            f: jnp.broadcast_to(jnp.asarray(v, dtype), (size,))
-            for f, v in base_params._asdict().items()
-        }
+    params = jax.tree.map(
+        lambda v: jnp.broadcast_to(jnp.asarray(v, dtype), (size, *jnp.shape(v))), base_params
     )
+    # A limit axis replaces the config's (per-joint limits of an MJCF model are kept else).
     params = params._replace(
-        alpha_max=jnp.deg2rad(scalar("alpha_max_deg_s2", config.planner.alpha_max_deg_s2)),
-        delta_max=jnp.deg2rad(scalar("delta_max_deg", config.planner.delta_max_deg)),
+        **{
+            field: jnp.deg2rad(scalar(axis, getattr(config.planner, axis)))
+            for field, axis in (("alpha_max", "alpha_max_deg_s2"), ("delta_max", "delta_max_deg"))
+            if axis in columns
+        }
     )
 
     def per_limb(quantity):  # theta0_deg or omega0_deg_s: a case field and an axis prefix
@@ -528,6 +533,12 @@ def _summary(config: PlannerConfig, with_series: bool, system, params, scenario,
         steps_outside_band=s.steps_outside_band,
         fallback_steps=s.fallback_steps,
     )
+    if config.objective:  # the objective's mean over the episode, with and without
+        from srl_jax.objective import objective_series
+
+        twin = evaluate_plan(config, system, params, scenario)
+        out["mean_objective"] = jnp.mean(objective_series(config, system, params, on))
+        out["mean_objective_off"] = jnp.mean(objective_series(config, system, params, twin))
     if with_series:
         out["moment_norm"] = on.moment_norm
         out["moment_norm_off"] = on.moment_norm_off

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import jax.numpy as jnp
 from jax import Array
@@ -74,6 +74,8 @@ class PlannerParams(NamedTuple):
         refine_learning_rate: () learning rate of the refinement optimiser.
         disturbance_target: () final angle of the disturbing limb (rad).
         disturbance_duration: () time it takes to get there from rest (s).
+        objective: the numbers of the objective's terms
+            (:class:`srl_jax.objective.Objective`); None: |M| about T10.
     """
 
     alpha_max: Array
@@ -85,6 +87,7 @@ class PlannerParams(NamedTuple):
     refine_learning_rate: Array
     disturbance_target: Array
     disturbance_duration: Array
+    objective: Any = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,6 +118,8 @@ class PlannerConfig:
         interpolation: how a receding plan's knots are interpolated (``zoh``, ``linear``,
             ``cubic``).
         probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
+        objective: the kinds of the objective's terms, in config order
+            (:mod:`srl_jax.objective`); empty: |M| about T10, the paper's.
     """
 
     n_candidates: int = 3000
@@ -135,6 +140,7 @@ class PlannerConfig:
     knot_periods: int = 10
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: float = 0.0
+    objective: tuple[str, ...] = ()
 
 
 def moving(config: PlannerConfig) -> tuple[int, ...]:
@@ -270,8 +276,16 @@ def build_analytic_system(config: Config, *, dtype=None, body: Body | None = Non
     return System(**stack, gravity=jnp.asarray(config.gravity_m_s2, dtype=dtype))
 
 
-def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, PlannerParams]:
-    """The static :class:`PlannerConfig` and numeric :class:`PlannerParams` of a config."""
+def build_planner(
+    config: Config, *, dtype=None, body: Body | None = None
+) -> tuple[PlannerConfig, PlannerParams]:
+    """The static :class:`PlannerConfig` and numeric :class:`PlannerParams` of a config.
+
+    ``body``: the wearer whose anthropometry the objective's terms use (default: the
+    config's).
+    """
+    from srl_jax.objective import build_objective
+
     config, dtype = validated(config), check_dtype(dtype)
     p = config.planner
     horizon, knot_periods = p.horizon, 10
@@ -297,6 +311,7 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         knot_periods=knot_periods,
         interpolation=p.plan.interpolation,
         probe_fraction=p.plan.probe_fraction,
+        objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
     )
     alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
     if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in config.joints):
@@ -314,5 +329,6 @@ def build_planner(config: Config, *, dtype=None) -> tuple[PlannerConfig, Planner
         refine_learning_rate=jnp.asarray(p.refine.learning_rate, dtype=dtype),
         disturbance_target=jnp.asarray(math.radians(config.disturbance.target_deg), dtype=dtype),
         disturbance_duration=jnp.asarray(config.disturbance.duration_s, dtype=dtype),
+        objective=build_objective(config, body=body, dtype=dtype),
     )
     return static, params

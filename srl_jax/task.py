@@ -12,10 +12,16 @@ the moment at each period's start with the acceleration applied from it, exactly
 episode reports it (SPEC section 7). w_j = 1 for the periods inside the episode and 0
 beyond its end, so a window that reaches the end scores the rest of the episode exactly.
 The other limbs (the disturbance among them) follow their nominal motion over the window.
+
+With an objective (:mod:`srl_jax.objective`) |M| is the sum of its wrench terms, and its
+jerk term adds w |alpha_j - alpha_{j-1}| / dt to period j, alpha_{-1} being the previous
+step's acceleration.
 """
 
 from __future__ import annotations
 
+import functools
+import operator
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -25,7 +31,14 @@ from jax import Array
 from srl_jax.dynamics import is_analytic, moment_basis
 from srl_jax.feasibility import filter_plan, period_interval
 
-__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "window_norm", "window_task"]
+__all__ = [
+    "SMOOTHING_NM",
+    "PlanEvaluation",
+    "WindowTask",
+    "window_norm",
+    "window_task",
+    "window_terms",
+]
 
 SMOOTHING_NM = 0.01
 """The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
@@ -104,7 +117,59 @@ def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Arr
     return lambda theta, omega, alpha: norm_at(rows, theta.T, omega.T, alpha.T) ** 2
 
 
-def window_task(config, system, params, theta, omega, nominal, remaining, norm_at) -> WindowTask:
+def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tuple[Array, ...]]:
+    """Each wrench term's square (P,) at the window's period starts (limb-major states).
+
+    Without an objective: ``(|M|^2,)`` of :func:`window_norm`. Analytic backend: the
+    terms' bases (:func:`srl_jax.layer.term_models`) limb by limb; MJX: the whole model.
+    """
+    if not config.objective:
+        norm = window_norm(config, system, nominal, norm_at)
+        return lambda theta, omega, alpha: (norm(theta, omega, alpha),)
+    from srl_jax.layer import term_models
+
+    periods = config.horizon
+    if not is_analytic(system):
+        from srl_jax.mjx_backend import mjx_wrench
+        from srl_jax.objective import term_maps
+
+        comp = jnp.asarray(config.compensating)
+        maps = term_maps(config.objective, params.objective, system)
+
+        def mjx(theta, omega, alpha):
+            state = [
+                x[:periods].at[:, comp].set(y.T)
+                for x, y in zip(nominal, (theta, omega, alpha), strict=True)
+            ]
+            values = jnp.einsum("tij,kj->tki", maps, mjx_wrench(system, *state))
+            return tuple(jnp.sum(values**2, axis=-1))
+
+        return mjx
+    terms = [
+        (fixed[:periods].T, basis) for fixed, basis in term_models(config, system, params, nominal)
+    ]
+
+    def analytic(theta, omega, alpha):
+        out = []
+        for fixed, basis in terms:
+            parts = [fixed[k] + basis.constant[k] for k in range(3)]
+            for i in range(theta.shape[0]):
+                th, om, al = theta[i], omega[i], alpha[i]
+                c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
+                features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
+                for k in range(3):
+                    parts[k] = parts[k] + sum(
+                        x * basis.basis[i, f, k] for f, x in enumerate(features)
+                    )
+            out.append(sum(part**2 for part in parts))
+        return tuple(out)
+
+    return analytic
+
+
+def window_task(
+    config, system, params, theta, omega, nominal, remaining, norm_at, previous=None
+) -> WindowTask:
     """The moment task of one step.
 
     Args:
@@ -116,6 +181,8 @@ def window_task(config, system, params, theta, omega, nominal, remaining, norm_a
         nominal: every limb's nominal motion at t_k + j dt, j = 0..P.
         remaining: () periods left in the episode, this one included.
         norm_at: |M| at nominal rows with the compensating limbs at given states.
+        previous: (c,) the previous step's acceleration, for an objective's jerk term
+            (default: 0).
     """
     comp = jnp.asarray(config.compensating)
     periods = config.horizon
@@ -127,13 +194,26 @@ def window_task(config, system, params, theta, omega, nominal, remaining, norm_a
     box_lo, box_hi = -a_max - alpha_nom, a_max - alpha_nom
     rows = jnp.arange(periods)
     weight = (rows < remaining).astype(theta.dtype)
-    norm_window = window_norm(config, system, nominal, norm_at)
+    squares = window_terms(config, system, params, nominal, norm_at)
+    jerk = "jerk" in config.objective
+    last = jnp.zeros_like(theta) if previous is None else previous
+
+    def jerk_cost(r: Array) -> Array:  # (P,) from the plan's accelerations (P, c)
+        from srl_jax.objective import jerk_term
+
+        alpha = alpha_nom + r
+        before = jnp.concatenate([last[None], alpha[:-1]])
+        return jerk_term(params.objective, alpha, before, dt)
+
     nom_t = (theta_nom.T, omega_nom.T, alpha_nom.T)
     lo, hi = period_interval(dev0, v0, dt, box_lo[0], box_hi[0], a_max, delta)
 
     def evaluate(r: Array) -> PlanEvaluation:
         r, dev, v, ok = filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta)
-        norm = jnp.sqrt(norm_window(nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T))
+        parts = squares(nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T)
+        norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
+        if jerk:
+            norm = norm + jerk_cost(r)
         cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
         return PlanEvaluation(jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf), r, ok)
 
@@ -144,7 +224,10 @@ def window_task(config, system, params, theta, omega, nominal, remaining, norm_a
         v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
         step = v * dt + 0.5 * r * dt**2
         dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
-        norm = jnp.sqrt(norm_window(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r) + SMOOTHING_NM**2)
+        parts = squares(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r)
+        norm = functools.reduce(operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts])
+        if jerk:
+            norm = norm + jerk_cost(r.T)
         return jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
 
     def project(r: Array) -> Array:

@@ -35,7 +35,9 @@ def held_planner(config) -> Planner:
 
         config, params, nominal = inputs.config, inputs.params, inputs.nominal
         comp_idx = jnp.asarray(config.compensating)
-        problem = step_problem(config, inputs.system, params, inputs.theta, inputs.omega, nominal)
+        problem = step_problem(
+            config, inputs.system, params, inputs.theta, inputs.omega, nominal, inputs.previous
+        )
         lo, hi = problem.lo, problem.hi
         alpha_nom = nominal.alpha[0, comp_idx]
         incumbents = jnp.stack([alpha_nom, inputs.previous])

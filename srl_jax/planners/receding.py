@@ -141,7 +141,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         params, state = inputs.params, inputs.plan
         from srl_jax.layer import _norm_model
 
-        norm_at = _norm_model(inputs.config, inputs.system, inputs.nominal)
+        norm_at = _norm_model(inputs.config, inputs.system, inputs.nominal, params)
         task = window_task(
             inputs.config,
             inputs.system,
@@ -151,6 +151,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             inputs.nominal,
             inputs.remaining,
             norm_at,
+            inputs.previous,
         )
         dtype = inputs.theta.dtype
         z, phase = shift(state.knots, state.phase, spacing)
