@@ -6,7 +6,9 @@
 On the paper system (configs/paper.yaml, 3,000 candidates, float32), in one run:
 
 1. one control step: median latency over --repeats calls after warm-up (blocking on the
-   outputs) of srl_jax's jitted layer step (analytic and MJX backends), a NumPy vectorised
+   outputs) of srl_jax's jitted layer step (analytic and MJX backends; MJX with its default
+   quadratic scoring and with inverse dynamics per candidate, ``exact``; and the MJX step of
+   the 7-joint example configs/backpack_7dof.yaml, both ways), a NumPy vectorised
    implementation of the same algorithm, and a plain Python loop over the candidates
    (--python-repeats calls); the four are first checked to take the same step on the same
    candidates, on a state where the band and braking rules bind: the same feasibility
@@ -29,6 +31,7 @@ XLA's second thread costs more than it saves.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import os
@@ -85,6 +88,30 @@ def median_time(fn, repeats):
         fn()
         times.append(time.perf_counter() - start)
     return float(np.median(times))
+
+
+def _seven_joint_steps(repeats: int) -> tuple[float, float]:
+    """One control step of configs/backpack_7dof.yaml (7 compensating joints of a Kinova
+    Gen3, 3,000 candidates) at step 100 of case 2-1: the quadratic and the exact scoring."""
+    config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof.yaml")
+    static, params = srl_jax.build_planner(config)
+    msys = srl_jax.build_system(config)
+    scenario = scenario_of(config, "2-1")
+    online = srl_jax.episode(static, msys, params, scenario, jax.random.key(0))
+    comp, k = list(static.compensating), 100
+    nominal = paper_nominal(static, params, scenario, (k + jnp.arange(2.0)) * params.dt)
+    state = srl_jax.LayerState(key=jax.random.key(1), previous=online.alpha[k - 1, comp])
+    times = []
+    for cfg in (static, dataclasses.replace(static, mjx_scoring="exact")):
+        step = jax.jit(
+            lambda s, th, om, cfg=cfg: srl_jax.layer_step(cfg, msys, params, s, th, om, nominal)
+        )
+        args = (state, online.theta[k, comp], online.omega[k, comp])
+        reps = repeats if cfg is static else 5
+        times.append(
+            median_time(lambda step=step, args=args: jax.block_until_ready(step(*args)), reps)
+        )
+    return times[0], times[1]
 
 
 class DisagreementError(RuntimeError):
@@ -221,6 +248,14 @@ def main() -> None:
     t_mjx = median_time(
         lambda: jax.block_until_ready(step(state, th_j, om_j, msys)), max(20, args.repeats // 10)
     )
+    exact = dataclasses.replace(static, mjx_scoring="exact")  # inverse dynamics per candidate
+    step_exact = jax.jit(
+        lambda s, th, om, sysm: srl_jax.layer_step(exact, sysm, params, s, th, om, nominal)
+    )
+    t_mjx_exact = median_time(
+        lambda: jax.block_until_ready(step_exact(state, th_j, om_j, msys)), 10
+    )
+    t_arm, t_arm_exact = _seven_joint_steps(args.repeats)
     rng = np.random.default_rng(1)
 
     step_args = (geo, rng, n, theta, omega, dist, nom1, previous, a_max, delta, dt)
@@ -229,6 +264,9 @@ def main() -> None:
     rows += [
         dict(what="control step", impl="srl_jax (analytic, jit)", seconds=t_jax),
         dict(what="control step", impl="srl_jax (mjx, jit)", seconds=t_mjx),
+        dict(what="control step", impl="srl_jax (mjx exact, jit)", seconds=t_mjx_exact),
+        dict(what="7-joint step", impl="srl_jax (mjx, jit)", seconds=t_arm),
+        dict(what="7-joint step", impl="srl_jax (mjx exact, jit)", seconds=t_arm_exact),
         dict(what="control step", impl="NumPy vectorised", seconds=t_np),
         dict(what="control step", impl="Python loop", seconds=t_py),
     ]
@@ -340,6 +378,7 @@ def main() -> None:
         Path(args.out).write_text(json.dumps(dict(meta=meta, rows=rows), indent=2) + "\n")
 
     base = {r["what"]: r["seconds"] for r in rows if r["impl"].startswith("srl_jax (analytic")}
+    base["7-joint step"] = base["control step"]  # against the paper system's analytic step
     print(
         f"\nperformance on {kind} x{len(devices)} ({platform.machine()}, "
         f"{meta['cpu_cores']} CPU cores), jax {jax.__version__}, float32, {n} candidates, "

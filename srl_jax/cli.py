@@ -140,6 +140,7 @@ def _subset_label(args) -> str:
 def _report_episode(label: str, result, config=None) -> None:
     import math
 
+    import jax
     import numpy as np
 
     from srl_jax.objective import objective_report
@@ -155,6 +156,18 @@ def _report_episode(label: str, result, config=None) -> None:
     if report:
         terms = ", ".join(f"{k} {v:.4g}" for k, v in report.items() if k != "objective")
         print(f"  objective (mean) {report['objective']:.4f} N m: {terms}")
+    if config is not None and config.backend == "mjx":
+        from srl_jax.models import torque_report
+        from srl_jax.system import build_system
+
+        with jax.enable_x64(np.asarray(result.theta).dtype == np.float64):
+            rows = torque_report(build_system(config, dtype=np.asarray(result.theta).dtype), result)
+        if rows:
+            top = rows[0]
+            print(
+                f"  largest joint force against its actuator limit: {top['joint']} "
+                f"{top['max']:.3g} of {top['limit']:.3g} ({100 * top['share']:.0f} %)"
+            )
 
 
 def _cmd_optimum(args) -> int:

@@ -33,6 +33,7 @@ __all__ = [
     "DisturbanceConfig",
     "HumanConfig",
     "JointConfig",
+    "JointPatterns",
     "LimbConfig",
     "ModelConfig",
     "ObjectiveConfig",
@@ -282,6 +283,9 @@ class PlannerSettings(_Strict):
             use ``n_candidates`` plans per step and ``sampler.std_fraction``,
             ``sampler.temperature_nm``, ``sampler.cem_elite_fraction`` and ``refine``.
         plan: the receding-horizon plan (horizon, knots, interpolation).
+        mjx_scoring: an MJX model's scoring of the held planner's candidates: ``quadratic``
+            (default; a second-order expansion in the acceleration, exact to ~1e-11) or
+            ``exact`` (inverse dynamics per candidate, the reference).
     """
 
     n_candidates: Annotated[int, Field(strict=True, ge=2, le=10_000_000)] = 3000
@@ -297,6 +301,7 @@ class PlannerSettings(_Strict):
     refine: RefineConfig = RefineConfig()
     kind: str = "held"
     plan: PlanConfig = PlanConfig()
+    mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
 
     @field_validator("kind")
     @classmethod
@@ -348,14 +353,55 @@ class JointConfig(_Strict):
     delta_max_deg: _ranged("delta_max_deg") | None = None
 
 
-class ModelConfig(_Strict):
-    """A user's MJCF model of the limbs (MJX backend only).
+class JointPatterns(_Strict):
+    """The joints' roles by name pattern (``fnmatch``: ``*``, ``?``, ``[...]``).
 
-    It must hold hinge joints only, a site at T10 on a massless harness body with sensors
-    named ``t10_torque`` and ``t10_force``; the path is relative to the config file.
+    The disturbing joint is ``disturbance.limb``; a joint matched by a ``compensating``
+    pattern compensates; else one matched by a ``fixed`` pattern holds still at 0. Every
+    joint must be named by one of them (``fixed: ["*"]`` fixes the rest), and every
+    pattern must name a joint.
     """
 
-    mjcf: Annotated[str, Field(min_length=1)]
+    compensating: tuple[Annotated[str, Field(min_length=1)], ...] = ()
+    fixed: tuple[Annotated[str, Field(min_length=1)], ...] = ()
+
+
+class ModelConfig(_Strict):
+    """A robot model of the limbs (MJX backend only); paths are relative to the config file.
+
+    Give either ``file``, a model as it is published (MJCF, or URDF, which MuJoCo compiles),
+    with ``mount_body`` and ``t10_m``: srl_jax adds the T10 site and its sensors itself
+    (:mod:`srl_jax.models`); or ``mjcf``, a model already holding a site at T10 on a
+    massless harness body with sensors named ``t10_torque`` and ``t10_force``.
+
+    Attributes:
+        file: the MJCF or URDF file, used as it is.
+        mount_body: the body the limbs hang from (the wearer's trunk or the backpack
+            frame, welded to the world); default: the world is the trunk.
+        t10_m: T10 in the mount body's frame (in the world's without one), m. H's axes
+            are the model's world axes (x anterior, y left, z up).
+        mjcf: a model with the T10 sensors already in it.
+    """
+
+    file: Annotated[str, Field(min_length=1)] | None = None
+    mount_body: Annotated[str, Field(min_length=1)] | None = None
+    t10_m: tuple[Coordinate, Coordinate, Coordinate] | None = None
+    mjcf: Annotated[str, Field(min_length=1)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> ModelConfig:
+        if (self.file is None) == (self.mjcf is None):
+            raise ValueError(
+                f"file={self.file!r}, mjcf={self.mjcf!r} is not allowed: give exactly one of "
+                "'file' (a published model; srl_jax adds the sensors) and 'mjcf'"
+            )
+        if self.file is not None and self.t10_m is None:
+            raise ValueError("t10_m: missing: 'file' needs T10's place in the mount body (m)")
+        if self.mjcf is not None and (self.mount_body or self.t10_m):
+            raise ValueError(
+                "mount_body and t10_m are for 'file'; an 'mjcf' model has its T10 site already"
+            )
+        return self
 
 
 ObjectiveKind = Literal["t10_moment", "l5s1_moment", "moment", "cop_shift", "jerk"]
@@ -453,7 +499,7 @@ class Config(_Strict):
     gravity_m_s2: Vector3 = (0.0, 0.0, -9.81)
     limbs: tuple[LimbConfig, ...] = ()
     model: ModelConfig | None = None
-    joints: tuple[JointConfig, ...] = ()
+    joints: tuple[JointConfig, ...] | JointPatterns = ()
     disturbance: DisturbanceConfig
     compensating: tuple[Annotated[str, Field(min_length=1)], ...] | None = None
     planner: PlannerSettings = PlannerSettings()
@@ -540,9 +586,25 @@ class Config(_Strict):
         return replace(self, updates, **fields)
 
     @property
+    def joint_list(self) -> tuple[JointConfig, ...]:
+        """The model's joints with their roles, in qpos order.
+
+        ``joints`` as listed, or its patterns resolved against the model file.
+        """
+        if not isinstance(self.joints, JointPatterns):
+            return self.joints
+        from srl_jax.models import ModelError, resolve_joints
+
+        try:
+            roles = resolve_joints(self)
+        except ModelError as error:
+            raise ValueError(str(error)) from None
+        return tuple(JointConfig(name=n, role=r) for n, r in roles)
+
+    @property
     def limb_names(self) -> list[str]:
         """The names of the limbs (or of the MJCF model's joints), in order."""
-        return [x.name for x in (self.joints if self.model is not None else self.limbs)]
+        return [x.name for x in (self.joint_list if self.model is not None else self.limbs)]
 
     @property
     def moving_limbs(self) -> tuple[int, ...]:
@@ -550,7 +612,7 @@ class Config(_Strict):
 
         The cases' ``theta0_deg``/``omega0_deg_s`` give one value per moving limb, in order.
         """
-        fixed = {j.name for j in self.joints if j.role == "fixed"}
+        fixed = {j.name for j in self.joint_list if j.role == "fixed"}
         return tuple(
             i
             for i, n in enumerate(self.limb_names)
@@ -573,7 +635,7 @@ class Config(_Strict):
     @property
     def fixed_limbs(self) -> tuple[int, ...]:
         """Indices of the joints that hold their nominal motion (MJCF models only)."""
-        fixed = {j.name for j in self.joints if j.role == "fixed"}
+        fixed = {j.name for j in self.joint_list if j.role == "fixed"}
         return tuple(
             i for i, n in enumerate(self.limb_names) if n in fixed and n != self.disturbance.limb
         )

@@ -99,7 +99,9 @@ def plot(result, config=None, *, path=None, title: str | None = None):
 def _bands(config) -> dict[int, float]:
     """Each moving limb's band (deg): its joint's own, else the planner's."""
     own = {
-        config.limb_names.index(j.name): j.delta_max_deg for j in config.joints if j.delta_max_deg
+        config.limb_names.index(j.name): j.delta_max_deg
+        for j in config.joint_list
+        if j.delta_max_deg
     }
     return {i: own.get(i, config.planner.delta_max_deg) for i in config.moving_limbs}
 

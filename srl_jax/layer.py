@@ -197,6 +197,8 @@ class StepProblem(NamedTuple):
         hi: (c,) upper ends (lo > hi where a limb has no feasible acceleration).
         tau: (H,) prediction times.
         norm_at: the step's moment model, |M| at given states (see :func:`_norm_model`).
+        torque_excess: alpha -> () the largest joint force over its actuator limit, minus 1
+            (<= 0: within the limits); None where the model has no limits (analytic).
     """
 
     cost: Callable[[Array], Array]
@@ -205,6 +207,7 @@ class StepProblem(NamedTuple):
     hi: Array
     tau: Array
     norm_at: Callable
+    torque_excess: Callable | None = None
 
 
 def step_problem(
@@ -244,15 +247,23 @@ def step_problem(
         braking=config.feasibility == "braking",
     )
 
+    def jerk(alpha: Array) -> Array:
+        if "jerk" not in config.objective:
+            return 0.0
+        from srl_jax.objective import jerk_term
+
+        last = jnp.zeros_like(alpha) if previous is None else previous
+        return jerk_term(params.objective, alpha, last, params.dt)
+
+    if not is_analytic(system):
+        return _mjx_step_problem(
+            config, system, params, theta, omega, nominal, tau, lo, hi, norm_at, jerk
+        )
+
     def cost(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
         value = jnp.mean(norm_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)))
-        if "jerk" in config.objective:
-            from srl_jax.objective import jerk_term
-
-            last = jnp.zeros_like(alpha) if previous is None else previous
-            value = value + jerk_term(params.objective, alpha, last, params.dt)
-        return value
+        return value + jerk(alpha)
 
     def score(alpha: Array) -> Array:
         # The feasible set is the box [lo, hi] (srl_jax.feasibility): testing a candidate
@@ -262,6 +273,61 @@ def step_problem(
         return jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
 
     return StepProblem(cost, score, lo, hi, tau, norm_at)
+
+
+def _mjx_step_problem(config, system, params, theta, omega, nominal, tau, lo, hi, norm_at, jerk):
+    """The step problem on an MJX model: its joint ranges and actuator limits too.
+
+    The candidates' wrench and joint forces come from :func:`srl_jax.mjx_scoring.outputs_model`
+    (``quadratic`` or ``exact``). A compensating joint's range narrows the box
+    (:func:`srl_jax.mjx_scoring.range_interval`); a candidate whose inverse-dynamics force
+    exceeds a joint's actuator limit at a predicted state is infeasible.
+    """
+    from srl_jax.mjx_scoring import outputs_model, range_interval, torque_excess
+
+    comp_idx = jnp.asarray(config.compensating)
+    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
+    r_lo, r_hi = range_interval(
+        system,
+        config,
+        theta_free,
+        omega_free[-1],
+        tau,
+        params.alpha_max,
+        config.feasibility == "braking",
+    )
+    lo, hi = jnp.maximum(lo, r_lo), jnp.minimum(hi, r_hi)
+    alpha_nom = nominal.alpha[0, comp_idx]
+    outputs = outputs_model(config, system, nominal, theta, omega, tau, alpha_nom, params.alpha_max)
+    limit = jnp.asarray(system.torque_limit, theta.dtype)
+
+    def evaluate(alpha: Array) -> tuple[Array, Array]:
+        wrench, forces = outputs(alpha)
+        value = jnp.mean(_wrench_value(config, params, system, wrench)) + jerk(alpha)
+        return value, torque_excess(forces, limit)
+
+    def cost(alpha: Array) -> Array:
+        return evaluate(alpha)[0]
+
+    def score(alpha: Array) -> Array:
+        value, excess = evaluate(alpha)
+        ok = jnp.all((lo <= alpha) & (alpha <= hi)) & (excess <= 0.0)
+        return jnp.where(ok & jnp.isfinite(value), value, jnp.inf)
+
+    def excess(alpha: Array) -> Array:
+        return evaluate(alpha)[1]
+
+    return StepProblem(cost, score, lo, hi, tau, norm_at, excess)
+
+
+def _wrench_value(config: PlannerConfig, params, system, wrench: Array) -> Array:
+    """(...) |M| of wrenches (..., 6), or the sum of the objective's wrench terms."""
+    if not config.objective:
+        return jnp.linalg.norm(wrench[..., :3], axis=-1)
+    from srl_jax.objective import term_maps
+
+    maps = term_maps(config.objective, params.objective, system)
+    return jnp.sum(jnp.linalg.norm(jnp.einsum("tij,...j->...ti", maps, wrench), axis=-1), -1)
 
 
 def score_candidates(
@@ -451,10 +517,6 @@ def _norm_model(config: PlannerConfig, system, nominal: Nominal, params=None):
         alpha = nominal.alpha[rows].at[:, comp_idx].set(alpha_c)
         if not config.objective:
             return jnp.linalg.norm(mjx_moment(system, theta, omega, alpha), axis=-1)
-        from srl_jax.objective import term_maps
-
-        maps = term_maps(config.objective, params.objective, system)
-        wrench = mjx_wrench(system, theta, omega, alpha)
-        return jnp.sum(jnp.linalg.norm(jnp.einsum("tij,kj->kti", maps, wrench), axis=-1), -1)
+        return _wrench_value(config, params, system, mjx_wrench(system, theta, omega, alpha))
 
     return mjx

@@ -30,6 +30,7 @@ __all__ = [
     "mjx_system_from_model",
     "mjx_force",
     "mjx_moment",
+    "mjx_outputs",
     "mjx_system",
     "mjx_system_from_xml",
     "mjx_wrench",
@@ -47,8 +48,15 @@ def _import_mjx():
 
 @functools.partial(
     jax.tree_util.register_dataclass,
-    data_fields=["model", "joint_range", "torque_limit"],
-    meta_fields=["torque_adr", "force_adr", "n_limbs", "joint_names"],
+    data_fields=["model"],
+    meta_fields=[
+        "torque_adr",
+        "force_adr",
+        "n_limbs",
+        "joint_names",
+        "joint_range",
+        "torque_limit",
+    ],
 )
 @dataclasses.dataclass(frozen=True)
 class MjxSystem:
@@ -61,8 +69,8 @@ class MjxSystem:
         force_adr: sensordata addresses of the T10 force sensors.
         n_limbs: number of joints (hinges or slides; one coordinate each).
         joint_names: the joints, in qpos order.
-        joint_range: (n, 2) each joint's range (rad or m), -inf/inf where unlimited.
-        torque_limit: (n,) each joint's actuator force limit (N m or N), inf where none.
+        joint_range: each joint's (low, high) range (rad or m), -inf/inf where unlimited.
+        torque_limit: each joint's actuator force limit (N m or N), inf where none.
     """
 
     model: object
@@ -70,8 +78,13 @@ class MjxSystem:
     force_adr: tuple[int, ...]
     n_limbs: int
     joint_names: tuple[str, ...]
-    joint_range: object = None
-    torque_limit: object = None
+    joint_range: tuple[tuple[float, float], ...] = ()
+    torque_limit: tuple[float, ...] = ()
+
+    @property
+    def limited(self) -> bool:
+        """Whether any joint has a range or an actuator force limit."""
+        return bool(np.isfinite(self.joint_range).any() or np.isfinite(self.torque_limit).any())
 
 
 def _joint_limits(model) -> tuple[np.ndarray, np.ndarray]:
@@ -122,15 +135,14 @@ def mjx_system_from_model(model, sensors) -> MjxSystem:
             adr[sensor] = int(model.sensor_adr[sid])
     joints = tuple(joint_names(model))
     ranges, limit = _joint_limits(model)
-    dtype = jnp.result_type(float)
     return MjxSystem(
         model=mjx.put_model(model),
         torque_adr=tuple(adr[t] for _, t in sensors),
         force_adr=tuple(adr[f] for f, _ in sensors),
         n_limbs=int(model.nq),
         joint_names=joints,
-        joint_range=jnp.asarray(ranges, dtype),
-        torque_limit=jnp.asarray(limit, dtype),
+        joint_range=tuple(tuple(map(float, r)) for r in ranges),
+        torque_limit=tuple(map(float, limit)),
     )
 
 
@@ -152,12 +164,15 @@ def mjx_system(system) -> MjxSystem:
     return mjx_system_from_xml(to_mjcf(system))
 
 
-def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+def _inverse(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, forces: bool) -> Array:
+    """Sensordata (..., S), and with ``forces`` also qfrc_inverse (..., S + n)."""
     mjx = _import_mjx()
 
     def one(q, v, a):
-        data = mjx.make_data(msys.model).replace(qpos=q, qvel=v, qacc=a)
-        return mjx.inverse(msys.model, data).sensordata
+        data = mjx.inverse(msys.model, mjx.make_data(msys.model).replace(qpos=q, qvel=v, qacc=a))
+        if forces:
+            return jnp.concatenate([data.sensordata, data.qfrc_inverse])
+        return data.sensordata
 
     batch = jnp.broadcast_shapes(theta.shape, omega.shape, alpha.shape)[:-1]
     flat = [
@@ -167,6 +182,21 @@ def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array
     out = jax.vmap(one)(*flat)
     # The model's dtype follows jax_enable_x64; the result takes the inputs' dtype.
     return out.reshape(batch + out.shape[-1:]).astype(jnp.result_type(theta, omega, alpha))
+
+
+def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+    return _inverse(msys, theta, omega, alpha, forces=False)
+
+
+def mjx_outputs(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+    """(M, F, tau) (..., 6 + n) from one inverse-dynamics call.
+
+    M about T10 (N m), F (N), then every joint's inverse-dynamics force ``qfrc_inverse``
+    (N m or N): what its actuator must give for that motion.
+    """
+    out = _inverse(msys, theta, omega, alpha, forces=True)
+    s, forces = out[..., : -msys.n_limbs], out[..., -msys.n_limbs :]
+    return jnp.concatenate([_read(s, msys.torque_adr), _read(s, msys.force_adr), forces], -1)
 
 
 def _read(sensordata: Array, addresses: tuple[int, ...]) -> Array:

@@ -28,11 +28,18 @@ import numpy as np
 
 __all__ = [
     "PLACEHOLDER_GYRATION_M",
+    "ModelError",
+    "compiled_model",
+    "device_model",
     "device_spec",
     "inertia_warnings",
+    "joint_forces",
     "joint_names",
     "joint_roles",
     "load_spec",
+    "model_path",
+    "resolve_joints",
+    "torque_report",
 ]
 
 PLACEHOLDER_GYRATION_M = 1.0
@@ -211,11 +218,7 @@ def _device_model(path: str, mtime: float, mount_body, t10_m: tuple):
 def device_model(path: str | Path, mount_body: str | None, t10_m) -> tuple:
     """The compiled ``mujoco.MjModel`` of :func:`device_spec` and its sensors (cached)."""
     path = Path(path)
-    try:
-        mtime = path.stat().st_mtime
-    except OSError as error:
-        raise ModelError(f"{path} cannot be read: {error.strerror}") from None
-    return _device_model(str(path.resolve()), mtime, mount_body, tuple(map(float, t10_m)))
+    return _device_model(str(path.resolve()), _mtime(path), mount_body, tuple(map(float, t10_m)))
 
 
 def inertia_warnings(model) -> list[str]:
@@ -240,3 +243,89 @@ def inertia_warnings(model) -> list[str]:
                 f"{math.sqrt(inertia / mass):.2f} m): a placeholder?"
             )
     return out
+
+
+def model_path(config) -> Path:
+    """The path of a config's model file (relative to the config file's folder)."""
+    path = Path(config.model.file or config.model.mjcf)
+    if not path.is_absolute() and config.source != "<string>":
+        path = Path(config.source).parent / path
+    return path
+
+
+def compiled_model(config) -> tuple:
+    """A config's compiled ``mujoco.MjModel`` and its T10 sensors' names.
+
+    ``model.file``: the file with the sites and sensors added (:func:`device_model`);
+    ``model.mjcf``: the file as it is, sensors ``t10_force``/``t10_torque``.
+    """
+    path = model_path(config)
+    if config.model.file is not None:
+        return device_model(path, config.model.mount_body, config.model.t10_m)
+    return _mjcf_model(str(path.resolve()), _mtime(path)), (("t10_force", "t10_torque"),)
+
+
+def _mtime(path: Path) -> float:
+    try:
+        return path.stat().st_mtime
+    except OSError as error:
+        raise ModelError(f"{path} cannot be read: {error.strerror}") from None
+
+
+@functools.lru_cache(maxsize=16)
+def _mjcf_model(path: str, mtime: float):
+    import mujoco
+
+    try:
+        return mujoco.MjModel.from_xml_path(path)
+    except ValueError as error:
+        raise ModelError(str(error)) from None
+
+
+def resolve_joints(config) -> list[tuple[str, str]]:
+    """(name, role) of every joint of a config's model, its ``joints`` patterns applied."""
+    model, _ = compiled_model(config)
+    patterns = config.joints
+    return joint_roles(
+        joint_names(model), config.disturbance.limb, patterns.compensating, patterns.fixed
+    )
+
+
+def joint_forces(system, result):
+    """(T, n) each joint's inverse-dynamics force over an episode (N m or N).
+
+    What each actuator gives (gravity, inertia and the motion), at the states and
+    accelerations of the :class:`~srl_jax.Result`.
+    """
+    import jax.numpy as jnp
+
+    return _joint_forces(
+        system, *(jnp.asarray(x) for x in (result.theta, result.omega, result.alpha))
+    )
+
+
+@functools.cache
+def _forces_fn():
+    import jax
+
+    from srl_jax.mjx_backend import mjx_outputs
+
+    return jax.jit(lambda system, q, v, a: mjx_outputs(system, q, v, a)[..., 6:])
+
+
+def _joint_forces(system, q, v, a):
+    return _forces_fn()(system, q, v, a)
+
+
+def torque_report(system, result) -> list[dict]:
+    """Per joint with an actuator limit: the episode's largest |force| against the limit.
+
+    Rows ``{"joint", "max", "limit", "share"}`` (share = max / limit), largest share first.
+    """
+    forces = np.abs(np.asarray(joint_forces(system, result))).max(axis=0)
+    rows = [
+        {"joint": name, "max": float(f), "limit": float(lim), "share": float(f / lim)}
+        for name, f, lim in zip(system.joint_names, forces, system.torque_limit, strict=True)
+        if math.isfinite(lim)
+    ]
+    return sorted(rows, key=lambda r: -r["share"])

@@ -120,6 +120,9 @@ class PlannerConfig:
         probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.objective`); empty: |M| about T10, the paper's.
+        mjx_scoring: how an MJX model scores the held planner's candidates
+            (:mod:`srl_jax.mjx_scoring`): ``quadratic`` (a few inverse-dynamics calls a
+            step) or ``exact`` (one per candidate, the reference).
     """
 
     n_candidates: int = 3000
@@ -141,6 +144,7 @@ class PlannerConfig:
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: float = 0.0
     objective: tuple[str, ...] = ()
+    mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
 
 
 def moving(config: PlannerConfig) -> tuple[int, ...]:
@@ -225,29 +229,27 @@ def build_system(config: Config, *, dtype=None):
 
 
 def mjcf_path(config: Config):
-    """The path of a config's MJCF model (relative to the config file's folder)."""
-    from pathlib import Path
+    """The path of a config's model file (relative to the config file's folder)."""
+    from srl_jax.models import model_path
 
-    path = Path(config.model.mjcf)
-    if not path.is_absolute() and config.source != "<string>":
-        path = Path(config.source).parent / path
-    return path
+    return model_path(config)
 
 
 def _mjcf_system(config: Config):
-    from srl_jax.mjx_backend import mjx_system_from_xml
+    import warnings
+
+    from srl_jax.checks import SuspiciousValueWarning
+    from srl_jax.mjx_backend import mjx_system_from_model
+    from srl_jax.models import ModelError, compiled_model, inertia_warnings
 
     path = mjcf_path(config)
     try:
-        xml = path.read_text()
-    except OSError as error:
-        raise ConfigError(
-            f"{config.source}: model.mjcf: {path} cannot be read: {error.strerror}"
-        ) from None
-    try:
-        system = mjx_system_from_xml(xml)
-    except ValueError as error:
-        raise ConfigError(f"{config.source}: model.mjcf: {path}: {error}") from None
+        model, sensors = compiled_model(config)
+        system = mjx_system_from_model(model, sensors)
+    except (ModelError, ValueError) as error:
+        raise ConfigError(f"{config.source}: model: {path}: {error}") from None
+    for line in inertia_warnings(model):
+        warnings.warn(f"{path}: {line}", SuspiciousValueWarning, stacklevel=3)
     if list(system.joint_names) != config.limb_names:
         raise ConfigError(
             f"{config.source}: joints: names {config.limb_names} are not allowed; allowed: "
@@ -312,11 +314,13 @@ def build_planner(
         interpolation=p.plan.interpolation,
         probe_fraction=p.plan.probe_fraction,
         objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
+        mjx_scoring=p.mjx_scoring,
     )
     alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
-    if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in config.joints):
+    joints = config.joint_list
+    if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in joints):
         # Per-joint limits of an MJCF model: (c,) arrays, compensating joints in order.
-        comp = [config.joints[i] for i in config.compensating_limbs]
+        comp = [joints[i] for i in config.compensating_limbs]
         alpha_max = [j.alpha_max_deg_s2 or p.alpha_max_deg_s2 for j in comp]
         delta_max = [j.delta_max_deg or p.delta_max_deg for j in comp]
     params = PlannerParams(

@@ -49,6 +49,11 @@ def held_planner(config) -> Planner:
         fallback = n_feasible == 0
         raw_brake = alpha_nom - params.alpha_max * jnp.sign(v0)
         brake = jnp.where(lo <= hi, jnp.clip(raw_brake, lo, hi), raw_brake)
+        if problem.torque_excess is not None:
+            # The brake within the actuators' limits, else the nominal acceleration if that
+            # asks less of them.
+            over, over_nom = problem.torque_excess(brake), problem.torque_excess(alpha_nom)
+            brake = jnp.where((over <= 0.0) | (over <= over_nom), brake, alpha_nom)
         optimised = jnp.where(fallback, brake, sampled)
         optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
         if config.refine_steps > 0:

@@ -139,6 +139,11 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
     def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
         params, state = inputs.params, inputs.plan
+        if getattr(inputs.system, "limited", False):
+            raise InputError(
+                "planner.kind: a receding-horizon planner does not yet keep an MJX model's "
+                "joint ranges and actuator limits; allowed for such a model: held"
+            )
         from srl_jax.layer import _norm_model
 
         norm_at = _norm_model(inputs.config, inputs.system, inputs.nominal, params)

@@ -1,0 +1,39 @@
+# A two-arm backpack SRL with 7-joint arms (Kinova Gen3; every number of the arms and where
+# it comes from: backpack_7dof.xml). The left arm's shoulder (Actuator2) makes a paper-like
+# disturbing swing, from hanging to horizontal in front in 2.5 s; the right arm's seven
+# joints compensate, inside their ranges and torque limits; the left arm's other joints
+# hold still. The model file is used as it is published: srl_jax adds the T10 site and its
+# force/torque sensors itself (docs/model.md, "Real robot models").
+name: backpack_7dof
+backend: mjx
+
+model:
+  file: backpack_7dof.xml      # MJCF or URDF, relative to this file
+  mount_body: backpack         # the body the arms hang from, carried by the wearer
+  t10_m: [0.13, 0.0, -0.209]   # T10 in the backpack frame (m): in front of and below it
+
+joints:                        # roles by name pattern (fnmatch), in this order of precedence:
+  compensating: ["right_*"]    # the disturbing joint, then compensating, then fixed
+  fixed: ["left_*"]
+
+disturbance: {limb: left_Actuator2, target_deg: 90.0, duration_s: 2.5}
+
+planner:
+  n_candidates: 3000
+  horizon: 1
+  control_period_s: 0.01
+  n_steps: 250
+  alpha_max_deg_s2: 20.0
+  delta_max_deg: 20.0
+  feasibility: braking
+  activation: always
+
+# The right arm's seven joints (Actuator1..7): hanging still, and a moving posture.
+cases:
+  "1-1": {theta0_deg: [0, 0, 0, 0, 0, 0, 0], omega0_deg_s: [0, 0, 0, 0, 0, 0, 0]}
+  "1-2": {theta0_deg: [0, 0, 0, 0, 0, 0, 0], omega0_deg_s: [0, 0, 0, 0, 0, 0, 0],
+          compensate: false}
+  "2-1": {theta0_deg: [10, 30, -20, 60, 0, 20, 0], omega0_deg_s: [5, -5, 0, 10, 0, -5, 0]}
+  "2-2": {theta0_deg: [10, 30, -20, 60, 0, 20, 0], omega0_deg_s: [5, -5, 0, 10, 0, -5, 0],
+          compensate: false}
+mass_sweep_percent_bm: []

@@ -1,0 +1,139 @@
+r"""Scoring a step's candidates on an MJX model: fast (quadratic) or per candidate (exact).
+
+For a held acceleration alpha (c,) of the compensating joints, the model's outputs at the
+horizon's predicted states (the wrench at T10 and every joint's inverse-dynamics force,
+``qfrc_inverse``) are a function f(alpha) of a state that moves with alpha by
+alpha tau^2 / 2 in position, alpha tau in rate and alpha in acceleration. Inverse dynamics
+is linear in the accelerations and quadratic in the rates; only the positions enter
+nonlinearly, and they move by O(dt^2). So the second-order expansion about the nominal
+acceleration alpha_0,
+
+    f(alpha) ~ f(alpha_0) + J d + d^T H d / 2,        d = alpha - alpha_0,
+
+is exact but for third-order terms in d tau^2 (about 1e-10 relative on the shipped
+models). ``quadratic`` scoring fits that quadratic once per step from f at
+1 + 2c + c(c-1)/2 accelerations (the centre, +-alpha_max along each joint, and each pair:
+one batched call of inverse dynamics, 36 for c = 7), then every candidate is a small
+polynomial, however many a step scores. ``exact`` scoring runs inverse dynamics once per
+candidate (the reference; ``tests/test_models.py`` checks the two agree to 1e-9 relative
+in float64).
+
+The same outputs give the robot's limits: a candidate is infeasible where a joint's
+inverse-dynamics force exceeds its actuator limit at a predicted state
+(:func:`torque_excess`), and a compensating joint's range is one more band
+(:func:`range_interval`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.feasibility import feasible_interval
+
+__all__ = ["SCORING", "outputs_model", "range_interval", "torque_excess"]
+
+SCORING = ("quadratic", "exact")
+"""How an MJX model scores a held planner's candidates (``planner.mjx_scoring``)."""
+
+_UNLIMITED = 1e6
+"""Half-width (rad) standing in for an unlimited joint's range."""
+
+
+def outputs_model(
+    config, system, nominal, theta: Array, omega: Array, tau: Array, alpha0: Array, step
+) -> Callable[[Array], tuple[Array, Array]]:
+    """The map alpha (c,) -> (wrench (H, 6), joint forces (H, n)) at the predicted states.
+
+    ``config.mjx_scoring``: ``quadratic`` (the expansion about ``alpha0``, fitted from
+    points ``step`` (c,) apart, the acceleration box) or ``exact``.
+    """
+    from srl_jax.feasibility import predict
+    from srl_jax.mjx_backend import mjx_outputs
+
+    comp = jnp.asarray(config.compensating)
+    n_wrench = 6
+
+    def exact(alpha: Array) -> Array:
+        theta_j, omega_j = predict(theta, omega, alpha, tau)
+        q = nominal.theta[1:].at[:, comp].set(theta_j)
+        v = nominal.omega[1:].at[:, comp].set(omega_j)
+        a = nominal.alpha[1:].at[:, comp].set(jnp.broadcast_to(alpha, theta_j.shape))
+        return mjx_outputs(system, q, v, a)
+
+    split = lambda out: (out[..., :n_wrench], out[..., n_wrench:])  # noqa: E731
+    if config.mjx_scoring == "exact":
+        return lambda alpha: split(exact(alpha))
+    f0, jac, hess = _fit_quadratic(exact, alpha0, jnp.broadcast_to(step, alpha0.shape))
+    c = alpha0.shape[0]
+
+    def quadratic(alpha: Array) -> tuple[Array, Array]:
+        # Written out term by term (coefficient arrays times the candidate's scalars): under
+        # vmap an elementwise loop over the candidates, where a matrix product would be a
+        # batched dot that XLA's CPU backend does not vectorise (as in moment_components).
+        d = [alpha[i] - alpha0[i] for i in range(c)]
+        out = f0
+        for i in range(c):
+            out = out + d[i] * (jac[..., i] + 0.5 * d[i] * hess[..., i, i])
+            for j in range(i + 1, c):
+                out = out + (d[i] * d[j]) * hess[..., i, j]
+        return split(out)
+
+    return quadratic
+
+
+def _fit_quadratic(f, x0: Array, h: Array) -> tuple[Array, Array, Array]:
+    """f(x0), its Jacobian and Hessian from f at 1 + 2c + c(c-1)/2 points, in one batch.
+
+    The points x0, x0 +- h_i e_i and x0 + h_i e_i + h_j e_j (i < j) determine a quadratic
+    exactly (central differences for the gradient and the diagonal, the mixed ones by
+    inclusion-exclusion); f is one to third-order terms. One vmapped call of the primal
+    function: no derivatives of the model to compile.
+    """
+    c = x0.shape[0]
+    eye = jnp.eye(c, dtype=x0.dtype) * h
+    i, j = jnp.triu_indices(c, 1)
+    points = jnp.concatenate([x0[None], x0 + eye, x0 - eye, x0 + eye[i] + eye[j]])
+    values = jax.vmap(f)(points)
+    f0, plus, minus, pairs = (
+        values[0],
+        values[1 : c + 1],
+        values[c + 1 : 2 * c + 1],
+        values[2 * c + 1 :],
+    )
+    move = lambda x: jnp.moveaxis(x, 0, -1)  # noqa: E731  (c, ...) -> (..., c)
+    jac = move((plus - minus) / (2.0 * h.reshape((c,) + (1,) * f0.ndim)))
+    diag = move((plus + minus - 2.0 * f0) / (h**2).reshape((c,) + (1,) * f0.ndim))
+    mixed = move((pairs - plus[i] - plus[j] + f0) / (h[i] * h[j]).reshape((-1,) + (1,) * f0.ndim))
+    hess = jnp.zeros(f0.shape + (c, c), f0.dtype)
+    hess = hess.at[..., jnp.arange(c), jnp.arange(c)].set(diag)
+    hess = hess.at[..., i, j].set(mixed).at[..., j, i].set(mixed)
+    return f0, jac, hess
+
+
+def torque_excess(forces: Array, limit: Array) -> Array:
+    """() the largest |force| / limit - 1 over the rows and the limited joints (<= 0: ok)."""
+    limited = jnp.isfinite(limit)
+    ratio = jnp.abs(forces) / jnp.where(limited, limit, 1.0)
+    return jnp.max(jnp.where(limited, ratio, 0.0)) - 1.0
+
+
+def range_interval(
+    system, config, theta_free: Array, omega_free_end: Array, tau: Array, alpha_max, braking
+) -> tuple[Array, Array]:
+    """(lo, hi) (c,) of the accelerations that keep each compensating joint in its range.
+
+    The range is a band about its middle with a fixed (not moving) centre: at every
+    predicted state, and (with ``braking``) able to stop inside it braking at alpha_max.
+    """
+    comp = jnp.asarray(config.compensating)
+    bounds = jnp.asarray(system.joint_range, theta_free.dtype)[comp]
+    limited = jnp.all(jnp.isfinite(bounds), axis=-1)
+    mid = jnp.where(limited, 0.5 * (bounds[:, 0] + bounds[:, 1]), 0.0)
+    half = jnp.where(limited, 0.5 * (bounds[:, 1] - bounds[:, 0]), _UNLIMITED)
+    return feasible_interval(
+        theta_free - mid, omega_free_end, tau, alpha_max, half, braking=braking
+    )

@@ -1,0 +1,297 @@
+"""Robot models as they come: sensors inserted, roles by pattern, limits kept, fast scoring.
+
+The inserted T10 sensors are checked against the hand-made harness of
+``configs/two_joint.xml`` and the closed form (a mount body turned and moved); a URDF by
+hand; the fast (quadratic) MJX scoring against inverse dynamics per candidate; the joint
+ranges and actuator limits by property tests; the Kinova Gen3 backpack example end to end.
+"""
+
+import dataclasses
+import functools
+import warnings
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import srl_jax
+from srl_jax.experiments import scenario_of
+from srl_jax.mjx_backend import mjx_outputs, mjx_system_from_model
+from srl_jax.models import (
+    ModelError,
+    device_model,
+    inertia_warnings,
+    joint_forces,
+    joint_roles,
+    torque_report,
+)
+from srl_jax.rollout import paper_nominal
+
+outputs = jax.jit(mjx_outputs)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TWO_JOINT = ROOT / "configs" / "two_joint.xml"
+LIMIT = 8.0  # N m, limb 3's shoulder in the property test
+
+
+def _hand_made(path):
+    """-sensors of the file's own t10 site (the hand-made harness), by MuJoCo on the CPU."""
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    t, f = model.sensor("t10_torque").adr[0], model.sensor("t10_force").adr[0]
+
+    def wrench(q, v, a):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q, v, a
+        mujoco.mj_inverse(model, data)
+        return -np.concatenate([data.sensordata[t : t + 3], data.sensordata[f : f + 3]])
+
+    return wrench
+
+
+@pytest.mark.parametrize("mount", ["harness", None])
+def test_inserted_sensors_equal_the_hand_made_harness(mount):
+    # The same file, its own harness site ignored: srl_jax's site on the harness (or, with
+    # no mount body, on the world's one child, the harness) reads the same wrench.
+    model, sensors = device_model(TWO_JOINT, mount, (0.0, 0.0, 0.0))
+    system = mjx_system_from_model(model, sensors)
+    ref = _hand_made(TWO_JOINT)
+    rng = np.random.default_rng(0)
+    q, v, a = (rng.uniform(-lim, lim, (20, 8)) for lim in (np.pi, 3.0, 10.0))
+    got = np.asarray(outputs(system, jnp.asarray(q), jnp.asarray(v), jnp.asarray(a)))
+    want = np.array([ref(*x) for x in zip(q, v, a, strict=True)])
+    np.testing.assert_allclose(got[:, :6], want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+def test_a_turned_and_moved_mount_body_reads_in_h(paper_config, tmp_path):
+    # The paper's limbs written in the frame of a harness turned 90 deg about z and moved;
+    # T10 given in that frame. The sensors report in H: the closed form's M and F.
+    system = srl_jax.build_system(paper_config, dtype=jnp.float64)
+    rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # H <- harness
+    offset = np.array([0.1, -0.2, 0.3])  # the harness origin in H
+    local = srl_jax.System(
+        pivot=jnp.asarray((np.asarray(system.pivot) - offset) @ rot),
+        axis=jnp.asarray(np.asarray(system.axis) @ rot),
+        zero_direction=jnp.asarray(np.asarray(system.zero_direction) @ rot),
+        com_distance=system.com_distance,
+        mass=system.mass,
+        gravity=system.gravity,
+    )
+    xml = srl_jax.to_mjcf(local).replace(
+        '<body name="harness" pos="0 0 0">',
+        '<body name="harness" pos="0.1 -0.2 0.3" euler="0 0 1.5707963267948966">',
+    )
+    path = tmp_path / "turned.xml"
+    path.write_text(xml)
+    model, sensors = device_model(path, "harness", tuple(-offset @ rot))
+    mjx = mjx_system_from_model(model, sensors)
+    rng = np.random.default_rng(1)
+    q, v, a = (jnp.asarray(rng.uniform(-lim, lim, (20, 4))) for lim in (np.pi, 3.0, 10.0))
+    got = np.asarray(outputs(mjx, q, v, a))[:, :6]
+    want = np.concatenate(
+        [np.asarray(srl_jax.moment(system, q, v, a)), np.asarray(srl_jax.force(system, q, v, a))],
+        -1,
+    )
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+URDF = """<robot name="one_arm">
+  <link name="base"><inertial><mass value="1.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0 0 -0.3"/><mass value="2.0"/>
+    <inertia ixx="0.02" iyy="0.02" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"><inertial><mass value="0.4"/>
+    <inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/>
+    <origin xyz="-0.1 0.2 0.0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.0" upper="1.0" effort="30" velocity="1"/></joint>
+  <joint name="wrist" type="revolute"><parent link="arm"/><child link="tool"/>
+    <origin xyz="0 0 -0.6"/><axis xyz="0 1 0"/>
+    <limit lower="-2.0" upper="2.0" effort="5" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_urdf_by_hand(tmp_path):
+    # At rest, hanging: F = -(1 + 2 + 0.4) g z, and about T10 (0.05 m in front of the base
+    # link's origin) M = sum r x m g: r_x = -0.05 (base), -0.15 (arm, tool); r_y = 0, 0.2.
+    path = tmp_path / "one_arm.urdf"
+    path.write_text(URDF)
+    model, sensors = device_model(path, "base", (0.05, 0.0, 0.0))
+    system = mjx_system_from_model(model, sensors)
+    assert system.joint_names == ("shoulder", "wrist")
+    assert system.torque_limit == (30.0, 5.0) and system.joint_range[1] == (-2.0, 2.0)
+    zero = jnp.zeros(2)
+    out = np.asarray(outputs(system, zero, zero, zero))
+    g = 9.81
+    m_x = -g * (0.2 * 2.0 + 0.2 * 0.4)  # -g sum m r_y
+    m_y = g * (-0.05 * 1.0 - 0.15 * 2.4)  # g sum m r_x
+    np.testing.assert_allclose(out[:3], [m_x, m_y, 0.0], atol=1e-9)
+    np.testing.assert_allclose(out[3:6], [0.0, 0.0, -3.4 * g], atol=1e-9)
+    # The shoulder carries arm and tool hanging straight below it: no torque about y.
+    np.testing.assert_allclose(out[6:], [0.0, 0.0], atol=1e-9)
+    assert any("'tool'" in w and "placeholder" in w for w in inertia_warnings(model))
+
+
+def test_inertia_warnings_name_the_body(tmp_path):
+    xml = """<mujoco><worldbody><body name="frame">
+      <body name="light"><joint axis="0 1 0"/>
+        <inertial pos="0 0 -0.1" mass="0.4" diaginertia="1 1 1"/></body>
+      <body name="ghost" pos="0 0.2 0"><joint axis="0 1 0"/><geom size="0.01" mass="0"/>
+        <body name="ok"><inertial pos="0 0 -0.1" mass="1" diaginertia="0.01 0.01 0.01"/>
+        </body></body>
+    </body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    found = inertia_warnings(model)
+    assert len(found) == 2
+    assert "'light'" in found[0] and "1.58 m" in found[0]
+    assert "'ghost'" in found[1] and "mass 0" in found[1]
+
+
+def test_joint_roles_by_pattern():
+    names = ["l_j1", "l_j2", "r_j1", "r_j2", "r_grip"]
+    roles = joint_roles(names, "l_j1", ("r_j*",), ("*",))
+    assert roles == [
+        ("l_j1", "compensating"),
+        ("l_j2", "fixed"),
+        ("r_j1", "compensating"),
+        ("r_j2", "compensating"),
+        ("r_grip", "fixed"),
+    ]
+    with pytest.raises(ModelError, match="r_grip match no pattern"):
+        joint_roles(names, "l_j1", ("r_j*",), ("l_*",))
+    with pytest.raises(ModelError, match="pattern 'x_\\*' names no joint"):
+        joint_roles(names, "l_j1", ("x_*",), ("*",))
+
+
+def test_model_problems_are_config_errors(tmp_path):
+    text = (ROOT / "configs" / "backpack_7dof.yaml").read_text()
+    (tmp_path / "backpack_7dof.xml").write_text(
+        (ROOT / "configs" / "backpack_7dof.xml").read_text()
+    )
+    cases = {
+        "mount_body: backpack ": ("mount_body: rucksack ", "'rucksack' is not a body"),
+        'fixed: ["left_*"]': ('fixed: ["left_A*1"]', "match no pattern"),
+        "t10_m: [0.13, 0.0, -0.209]": ("mjcf: backpack_7dof.xml", "exactly one of"),
+    }
+    for old, (new, message) in cases.items():
+        assert old in text
+        (tmp_path / "bad.yaml").write_text(text.replace(old, new))
+        with pytest.raises(srl_jax.ConfigError, match=message):
+            srl_jax.load_config(tmp_path / "bad.yaml")
+    free = tmp_path / "free.xml"
+    free.write_text(
+        "<mujoco><worldbody><body name='b'><freejoint name='f'/>"
+        "<geom size='0.1'/></body></worldbody></mujoco>"
+    )
+    with pytest.raises(ModelError, match="moves on joint 'f'"):
+        device_model(free, "b", (0.0, 0.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def two_joint_file(tmp_path_factory):
+    """configs/two_joint.yaml's model given as a published file: patterns, limits added."""
+    folder = tmp_path_factory.mktemp("two_joint")
+    xml = TWO_JOINT.read_text()
+    # A range on limb 1's shoulder and an actuator limit on limb 3's shoulder.
+    xml = xml.replace(
+        '<joint name="limb1_shoulder" type="hinge" axis="0 1 0"/>',
+        '<joint name="limb1_shoulder" type="hinge" axis="0 1 0" range="-0.1 0.12"/>',
+    )
+    xml = xml.replace(
+        '<joint name="limb3_shoulder" type="hinge" axis="0 1 0"/>',
+        '<joint name="limb3_shoulder" type="hinge" axis="0 1 0" '
+        f'actuatorfrcrange="-{LIMIT} {LIMIT}"/>',
+    )
+    (folder / "arms.xml").write_text(xml)
+    text = (ROOT / "configs" / "two_joint.yaml").read_text()
+    start, end = text.index("model:"), text.index("disturbance:")
+    text = (
+        text[:start]
+        + (
+            "model: {file: arms.xml, mount_body: harness, t10_m: [0, 0, 0]}\n"
+            "joints: {compensating: ['limb[134]_*'], fixed: ['limb2_elbow']}\n"
+        )
+        + text[end:]
+    )
+    (folder / "arms.yaml").write_text(text)
+    config = srl_jax.load_config(folder / "arms.yaml")
+    return srl_jax.replace(config, {"planner.n_candidates": 200, "planner.n_steps": 60})
+
+
+def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
+    for dtype, rtol in ((jnp.float64, 1e-9), (jnp.float32, 1e-4)):
+        with jax.enable_x64(dtype == jnp.float64):
+            static, params = srl_jax.build_planner(two_joint_file, dtype=dtype)
+            system = srl_jax.build_system(two_joint_file, dtype=dtype)
+            exact = dataclasses.replace(static, mjx_scoring="exact")
+            rng = np.random.default_rng(3)
+            scenario = scenario_of(two_joint_file, "1-1", dtype=dtype)
+            comp = list(static.compensating)
+            fast_fn = jax.jit(functools.partial(srl_jax.score_candidates, static))
+            ref_fn = jax.jit(functools.partial(srl_jax.score_candidates, exact))
+            for t in (0.3, 1.7):
+                nominal = paper_nominal(static, params, scenario, jnp.asarray([t, t + 0.01], dtype))
+                theta = nominal.theta[0, comp] + jnp.asarray(rng.uniform(-0.1, 0.1, 6), dtype)
+                omega = nominal.omega[0, comp] + jnp.asarray(rng.uniform(-0.2, 0.2, 6), dtype)
+                cand = jnp.asarray(rng.uniform(-0.35, 0.35, (64, 6)), dtype)
+                args = (system, params, theta, omega, nominal, cand)
+                fast, ref = fast_fn(*args), ref_fn(*args)
+                fast, ref = np.asarray(fast), np.asarray(ref)
+                assert np.isfinite(ref).sum() > 10
+                np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(ref))
+                ok = np.isfinite(ref)
+                np.testing.assert_allclose(fast[ok], ref[ok], rtol=rtol)
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    theta=st.lists(st.floats(-0.08, 0.1), min_size=6, max_size=6),
+    omega=st.lists(st.floats(-0.3, 0.3), min_size=6, max_size=6),
+)
+def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
+    # limb 1's shoulder never leaves [-0.1, 0.12] rad (the band alone would allow more),
+    # and limb 3's shoulder never asks more than LIMIT (about 14 deg of hold), from random
+    # starts.
+    theta = np.asarray(theta)
+    theta[2] = 0.0  # limb 3's shoulder starts hanging, where 30 N m can hold it
+    result = srl_jax.simulate(
+        two_joint_file, theta0=theta, omega0=np.asarray(omega) * 0.1, dtype=jnp.float32
+    )
+    shoulder = np.asarray(result.theta[:, 0])
+    assert shoulder.min() >= -0.1 - 1e-5 and shoulder.max() <= 0.12 + 1e-5
+    system = srl_jax.build_system(two_joint_file, dtype=jnp.float32)
+    forces = np.abs(np.asarray(joint_forces(system, result)))
+    assert forces[:, 4].max() <= LIMIT * (1 + 1e-4)
+    report = torque_report(system, result)
+    assert [r["joint"] for r in report] == ["limb3_shoulder"]
+
+
+def test_the_backpack_example_runs_as_published(capsys):
+    from srl_jax import cli
+
+    config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof.yaml")
+    assert len(config.limb_names) == 14 and config.compensating_limbs == tuple(range(7, 14))
+    assert config.disturbing_limb == 1 and config.fixed_limbs == (0, 2, 3, 4, 5, 6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the published inertias raise no warning
+        system = srl_jax.build_system(config)
+    assert system.torque_limit == (39.0,) * 4 + (9.0,) * 3 + (39.0,) * 4 + (9.0,) * 3
+    # The command line first (it sets JAX's config, which clears the compiled episodes),
+    # then the same compiled episode through the API.
+    path = str(ROOT / "configs" / "backpack_7dof.yaml")
+    assert cli.main(["simulate", "--config", path, "--case", "1-2", "--precision", "float64"]) == 0
+    assert "largest joint force against its actuator limit" in capsys.readouterr().out
+    on = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    off = srl_jax.simulate(config, "2-2", dtype=jnp.float64)
+    assert float(on.moment_norm.mean()) < float(off.moment_norm.mean())
+    assert np.degrees(np.abs(np.asarray(on.theta - on.theta_nominal))).max() <= 20 + 1e-3
+    ranges = np.asarray(system.joint_range)[7:]
+    theta = np.asarray(on.theta)[:, 7:]
+    assert np.all((theta >= ranges[:, 0] - 1e-5) & (theta <= ranges[:, 1] + 1e-5))
+    assert max(r["share"] for r in torque_report(system, on)) <= 1.0 + 1e-4
