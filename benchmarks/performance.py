@@ -6,7 +6,8 @@
 On the paper system (configs/paper.yaml, 3,000 candidates, float32), in one run:
 
 1. one control step: median latency over --repeats calls after warm-up (blocking on the
-   outputs) of srl_jax's jitted layer step (analytic and MJX backends; MJX with its default
+   outputs) of srl_jax's jitted layer step, its system closed over as a controller's fixed
+   model (analytic and MJX backends; MJX with its default
    quadratic scoring and with inverse dynamics per candidate, ``exact``; and the MJX step of
    the 7-joint example configs/backpack_7dof.yaml, both ways), a NumPy vectorised
    implementation of the same algorithm, and a plain Python loop over the candidates
@@ -239,22 +240,19 @@ def main() -> None:
     # --- 1. one control step -----------------------------------------------------------
     state = srl_jax.LayerState(key=jax.random.key(1), previous=jnp.asarray(previous, jnp.float32))
     th_j, om_j = jnp.asarray(theta, jnp.float32), jnp.asarray(omega, jnp.float32)
-    step = jax.jit(
-        lambda s, th, om, sysm: srl_jax.layer_step(static, sysm, params, s, th, om, nominal)
-    )
-    t_jax = median_time(
-        lambda: jax.block_until_ready(step(state, th_j, om_j, system)), args.repeats
-    )
-    t_mjx = median_time(
-        lambda: jax.block_until_ready(step(state, th_j, om_j, msys)), max(20, args.repeats // 10)
-    )
+
+    # A controller's model is fixed: each step closes over its system (an MJX model passed
+    # as an argument would cost its 124 arrays' dispatch on every call).
+    def fixed_step(cfg, sysm):
+        return jax.jit(lambda s, th, om: srl_jax.layer_step(cfg, sysm, params, s, th, om, nominal))
+
+    step = fixed_step(static, system)
+    t_jax = median_time(lambda: jax.block_until_ready(step(state, th_j, om_j)), args.repeats)
+    step_mjx = fixed_step(static, msys)
+    t_mjx = median_time(lambda: jax.block_until_ready(step_mjx(state, th_j, om_j)), args.repeats)
     exact = dataclasses.replace(static, mjx_scoring="exact")  # inverse dynamics per candidate
-    step_exact = jax.jit(
-        lambda s, th, om, sysm: srl_jax.layer_step(exact, sysm, params, s, th, om, nominal)
-    )
-    t_mjx_exact = median_time(
-        lambda: jax.block_until_ready(step_exact(state, th_j, om_j, msys)), 10
-    )
+    step_exact = fixed_step(exact, msys)
+    t_mjx_exact = median_time(lambda: jax.block_until_ready(step_exact(state, th_j, om_j)), 10)
     t_arm, t_arm_exact = _seven_joint_steps(args.repeats)
     rng = np.random.default_rng(1)
 
@@ -270,7 +268,7 @@ def main() -> None:
         dict(what="control step", impl="NumPy vectorised", seconds=t_np),
         dict(what="control step", impl="Python loop", seconds=t_py),
     ]
-    cost = step.lower(state, th_j, om_j, system).compile().cost_analysis()
+    cost = step.lower(state, th_j, om_j).compile().cost_analysis()
     cost = cost[0] if isinstance(cost, list) else cost
     flops_per_candidate = float(cost.get("flops", float("nan"))) / n
 

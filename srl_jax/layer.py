@@ -283,28 +283,32 @@ def _mjx_step_problem(config, system, params, theta, omega, nominal, tau, lo, hi
     (:func:`srl_jax.mjx_scoring.range_interval`); a candidate whose inverse-dynamics force
     exceeds a joint's actuator limit at a predicted state is infeasible.
     """
-    from srl_jax.mjx_scoring import outputs_model, range_interval, torque_excess
+    from srl_jax.mjx_scoring import (
+        has_ranges,
+        limited_joints,
+        outputs_model,
+        range_interval,
+        torque_excess,
+    )
 
     comp_idx = jnp.asarray(config.compensating)
-    theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
-    r_lo, r_hi = range_interval(
-        system,
-        config,
-        theta_free,
-        omega_free[-1],
-        tau,
-        params.alpha_max,
-        config.feasibility == "braking",
-    )
-    lo, hi = jnp.maximum(lo, r_lo), jnp.minimum(hi, r_hi)
+    if has_ranges(system, config):
+        theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
+        braking = config.feasibility == "braking"
+        r_lo, r_hi = range_interval(
+            system, config, theta_free, omega_free[-1], tau, params.alpha_max, braking
+        )
+        lo, hi = jnp.maximum(lo, r_lo), jnp.minimum(hi, r_hi)
     alpha_nom = nominal.alpha[0, comp_idx]
     outputs = outputs_model(config, system, nominal, theta, omega, tau, alpha_nom, params.alpha_max)
-    limit = jnp.asarray(system.torque_limit, theta.dtype)
+    limited = limited_joints(system)
+    limit = jnp.asarray([system.torque_limit[i] for i in limited], theta.dtype)
 
     def evaluate(alpha: Array) -> tuple[Array, Array]:
         wrench, forces = outputs(alpha)
         value = jnp.mean(_wrench_value(config, params, system, wrench)) + jerk(alpha)
-        return value, torque_excess(forces, limit)
+        excess = torque_excess(forces, limit) if limited else jnp.asarray(-1.0, value.dtype)
+        return value, excess
 
     def cost(alpha: Array) -> Array:
         return evaluate(alpha)[0]
@@ -317,7 +321,7 @@ def _mjx_step_problem(config, system, params, theta, omega, nominal, tau, lo, hi
     def excess(alpha: Array) -> Array:
         return evaluate(alpha)[1]
 
-    return StepProblem(cost, score, lo, hi, tau, norm_at, excess)
+    return StepProblem(cost, score, lo, hi, tau, norm_at, excess if limited else None)
 
 
 def _wrench_value(config: PlannerConfig, params, system, wrench: Array) -> Array:

@@ -26,6 +26,7 @@ inverse-dynamics force exceeds its actuator limit at a predicted state
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import jax
@@ -34,7 +35,14 @@ from jax import Array
 
 from srl_jax.feasibility import feasible_interval
 
-__all__ = ["SCORING", "outputs_model", "range_interval", "torque_excess"]
+__all__ = [
+    "SCORING",
+    "has_ranges",
+    "limited_joints",
+    "outputs_model",
+    "range_interval",
+    "torque_excess",
+]
 
 SCORING = ("quadratic", "exact")
 """How an MJX model scores a held planner's candidates (``planner.mjx_scoring``)."""
@@ -46,7 +54,10 @@ _UNLIMITED = 1e6
 def outputs_model(
     config, system, nominal, theta: Array, omega: Array, tau: Array, alpha0: Array, step
 ) -> Callable[[Array], tuple[Array, Array]]:
-    """The map alpha (c,) -> (wrench (H, 6), joint forces (H, n)) at the predicted states.
+    """The map alpha (c,) -> (wrench (H, 3 or 6), forces (H, m)) at the predicted states.
+
+    The wrench is M, and F after it with an objective; the forces are those of the joints
+    with an actuator limit (:func:`limited_joints`), in order.
 
     ``config.mjx_scoring``: ``quadratic`` (the expansion about ``alpha0``, fitted from
     points ``step`` (c,) apart, the acceleration box) or ``exact``.
@@ -55,32 +66,40 @@ def outputs_model(
     from srl_jax.mjx_backend import mjx_outputs
 
     comp = jnp.asarray(config.compensating)
-    n_wrench = 6
+    # Only what the step uses: M (and F for an objective), the limited joints' forces.
+    n_wrench = 6 if config.objective else 3
+    limited = limited_joints(system)
 
     def exact(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
         q = nominal.theta[1:].at[:, comp].set(theta_j)
         v = nominal.omega[1:].at[:, comp].set(omega_j)
         a = nominal.alpha[1:].at[:, comp].set(jnp.broadcast_to(alpha, theta_j.shape))
-        return mjx_outputs(system, q, v, a)
+        out = mjx_outputs(system, q, v, a)
+        return jnp.concatenate([out[..., :n_wrench]] + [out[..., 6 + i, None] for i in limited], -1)
 
     split = lambda out: (out[..., :n_wrench], out[..., n_wrench:])  # noqa: E731
     if config.mjx_scoring == "exact":
         return lambda alpha: split(exact(alpha))
     f0, jac, hess = _fit_quadratic(exact, alpha0, jnp.broadcast_to(step, alpha0.shape))
     c = alpha0.shape[0]
+    rows, k_out = f0.shape
 
     def quadratic(alpha: Array) -> tuple[Array, Array]:
-        # Written out term by term (coefficient arrays times the candidate's scalars): under
-        # vmap an elementwise loop over the candidates, where a matrix product would be a
-        # batched dot that XLA's CPU backend does not vectorise (as in moment_components).
+        # Written out output by output with scalar coefficients: under vmap each output is
+        # an elementwise loop over the candidates (as moment_components), where a matrix
+        # product, or arrays of a few outputs, would leave XLA's CPU loops barely vectorised.
         d = [alpha[i] - alpha0[i] for i in range(c)]
-        out = f0
-        for i in range(c):
-            out = out + d[i] * (jac[..., i] + 0.5 * d[i] * hess[..., i, i])
-            for j in range(i + 1, c):
-                out = out + (d[i] * d[j]) * hess[..., i, j]
-        return split(out)
+        pairs = [(i, j, d[i] * d[j]) for i in range(c) for j in range(i, c)]
+        outs = []
+        for h in range(rows):
+            for k in range(k_out):
+                value = f0[h, k] + sum(jac[h, k, i] * d[i] for i in range(c))
+                value = value + sum(
+                    (0.5 if i == j else 1.0) * hess[h, k, i, j] * dd for i, j, dd in pairs
+                )
+                outs.append(value)
+        return split(jnp.stack(outs).reshape(rows, k_out))
 
     return quadratic
 
@@ -112,6 +131,18 @@ def _fit_quadratic(f, x0: Array, h: Array) -> tuple[Array, Array, Array]:
     hess = hess.at[..., jnp.arange(c), jnp.arange(c)].set(diag)
     hess = hess.at[..., i, j].set(mixed).at[..., j, i].set(mixed)
     return f0, jac, hess
+
+
+def limited_joints(system) -> tuple[int, ...]:
+    """The joints with an actuator force limit (static)."""
+    return tuple(i for i, lim in enumerate(system.torque_limit) if math.isfinite(lim))
+
+
+def has_ranges(system, config) -> bool:
+    """Whether a compensating joint has a range (static)."""
+    return any(math.isfinite(system.joint_range[i][0]) for i in config.compensating) or any(
+        math.isfinite(system.joint_range[i][1]) for i in config.compensating
+    )
 
 
 def torque_excess(forces: Array, limit: Array) -> Array:
