@@ -99,20 +99,7 @@ def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Arr
         fixed = _fixed_moment(config, system, nominal)[:periods].T
         basis = moment_basis(select_limbs(system, config.compensating))
 
-        def analytic(theta, omega, alpha):
-            # The terms of :func:`srl_jax.dynamics.moment_components`, limb by limb.
-            parts = [fixed[k] + basis.constant[k] for k in range(3)]
-            for i in range(theta.shape[0]):
-                th, om, al = theta[i], omega[i], alpha[i]
-                c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
-                features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
-                for k in range(3):
-                    parts[k] = parts[k] + sum(
-                        x * basis.basis[i, f, k] for f, x in enumerate(features)
-                    )
-            return sum(part**2 for part in parts)
-
-        return analytic
+        return lambda theta, omega, alpha: _square(fixed, basis, theta, omega, alpha)
     rows = jnp.arange(periods)
     return lambda theta, omega, alpha: norm_at(rows, theta.T, omega.T, alpha.T) ** 2
 
@@ -149,22 +136,25 @@ def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tupl
         (fixed[:periods].T, basis) for fixed, basis in term_models(config, system, params, nominal)
     ]
 
-    def analytic(theta, omega, alpha):
-        out = []
-        for fixed, basis in terms:
-            parts = [fixed[k] + basis.constant[k] for k in range(3)]
-            for i in range(theta.shape[0]):
-                th, om, al = theta[i], omega[i], alpha[i]
-                c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
-                features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
-                for k in range(3):
-                    parts[k] = parts[k] + sum(
-                        x * basis.basis[i, f, k] for f, x in enumerate(features)
-                    )
-            out.append(sum(part**2 for part in parts))
-        return tuple(out)
+    return lambda theta, omega, alpha: tuple(
+        _square(fixed, basis, theta, omega, alpha) for fixed, basis in terms
+    )
 
-    return analytic
+
+def _square(fixed, basis, theta, omega, alpha) -> Array:
+    """|fixed + basis(state)|^2 (P,) from limb-major states (c, P) each.
+
+    The terms of :func:`srl_jax.dynamics.moment_components`, limb by limb (contiguous rows:
+    fast forward and backward).
+    """
+    parts = [fixed[k] + basis.constant[k] for k in range(3)]
+    for i in range(theta.shape[0]):
+        th, om, al = theta[i], omega[i], alpha[i]
+        c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
+        features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
+        for k in range(3):
+            parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+    return sum(part**2 for part in parts)
 
 
 def window_task(
