@@ -235,6 +235,9 @@ def mjcf_path(config: Config):
     return model_path(config)
 
 
+_WARNED: set[int] = set()
+
+
 def _mjcf_system(config: Config):
     import warnings
 
@@ -248,8 +251,10 @@ def _mjcf_system(config: Config):
         system = mjx_system_from_model(model, sensors)
     except (ModelError, ValueError) as error:
         raise ConfigError(f"{config.source}: model: {path}: {error}") from None
-    for line in inertia_warnings(model):
-        warnings.warn(f"{path}: {line}", SuspiciousValueWarning, stacklevel=3)
+    if id(model) not in _WARNED:  # once per compiled model (the compile is cached)
+        _WARNED.add(id(model))
+        for line in inertia_warnings(model):
+            warnings.warn(f"{path}: {line}", SuspiciousValueWarning, stacklevel=3)
     if list(system.joint_names) != config.limb_names:
         raise ConfigError(
             f"{config.source}: joints: names {config.limb_names} are not allowed; allowed: "

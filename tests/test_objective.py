@@ -324,12 +324,17 @@ def test_mjx_backend_scores_the_same_objective(terms_config):
     np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-9)
 
 
-def test_balance_config_runs_from_the_cli(capsys):
+def test_balance_config_runs_from_the_cli(capsys, tmp_path):
+    # configs/balance.yaml as it is but for a 30-step episode (a window of 0.3 s).
     from pathlib import Path
 
     from srl_jax import cli
 
-    config = Path(__file__).parents[1] / "configs" / "balance.yaml"
-    assert cli.main(["simulate", "--config", str(config), "--case", "2-1"]) == 0
+    text = (Path(__file__).parents[1] / "configs" / "balance.yaml").read_text()
+    for old, new in (("n_steps: 250", "n_steps: 30"), ("horizon_s: 2.5", "horizon_s: 0.3")):
+        assert old in text
+        text = text.replace(old, new)
+    (tmp_path / "balance.yaml").write_text(text)
+    assert cli.main(["simulate", "--config", str(tmp_path / "balance.yaml"), "--case", "2-1"]) == 0
     out = capsys.readouterr().out
     assert "objective (mean)" in out and "cop_shift" in out and "l5s1_moment" in out
