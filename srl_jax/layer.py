@@ -256,8 +256,9 @@ def step_problem(
         return jerk_term(params.objective, alpha, last, params.dt)
 
     if not is_analytic(system):
+        free = (theta_free, omega_free)
         return _mjx_step_problem(
-            config, system, params, theta, omega, nominal, tau, lo, hi, norm_at, jerk
+            config, system, params, theta, omega, nominal, tau, free, lo, hi, norm_at, jerk
         )
 
     def cost(alpha: Array) -> Array:
@@ -275,7 +276,9 @@ def step_problem(
     return StepProblem(cost, score, lo, hi, tau, norm_at)
 
 
-def _mjx_step_problem(config, system, params, theta, omega, nominal, tau, lo, hi, norm_at, jerk):
+def _mjx_step_problem(
+    config, system, params, theta, omega, nominal, tau, free, lo, hi, norm_at, jerk
+):
     """The step problem on an MJX model: its joint ranges and actuator limits too.
 
     The candidates' wrench and joint forces come from :func:`srl_jax.mjx_scoring.outputs_model`
@@ -293,7 +296,7 @@ def _mjx_step_problem(config, system, params, theta, omega, nominal, tau, lo, hi
 
     comp_idx = jnp.asarray(config.compensating)
     if has_ranges(system, config):
-        theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
+        theta_free, omega_free = free  # the step's prediction at zero acceleration
         braking = config.feasibility == "braking"
         r_lo, r_hi = range_interval(
             system, config, theta_free, omega_free[-1], tau, params.alpha_max, braking
@@ -328,10 +331,10 @@ def _wrench_value(config: PlannerConfig, params, system, wrench: Array) -> Array
     """(...) |M| of wrenches (..., 6), or the sum of the objective's wrench terms."""
     if not config.objective:
         return jnp.linalg.norm(wrench[..., :3], axis=-1)
-    from srl_jax.objective import term_maps
+    from srl_jax.objective import term_vectors
 
-    maps = term_maps(config.objective, params.objective, system)
-    return jnp.sum(jnp.linalg.norm(jnp.einsum("tij,...j->...ti", maps, wrench), axis=-1), -1)
+    vectors = term_vectors(config.objective, params.objective, system, wrench)
+    return jnp.sum(jnp.linalg.norm(vectors, axis=-1), -1)
 
 
 def score_candidates(
@@ -513,14 +516,12 @@ def _norm_model(config: PlannerConfig, system, nominal: Nominal, params=None):
             return functools.reduce(operator.add, values)
 
         return analytic
-    from srl_jax.mjx_backend import mjx_moment, mjx_wrench
+    from srl_jax.mjx_backend import mjx_wrench
 
     def mjx(rows, theta_c, omega_c, alpha_c):
         theta = nominal.theta[rows].at[:, comp_idx].set(theta_c)
         omega = nominal.omega[rows].at[:, comp_idx].set(omega_c)
         alpha = nominal.alpha[rows].at[:, comp_idx].set(alpha_c)
-        if not config.objective:
-            return jnp.linalg.norm(mjx_moment(system, theta, omega, alpha), axis=-1)
         return _wrench_value(config, params, system, mjx_wrench(system, theta, omega, alpha))
 
     return mjx

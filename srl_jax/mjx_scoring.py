@@ -140,9 +140,7 @@ def limited_joints(system) -> tuple[int, ...]:
 
 def has_ranges(system, config) -> bool:
     """Whether a compensating joint has a range (static)."""
-    return any(math.isfinite(system.joint_range[i][0]) for i in config.compensating) or any(
-        math.isfinite(system.joint_range[i][1]) for i in config.compensating
-    )
+    return any(math.isfinite(x) for i in config.compensating for x in system.joint_range[i])
 
 
 def torque_excess(forces: Array, limit: Array) -> Array:

@@ -50,6 +50,7 @@ __all__ = [
     "safe_norm",
     "term_bases",
     "term_maps",
+    "term_vectors",
     "wrench_kinds",
 ]
 
@@ -176,6 +177,14 @@ def term_maps(kinds: tuple[str, ...], objective: Objective, system) -> Array:
     return jnp.stack(rows)
 
 
+def term_vectors(kinds: tuple[str, ...], objective: Objective, system, wrench: Array) -> Array:
+    """(..., T, 3) each wrench term's vector K_t (M, F) of wrenches (..., 6), weighted.
+
+    The term's value is its norm.
+    """
+    return jnp.einsum("tij,...j->...ti", term_maps(kinds, objective, system), wrench)
+
+
 def term_bases(maps: Array, basis: MomentBasis) -> list[MomentBasis]:
     """Each term's :class:`MomentBasis` (3 columns) from a wrench basis (6 columns)."""
     return [MomentBasis(constant=k @ basis.constant, basis=basis.basis @ k.T) for k in maps]
@@ -203,8 +212,7 @@ def objective_terms(config, system, params, result) -> dict[str, Array]:
         return {"t10_moment": result.moment_norm}
     obj = params.objective
     wrench = system_wrench(system, result.theta, result.omega, result.alpha)
-    maps = term_maps(config.objective, obj, system)
-    values = safe_norm(jnp.einsum("tij,...j->...ti", maps, wrench))
+    values = safe_norm(term_vectors(config.objective, obj, system, wrench))
     out, wrench_index = {}, 0
     for kind in config.objective:
         name = kind

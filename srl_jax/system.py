@@ -235,7 +235,7 @@ def mjcf_path(config: Config):
     return model_path(config)
 
 
-_WARNED: set[int] = set()
+_WARNED: set[tuple[str, float]] = set()
 
 
 def _mjcf_system(config: Config):
@@ -251,8 +251,9 @@ def _mjcf_system(config: Config):
         system = mjx_system_from_model(model, sensors)
     except (ModelError, ValueError) as error:
         raise ConfigError(f"{config.source}: model: {path}: {error}") from None
-    if id(model) not in _WARNED:  # once per compiled model (the compile is cached)
-        _WARNED.add(id(model))
+    stamp = (str(path.resolve()), path.stat().st_mtime)
+    if stamp not in _WARNED:  # once per model file (as it is now)
+        _WARNED.add(stamp)
         for line in inertia_warnings(model):
             warnings.warn(f"{path}: {line}", SuspiciousValueWarning, stacklevel=3)
     if list(system.joint_names) != config.limb_names:

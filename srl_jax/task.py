@@ -118,18 +118,18 @@ def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tupl
     periods = config.horizon
     if not is_analytic(system):
         from srl_jax.mjx_backend import mjx_wrench
-        from srl_jax.objective import term_maps
+        from srl_jax.objective import term_vectors
 
         comp = jnp.asarray(config.compensating)
-        maps = term_maps(config.objective, params.objective, system)
 
         def mjx(theta, omega, alpha):
             state = [
                 x[:periods].at[:, comp].set(y.T)
                 for x, y in zip(nominal, (theta, omega, alpha), strict=True)
             ]
-            values = jnp.einsum("tij,kj->tki", maps, mjx_wrench(system, *state))
-            return tuple(jnp.sum(values**2, axis=-1))
+            wrench = mjx_wrench(system, *state)
+            vectors = term_vectors(config.objective, params.objective, system, wrench)
+            return tuple(jnp.sum(vectors**2, axis=-1).T)  # (P, T) -> T arrays (P,)
 
         return mjx
     terms = [
