@@ -284,7 +284,7 @@ class PlannerSettings(_Strict):
             ``sampler.temperature_nm``, ``sampler.cem_elite_fraction`` and ``refine``.
         plan: the receding-horizon plan (horizon, knots, interpolation).
         mjx_scoring: an MJX model's scoring of the held planner's candidates: ``quadratic``
-            (default; a second-order expansion in the acceleration, exact to ~1e-11) or
+            (default; a second-order expansion in the acceleration, tested to 1e-9) or
             ``exact`` (inverse dynamics per candidate, the reference).
     """
 

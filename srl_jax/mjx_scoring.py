@@ -10,8 +10,8 @@ acceleration alpha_0,
 
     f(alpha) ~ f(alpha_0) + J d + d^T H d / 2,        d = alpha - alpha_0,
 
-is exact but for third-order terms in d tau^2 (about 1e-10 relative on the shipped
-models). ``quadratic`` scoring fits that quadratic once per step from f at
+is exact but for third-order terms in d tau^2 (the tests hold it to 1e-9 relative).
+``quadratic`` scoring fits that quadratic once per step from f at
 1 + 2c + c(c-1)/2 accelerations (the centre, +-alpha_max along each joint, and each pair:
 one batched call of inverse dynamics, 36 for c = 7), then every candidate is a small
 polynomial, however many a step scores. ``exact`` scoring runs inverse dynamics once per
