@@ -172,6 +172,7 @@ def filter_plan(
     alpha_max: Array,
     delta_max: Array,
     band_tolerance: float = 1e-6,
+    ranges: tuple[Array, Array, Array, Array] | None = None,
 ) -> tuple[Array, Array, Array, Array]:
     """Make a plan of relative accelerations feasible, period by period (a safety filter).
 
@@ -192,6 +193,13 @@ def filter_plan(
         alpha_max: () braking acceleration (rad/s^2).
         delta_max: () the band (rad).
         band_tolerance: slack (rad) for round-off in ``ok``.
+        ranges: optional joint ranges, a second band every period keeps as well (about the
+            range's fixed middle, not the nominal): ``(offset, rate, accel, half)``, the
+            nominal angle minus the range's middle (P + 1, c) and the nominal rate (P + 1, c)
+            at each period's start and the window's end, the nominal acceleration (P, c)
+            of each period, and the range's half-width (c,).
+            Where the two bands leave no acceleration, the range wins: the limb pushes back
+            towards the band as far as the range allows.
 
     Returns:
         The feasible plan (P, c), the deviations and relative rates at each period's start
@@ -199,21 +207,47 @@ def filter_plan(
         able to stop inside it (to ``band_tolerance``).
     """
 
-    def period(carry, inputs):
-        dev, v = carry
-        r_j, lo_box, hi_box = inputs
+    def clip(r_j, dev, v, lo_box, hi_box):
         lo, hi = period_interval(dev, v, duration, lo_box, hi_box, alpha_max, delta_max)
         # lo > hi only on the band's or the braking curve's edge (round-off) or from a
         # state that cannot stop inside the band: push back towards the band, as hard as
         # the box allows, on the side the limb would stop.
         inward = jnp.where(stopping_point(dev, v, alpha_max) < 0, lo, hi)
-        r_j = jnp.where(lo <= hi, jnp.clip(r_j, lo, hi), jnp.clip(inward, lo_box, hi_box))
+        return jnp.where(lo <= hi, jnp.clip(r_j, lo, hi), jnp.clip(inward, lo_box, hi_box))
+
+    def period(carry, inputs):
+        dev, v = carry
+        r_j, lo_box, hi_box = inputs[:3]
+        if ranges is None:
+            r_j = clip(r_j, dev, v, lo_box, hi_box)
+        else:  # the range: the same band about its middle, on the absolute motion
+            offset, rate, accel = inputs[3:]
+            at, rel = dev + offset, v + rate
+            lo, hi = period_interval(
+                at, rel, duration, lo_box + accel, hi_box + accel, alpha_max, ranges[3]
+            )
+            inward = jnp.where(stopping_point(at, rel, alpha_max) < 0, lo, hi)
+            inward = jnp.clip(inward, lo_box + accel, hi_box + accel)
+            lo, hi = (
+                jnp.where(lo <= hi, lo, inward) - accel,
+                jnp.where(lo <= hi, hi, inward) - accel,
+            )
+            inner = clip(r_j, dev, v, jnp.maximum(lo_box, lo), jnp.minimum(hi_box, hi))
+            r_j = jnp.clip(inner, lo, hi)
         nxt = (dev + v * duration + 0.5 * r_j * duration**2, v + r_j * duration)
         return nxt, (r_j, dev, v)
 
-    (dev_end, v_end), (r, dev, v) = jax.lax.scan(period, (dev0, v0), (r, box_lo, box_hi))
+    inputs = (r, box_lo, box_hi)
+    if ranges is not None:
+        inputs += (ranges[0][:-1], ranges[1][:-1], ranges[2])
+    (dev_end, v_end), (r, dev, v) = jax.lax.scan(period, (dev0, v0), inputs)
     inside = jnp.all(jnp.abs(dev) <= delta_max + band_tolerance)
     ok = inside & jnp.all(
         jnp.abs(stopping_point(dev_end, v_end, alpha_max)) <= delta_max + band_tolerance
     )
+    if ranges is not None:
+        offset, rate, _, half = ranges
+        inside_range = jnp.all(jnp.abs(dev + offset[:-1]) <= half + band_tolerance)
+        stop = stopping_point(dev_end + offset[-1], v_end + rate[-1], alpha_max)
+        ok &= inside_range & jnp.all(jnp.abs(stop) <= half + band_tolerance)
     return r, dev, v, ok

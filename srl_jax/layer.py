@@ -199,6 +199,9 @@ class StepProblem(NamedTuple):
         norm_at: the step's moment model, |M| at given states (see :func:`_norm_model`).
         torque_excess: alpha -> () the largest joint force over its actuator limit, minus 1
             (<= 0: within the limits); None where the model has no limits (analytic).
+        range_box: (lo, hi) (c,) the accelerations that keep the compensating joints in
+            their ranges alone (None without ranges): where the box is empty the range
+            wins, so the brake keeps to it.
     """
 
     cost: Callable[[Array], Array]
@@ -208,6 +211,7 @@ class StepProblem(NamedTuple):
     tau: Array
     norm_at: Callable
     torque_excess: Callable | None = None
+    range_box: tuple[Array, Array] | None = None
 
 
 def step_problem(
@@ -295,13 +299,14 @@ def _mjx_step_problem(
     )
 
     comp_idx = jnp.asarray(config.compensating)
+    range_box = None
     if has_ranges(system, config):
         theta_free, omega_free = free  # the step's prediction at zero acceleration
         braking = config.feasibility == "braking"
-        r_lo, r_hi = range_interval(
+        range_box = range_interval(
             system, config, theta_free, omega_free[-1], tau, params.alpha_max, braking
         )
-        lo, hi = jnp.maximum(lo, r_lo), jnp.minimum(hi, r_hi)
+        lo, hi = jnp.maximum(lo, range_box[0]), jnp.minimum(hi, range_box[1])
     alpha_nom = nominal.alpha[0, comp_idx]
     outputs = outputs_model(config, system, nominal, theta, omega, tau, alpha_nom, params.alpha_max)
     limited = limited_joints(system)
@@ -324,7 +329,7 @@ def _mjx_step_problem(
     def excess(alpha: Array) -> Array:
         return evaluate(alpha)[1]
 
-    return StepProblem(cost, score, lo, hi, tau, norm_at, excess if limited else None)
+    return StepProblem(cost, score, lo, hi, tau, norm_at, excess if limited else None, range_box)
 
 
 def _wrench_value(config: PlannerConfig, params, system, wrench: Array) -> Array:

@@ -40,6 +40,7 @@ __all__ = [
     "has_ranges",
     "limited_joints",
     "outputs_model",
+    "range_band",
     "range_interval",
     "torque_excess",
 ]
@@ -150,6 +151,19 @@ def torque_excess(forces: Array, limit: Array) -> Array:
     return jnp.max(jnp.where(limited, ratio, 0.0)) - 1.0
 
 
+def range_band(system, config, dtype) -> tuple[Array, Array]:
+    """(middle, half-width) (c,) of each compensating joint's range.
+
+    An unlimited joint gets a band about 0 too wide to bind.
+    """
+    comp = jnp.asarray(config.compensating)
+    bounds = jnp.asarray(system.joint_range, dtype)[comp]
+    limited = jnp.all(jnp.isfinite(bounds), axis=-1)
+    mid = jnp.where(limited, 0.5 * (bounds[:, 0] + bounds[:, 1]), 0.0)
+    half = jnp.where(limited, 0.5 * (bounds[:, 1] - bounds[:, 0]), _UNLIMITED)
+    return mid, half
+
+
 def range_interval(
     system, config, theta_free: Array, omega_free_end: Array, tau: Array, alpha_max, braking
 ) -> tuple[Array, Array]:
@@ -158,11 +172,7 @@ def range_interval(
     The range is a band about its middle with a fixed (not moving) centre: at every
     predicted state, and (with ``braking``) able to stop inside it braking at alpha_max.
     """
-    comp = jnp.asarray(config.compensating)
-    bounds = jnp.asarray(system.joint_range, theta_free.dtype)[comp]
-    limited = jnp.all(jnp.isfinite(bounds), axis=-1)
-    mid = jnp.where(limited, 0.5 * (bounds[:, 0] + bounds[:, 1]), 0.0)
-    half = jnp.where(limited, 0.5 * (bounds[:, 1] - bounds[:, 0]), _UNLIMITED)
+    mid, half = range_band(system, config, theta_free.dtype)
     return feasible_interval(
         theta_free - mid, omega_free_end, tau, alpha_max, half, braking=braking
     )

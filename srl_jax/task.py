@@ -16,6 +16,11 @@ The other limbs (the disturbance among them) follow their nominal motion over th
 With an objective (:mod:`srl_jax.objective`) |M| is the sum of its wrench terms, and its
 jerk term adds w |alpha_j - alpha_{j-1}| / dt to period j, alpha_{-1} being the previous
 step's acceleration.
+
+On an MJX model with joint ranges and actuator limits the task keeps them too: a
+compensating joint's range is a second band of the filter (about the range's fixed middle),
+and a plan whose inverse-dynamics force exceeds a joint's actuator limit at a period's
+start inside the episode is infeasible (cost +inf), as a held planner's candidate is.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.dynamics import is_analytic, moment_basis
-from srl_jax.feasibility import filter_plan, period_interval
+from srl_jax.feasibility import filter_plan, period_interval, stopping_point
 
 __all__ = [
     "SMOOTHING_NM",
@@ -54,12 +59,16 @@ class PlanEvaluation(NamedTuple):
     Attributes:
         cost: () J (N m), +inf where the plan could not be made feasible or is not finite.
         r: (P, c) the feasible relative accelerations.
-        ok: () whether every period had a feasible acceleration.
+        ok: () whether every period had a feasible acceleration (and, on a model with
+            actuator limits, the plan keeps within them).
+        excess: () the largest joint force over its actuator limit, minus 1, over the
+            window's periods inside the episode (<= 0: within the limits; -1 without).
     """
 
     cost: Array
     r: Array
     ok: Array
+    excess: Array
 
 
 class WindowTask(NamedTuple):
@@ -74,6 +83,7 @@ class WindowTask(NamedTuple):
         lo, hi: (c,) the first period's feasible relative accelerations.
         weight: (P,) the weight of each period (0 past the episode's end).
         norm_at: the step's moment model (``norm_at(rows, theta, omega, alpha)``).
+        limited: (static) whether the model has actuator limits that plans must keep.
     """
 
     evaluate: Callable[[Array], PlanEvaluation]
@@ -84,6 +94,7 @@ class WindowTask(NamedTuple):
     hi: Array
     weight: Array
     norm_at: Callable
+    limited: bool = False
 
 
 def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Array], Array]:
@@ -117,27 +128,85 @@ def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tupl
 
     periods = config.horizon
     if not is_analytic(system):
-        from srl_jax.mjx_backend import mjx_wrench
-        from srl_jax.objective import term_vectors
-
-        comp = jnp.asarray(config.compensating)
-
-        def mjx(theta, omega, alpha):
-            state = [
-                x[:periods].at[:, comp].set(y.T)
-                for x, y in zip(nominal, (theta, omega, alpha), strict=True)
-            ]
-            wrench = mjx_wrench(system, *state)
-            vectors = term_vectors(config.objective, params.objective, system, wrench)
-            return tuple(jnp.sum(vectors**2, axis=-1).T)  # (P, T) -> T arrays (P,)
-
-        return mjx
+        outputs = _mjx_window(config, system, params, nominal)
+        return lambda theta, omega, alpha: outputs(theta, omega, alpha)[0]
     terms = [
         (fixed[:periods].T, basis) for fixed, basis in term_models(config, system, params, nominal)
     ]
 
     return lambda theta, omega, alpha: tuple(
         _square(fixed, basis, theta, omega, alpha) for fixed, basis in terms
+    )
+
+
+def _mjx_window(config, system, params, nominal) -> Callable[..., tuple[tuple, Array]]:
+    """Each wrench term's square (P,) and the limited joints' forces (P + K, m), MJX model.
+
+    From limb-major states (c, P) each, and optionally K more (c, K) with the other limbs
+    at the window's end (the braking tail): one inverse-dynamics call per row.
+    """
+    from srl_jax.mjx_backend import mjx_outputs
+    from srl_jax.mjx_scoring import limited_joints
+    from srl_jax.objective import term_vectors
+
+    periods = config.horizon
+    comp = jnp.asarray(config.compensating)
+    limited = jnp.asarray(limited_joints(system), int)
+
+    def outputs(theta, omega, alpha, tail=()):
+        state = [
+            x[:periods].at[:, comp].set(y.T)
+            for x, y in zip(nominal, (theta, omega, alpha), strict=True)
+        ]
+        if tail:
+            k = tail[0].shape[1]
+            state = [
+                jnp.concatenate(
+                    [x, jnp.broadcast_to(n[periods], (k,) + n.shape[1:]).at[:, comp].set(y.T)]
+                )
+                for x, n, y in zip(state, nominal, tail, strict=True)
+            ]
+        out = mjx_outputs(system, *state)
+        wrench, forces = out[:periods, :6], out[:, 6:][:, limited]
+        if not config.objective:
+            return (jnp.sum(wrench[:, :3] ** 2, axis=-1),), forces
+        vectors = term_vectors(config.objective, params.objective, system, wrench)
+        return tuple(jnp.sum(vectors**2, axis=-1).T), forces  # (P, T) -> T arrays (P,)
+
+    return outputs
+
+
+def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
+    """Relative states (c, 2) of braking at alpha_max to relative rest: half-way, stopped.
+
+    Half-way the limb is at half its stopping time, braking; stopped, it holds relative
+    rest (the acceleration of the tail's second row is the nominal's).
+    """
+    brake = -alpha_max * jnp.sign(v)
+    half_t = 0.5 * jnp.abs(v) / alpha_max
+    mid = dev + v * half_t + 0.5 * brake * half_t**2
+    theta = jnp.stack([mid, stopping_point(dev, v, alpha_max)], -1)
+    omega = jnp.stack([0.5 * v, jnp.zeros_like(v)], -1)
+    return theta, omega, jnp.stack([brake, jnp.zeros_like(v)], -1)
+
+
+def _window_ranges(config, system, nominal, dtype) -> tuple[Array, ...] | None:
+    """The compensating joints' ranges, as :func:`~srl_jax.feasibility.filter_plan` takes them.
+
+    None where no compensating joint has a range.
+    """
+    from srl_jax.mjx_scoring import has_ranges, range_band
+
+    if is_analytic(system) or not has_ranges(system, config):
+        return None
+    comp = jnp.asarray(config.compensating)
+    mid, half = range_band(system, config, dtype)
+    rows = config.horizon + 1
+    return (
+        nominal.theta[:rows, comp] - mid,
+        nominal.omega[:rows, comp],
+        nominal.alpha[: rows - 1, comp],
+        half,
     )
 
 
@@ -184,7 +253,17 @@ def window_task(
     box_lo, box_hi = -a_max - alpha_nom, a_max - alpha_nom
     rows = jnp.arange(periods)
     weight = (rows < remaining).astype(theta.dtype)
-    squares = window_terms(config, system, params, nominal, norm_at)
+    ranges = _window_ranges(config, system, nominal, theta.dtype)
+    if is_analytic(system):
+        squares = window_terms(config, system, params, nominal, norm_at)
+        limit = None
+    else:
+        from srl_jax.mjx_scoring import limited_joints
+
+        outputs = _mjx_window(config, system, params, nominal)
+        squares = lambda *state: outputs(*state)[0]  # noqa: E731
+        limit = jnp.asarray([system.torque_limit[i] for i in limited_joints(system)], theta.dtype)
+        limit = limit if limit.size else None
     jerk = "jerk" in config.objective
     last = jnp.zeros_like(theta) if previous is None else previous
 
@@ -197,15 +276,36 @@ def window_task(
 
     nom_t = (theta_nom.T, omega_nom.T, alpha_nom.T)
     lo, hi = period_interval(dev0, v0, dt, box_lo[0], box_hi[0], a_max, delta)
+    if ranges is not None:
+        offset, rate, accel, half = (x[0] if x.ndim > 1 else x for x in ranges)
+        r_lo, r_hi = period_interval(
+            dev0 + offset, v0 + rate, dt, box_lo[0] + accel, box_hi[0] + accel, a_max, half
+        )
+        lo, hi = jnp.maximum(lo, r_lo - accel), jnp.minimum(hi, r_hi - accel)
 
     def evaluate(r: Array) -> PlanEvaluation:
-        r, dev, v, ok = filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta)
-        parts = squares(nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T)
+        r, dev, v, ok = filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)
+        state = (nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T)
+        if limit is None:
+            parts, excess = squares(*state), jnp.asarray(-1.0, theta.dtype)
+        else:
+            from srl_jax.mjx_scoring import torque_excess
+
+            # The forces over the window, and, where the window ends inside the episode,
+            # on braking to relative rest after it (so the plan does not end where gravity
+            # alone asks more than a limit).
+            dev_end = dev[-1] + v[-1] * dt + 0.5 * r[-1] * dt**2
+            tail = _braking_tail(dev_end, v[-1] + r[-1] * dt, a_max)
+            end = tuple(n[periods, comp][:, None] + x for n, x in zip(nominal, tail, strict=True))
+            parts, forces = outputs(*state, tail=end)
+            inside = jnp.concatenate([weight, jnp.full(2, remaining > periods, weight.dtype)])
+            excess = torque_excess(jnp.where(inside[:, None] > 0, forces, 0.0), limit)
+            ok &= excess <= 0.0
         norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
         if jerk:
             norm = norm + jerk_cost(r)
         cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
-        return PlanEvaluation(jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf), r, ok)
+        return PlanEvaluation(jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf), r, ok, excess)
 
     def smooth_cost(r: Array) -> Array:
         # States in closed form: v_j = v0 + dt sum_{i<j} r_i, dev_{j+1} = dev_j + v_j dt +
@@ -221,6 +321,8 @@ def window_task(
         return jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
 
     def project(r: Array) -> Array:
-        return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta)[0]
+        return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)[0]
 
-    return WindowTask(evaluate, smooth_cost, project, alpha_nom, lo, hi, weight, norm_at)
+    return WindowTask(
+        evaluate, smooth_cost, project, alpha_nom, lo, hi, weight, norm_at, limit is not None
+    )

@@ -26,7 +26,6 @@ from srl_jax.models import (
     ModelError,
     device_model,
     inertia_warnings,
-    joint_forces,
     joint_roles,
     torque_report,
 )
@@ -221,7 +220,7 @@ def two_joint_file(tmp_path_factory):
     )
     (folder / "arms.yaml").write_text(text)
     config = srl_jax.load_config(folder / "arms.yaml")
-    return srl_jax.replace(config, {"planner.n_candidates": 200, "planner.n_steps": 60})
+    return srl_jax.replace(config, {"planner.n_candidates": 200, "planner.n_steps": 250})
 
 
 def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
@@ -249,27 +248,64 @@ def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
                 np.testing.assert_allclose(fast[ok], ref[ok], rtol=rtol)
 
 
-@settings(max_examples=4, deadline=None)
-@given(
+def _limits_hold(config, theta, omega, ahead):
+    """One episode from a random start: the range, the band and the actuator limit hold.
+
+    Limb 1's shoulder never leaves [-0.1, 0.12] rad (the band alone would allow more).
+    Limb 3's shoulder's actuator limit (LIMIT, gravity's torque at about 14 deg of hold,
+    inside the 20 deg band) holds at every step that found a feasible candidate, where the
+    planner checks it: at the period's start (``ahead=0``, receding plans) or its end
+    (``ahead=1``, held). Steps with none are counted, not hidden: a limb that deviates
+    towards where gravity alone nears the limit can be left with no acceleration in the box
+    that keeps within it (``benchmarks/limits.py`` measures how often).
+    """
+    theta = np.asarray(theta)
+    theta[2] = 0.0  # limb 3's shoulder starts hanging, where LIMIT can hold it
+    result = srl_jax.simulate(config, theta0=theta, omega0=np.asarray(omega) * 0.1)
+    shoulder = np.asarray(result.theta[:, 0])
+    assert shoulder.min() >= -0.1 - 1e-5 and shoulder.max() <= 0.12 + 1e-5
+    dev = np.asarray(result.theta - result.theta_nominal)[:, [0, 2, 4]]
+    assert np.abs(dev).max() <= np.radians(20.0) + 1e-5
+    system = srl_jax.build_system(config, dtype=jnp.float32)
+    # The force of step k's acceleration at the state the planner checked it at.
+    n = result.theta.shape[0] - ahead
+    at = [jnp.asarray(x)[ahead : ahead + n] for x in (result.theta, result.omega)]
+    forces = np.asarray(outputs(system, *at, jnp.asarray(result.alpha)[:n]))[:, 6 + 4]
+    feasible = ~np.asarray(result.fallback)[:n]
+    assert feasible.sum() >= 50
+    assert np.abs(forces[feasible]).max() <= LIMIT * (1 + 1e-5)
+    report = torque_report(system, result)
+    assert [r["joint"] for r in report] == ["limb3_shoulder"]
+
+
+_starts = dict(
     theta=st.lists(st.floats(-0.08, 0.1), min_size=6, max_size=6),
     omega=st.lists(st.floats(-0.3, 0.3), min_size=6, max_size=6),
 )
+
+
+@settings(max_examples=4, deadline=None)
+@given(**_starts)
 def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
-    # limb 1's shoulder never leaves [-0.1, 0.12] rad (the band alone would allow more),
-    # and limb 3's shoulder never asks more than LIMIT (about 14 deg of hold), from random
-    # starts.
-    theta = np.asarray(theta)
-    theta[2] = 0.0  # limb 3's shoulder starts hanging, where 30 N m can hold it
-    result = srl_jax.simulate(
-        two_joint_file, theta0=theta, omega0=np.asarray(omega) * 0.1, dtype=jnp.float32
+    _limits_hold(two_joint_file, theta, omega, ahead=1)
+
+
+@settings(max_examples=3, deadline=None)
+@given(**_starts)
+def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
+    # A receding plan of 0.2 s (16 plans a step): the range is a second band of its safety
+    # filter, and a plan over an actuator limit in its window (or on braking after it) is
+    # infeasible.
+    config = srl_jax.replace(
+        two_joint_file,
+        {
+            "planner.kind": "rh_sampling",
+            "planner.n_candidates": 16,
+            "planner.plan.horizon_s": 0.2,
+            "planner.plan.knot_period_s": 0.05,
+        },
     )
-    shoulder = np.asarray(result.theta[:, 0])
-    assert shoulder.min() >= -0.1 - 1e-5 and shoulder.max() <= 0.12 + 1e-5
-    system = srl_jax.build_system(two_joint_file, dtype=jnp.float32)
-    forces = np.abs(np.asarray(joint_forces(system, result)))
-    assert forces[:, 4].max() <= LIMIT * (1 + 1e-4)
-    report = torque_report(system, result)
-    assert [r["joint"] for r in report] == ["limb3_shoulder"]
+    _limits_hold(config, theta, omega, ahead=0)
 
 
 def test_the_backpack_example_runs_as_published(capsys):

@@ -49,11 +49,18 @@ def held_planner(config) -> Planner:
         fallback = n_feasible == 0
         raw_brake = alpha_nom - params.alpha_max * jnp.sign(v0)
         brake = jnp.where(lo <= hi, jnp.clip(raw_brake, lo, hi), raw_brake)
+        keeps_range = True
+        if problem.range_box is not None:
+            # Where the band and a joint's range leave no acceleration, the range wins.
+            r_lo, r_hi = problem.range_box
+            brake = jnp.where(lo <= hi, brake, jnp.clip(raw_brake, r_lo, r_hi))
+            keeps_range = jnp.all((r_lo <= alpha_nom) & (alpha_nom <= r_hi))
         if problem.torque_excess is not None:
             # The brake within the actuators' limits, else the nominal acceleration if that
-            # asks less of them.
+            # asks less of them and keeps to the ranges.
             over, over_nom = problem.torque_excess(brake), problem.torque_excess(alpha_nom)
-            brake = jnp.where((over <= 0.0) | (over <= over_nom), brake, alpha_nom)
+            nominal_better = (over > 0.0) & (over_nom < over) & keeps_range
+            brake = jnp.where(nominal_better, alpha_nom, brake)
         optimised = jnp.where(fallback, brake, sampled)
         optimised_cost = jnp.where(fallback, jnp.inf, sampled_cost)
         if config.refine_steps > 0:

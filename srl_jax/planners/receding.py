@@ -14,6 +14,10 @@ exact feasible interval (:mod:`srl_jax.task`). Only the first period is applied;
 is shifted by one period (:func:`srl_jax.plans.shift`: the same trajectory, one period
 spent) and warm-starts the next step.
 
+On an MJX model with joint ranges and actuator limits the task keeps them
+(:mod:`srl_jax.task`); where no plan keeps within the actuators' limits, the one that
+asks least of them (the lowest largest force over limit) is applied.
+
 Never worse than its incumbents: every step scores the shifted previous plan and the
 nominal continuation (z = 0) with the rest, and keeps the lowest exact cost. When the
 window reaches the episode's end (``horizon_s`` >= the episode), J is the exact cost of the
@@ -139,11 +143,6 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
     def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
         params, state = inputs.params, inputs.plan
-        if getattr(inputs.system, "limited", False):
-            raise InputError(
-                "planner.kind: a receding-horizon planner does not yet keep an MJX model's "
-                "joint ranges and actuator limits; allowed for such a model: held"
-            )
         from srl_jax.layer import _norm_model
 
         norm_at = _norm_model(inputs.config, inputs.system, inputs.nominal, params)
@@ -169,6 +168,12 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         pick = lambda flag, x, y: jax.tree.map(lambda u, w: jnp.where(flag, u, w), x, y)  # noqa: E731
 
         incumbents = jnp.stack([z, jnp.zeros_like(z)])
+        if task.limited:
+            # With actuator limits, also the plan that stops the relative motion within
+            # the window (a limb may have to, to keep within them).
+            v0 = inputs.omega - inputs.nominal.omega[0, jnp.asarray(inputs.config.compensating)]
+            stop = -jnp.sign(v0) * jnp.minimum(a_max, jnp.abs(v0) / (periods * params.dt))
+            incumbents = jnp.concatenate([incumbents, jnp.broadcast_to(stop, z.shape)[None]])
         if config.probe_fraction > 0 and z.shape[-1] <= MAX_PROBED_LIMBS:
             incumbents = jnp.concatenate([incumbents, _probes(z, a_max, config.probe_fraction)])
         if search == "none":
@@ -208,6 +213,14 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             e_desc = evaluate(z_desc)
             better = _safe(e_desc.cost) <= e_best.cost
             z_best, e_best = pick(better, z_desc, z_best), pick(better, e_desc, e_best)
+
+        if task.limited:
+            # No plan keeps within the actuators' limits: the one that asks least of them.
+            excess = jnp.where(jnp.isnan(evaluations.excess), jnp.inf, evaluations.excess)
+            least = jnp.argmin(excess)
+            stuck = ~jnp.isfinite(e_best.cost)
+            e_least = jax.tree.map(lambda x: x[least], evaluations)
+            z_best, e_best = pick(stuck, samples[least], z_best), pick(stuck, e_least, e_best)
 
         alpha = task.alpha_nom[0] + e_best.r[0]
         choice = Choice(
