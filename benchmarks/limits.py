@@ -9,7 +9,9 @@ From --starts random starts (the tests' distribution: angles U(-0.08, 0.1) rad, 
 shoulder hanging, rates U(-0.03, 0.03) rad/s), whole 250-step episodes of
 
 * ``held``: the paper's planner (200 candidates a step, as the tests), and
-* ``rh_sampling``: a receding plan of 0.2 s, 16 plans a step,
+* ``rh_sampling``: a receding plan of 0.2 s, 16 plans a step, searching on the window's
+  model (``mjx_scoring: quadratic``, the default), and the same with every plan scored by
+  inverse dynamics (``exact``),
 
 and for each: the mean |M| with the layer on against off, the share of steps that found
 no candidate within the limits (the planner's fallback), the largest force on limb 3's
@@ -69,6 +71,9 @@ PLANNERS = {
         "planner.plan.knot_period_s": 0.05,
     },
 }
+PLANNERS["rh_sampling, exact windows"] = dict(
+    PLANNERS["rh_sampling"], **{"planner.mjx_scoring": "exact"}
+)
 
 
 def main() -> None:
@@ -116,7 +121,7 @@ def main() -> None:
                 )
             )
     header = (
-        "| planner | mean |M| reduction | steps without a feasible candidate (median / max) "
+        "| planner | mean M reduction | steps without a feasible candidate (median / max) "
         "| largest force / limit (median / max) | starts within the limit | range kept |"
     )
     print(header)

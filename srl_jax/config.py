@@ -283,9 +283,11 @@ class PlannerSettings(_Strict):
             use ``n_candidates`` plans per step and ``sampler.std_fraction``,
             ``sampler.temperature_nm``, ``sampler.cem_elite_fraction`` and ``refine``.
         plan: the receding-horizon plan (horizon, knots, interpolation).
-        mjx_scoring: an MJX model's scoring of the held planner's candidates: ``quadratic``
-            (default; a second-order expansion in the acceleration, tested to 1e-9) or
-            ``exact`` (inverse dynamics per candidate, the reference).
+        mjx_scoring: how an MJX model scores candidates: ``quadratic`` (default; the held
+            planner's, a second-order expansion in the acceleration, tested to 1e-9; a
+            receding planner's, a model of the window fitted once per episode to search on,
+            the plans it may apply by inverse dynamics) or ``exact`` (inverse dynamics per
+            candidate and plan, the reference).
     """
 
     n_candidates: Annotated[int, Field(strict=True, ge=2, le=10_000_000)] = 3000

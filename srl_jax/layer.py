@@ -372,6 +372,7 @@ def layer_step(
     nominal: Nominal,
     compensate: Array = True,
     remaining: Array | None = None,
+    window_model=None,
 ) -> tuple[Array, LayerState, StepInfo]:
     """One control step of the layer, with the planner the config names (``config.kind``).
 
@@ -386,6 +387,10 @@ def layer_step(
         compensate: () False turns the layer off (the limbs follow the nominal acceleration).
         remaining: () control periods left in the episode, this one included (default:
             the whole window); a receding-horizon planner scores no period past the end.
+        window_model: MJX and receding planners only: a
+            :class:`~srl_jax.mjx_scoring.WindowModel` of this window's P + 1 rows
+            (:func:`srl_jax.mjx_scoring.window_model`), to search on; default None: every
+            plan by inverse dynamics.
 
     Returns:
         alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.
@@ -407,6 +412,7 @@ def layer_step(
         omega,
         nominal,
         jnp.asarray(remaining),
+        window_model,
     )
     choice, plan = make_planner(config).step(inputs)
     lo, hi, tau = choice.lo, choice.hi, choice.tau

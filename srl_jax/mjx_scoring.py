@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -37,12 +38,15 @@ from srl_jax.feasibility import feasible_interval
 
 __all__ = [
     "SCORING",
+    "WindowModel",
     "has_ranges",
     "limited_joints",
     "outputs_model",
     "range_band",
     "range_interval",
     "torque_excess",
+    "window_model",
+    "window_outputs",
 ]
 
 SCORING = ("quadratic", "exact")
@@ -105,19 +109,20 @@ def outputs_model(
     return quadratic
 
 
-def _fit_quadratic(f, x0: Array, h: Array) -> tuple[Array, Array, Array]:
+def _fit_quadratic(f, x0: Array, h: Array, batched: bool = True) -> tuple[Array, Array, Array]:
     """f(x0), its Jacobian and Hessian from f at 1 + 2c + c(c-1)/2 points, in one batch.
 
     The points x0, x0 +- h_i e_i and x0 + h_i e_i + h_j e_j (i < j) determine a quadratic
     exactly (central differences for the gradient and the diagonal, the mixed ones by
     inclusion-exclusion); f is one to third-order terms. One vmapped call of the primal
-    function: no derivatives of the model to compile.
+    function: no derivatives of the model to compile (``batched=False``: one call per
+    point, for an f that is itself a large batch).
     """
     c = x0.shape[0]
     eye = jnp.eye(c, dtype=x0.dtype) * h
     i, j = jnp.triu_indices(c, 1)
     points = jnp.concatenate([x0[None], x0 + eye, x0 - eye, x0 + eye[i] + eye[j]])
-    values = jax.vmap(f)(points)
+    values = jax.vmap(f)(points) if batched else jax.lax.map(f, points)
     f0, plus, minus, pairs = (
         values[0],
         values[1 : c + 1],
@@ -176,3 +181,68 @@ def range_interval(
     return feasible_interval(
         theta_free - mid, omega_free_end, tau, alpha_max, half, braking=braking
     )
+
+
+class WindowModel(NamedTuple):
+    """A quadratic model of an MJX model's outputs about each nominal row (receding windows).
+
+    At row i of the nominal, the outputs (the wrench, then the forces of the joints with an
+    actuator limit, as :func:`outputs_model`) with the compensating joints at
+    x = (deviation, relative rate, relative acceleration) (3c,) from the nominal are
+    f0 + J x + x^T H x / 2.
+
+    Attributes:
+        f0: (R, K) the outputs on the nominal.
+        jac: (R, K, 3c).
+        hess: (R, K, 3c, 3c).
+    """
+
+    f0: Array
+    jac: Array
+    hess: Array
+
+    def rows(self, start: Array, length: int) -> WindowModel:
+        """The rows start .. start + length - 1 (a traced start)."""
+        return jax.tree.map(lambda x: jax.lax.dynamic_slice_in_dim(x, start, length), self)
+
+
+def window_model(config, system, params, nominal) -> WindowModel:
+    """Fit :class:`WindowModel` at every row of ``nominal`` (R rows, every limb).
+
+    Inverse dynamics is linear in the accelerations and quadratic in the rates; only the
+    angles enter nonlinearly, and a plan's deviation stays inside the band. The quadratic
+    is fitted from points at the band's edge, the rate at which a limb can still stop at
+    its edge (sqrt(4 alpha_max delta_max)) and alpha_max, along each coordinate and each
+    pair (:func:`_fit_quadratic`: 1 + 6c + 3c(3c - 1)/2 inverse-dynamics calls per row, once
+    per episode). Its error is third order in the deviation (``tests/test_models.py``
+    bounds it); a receding planner uses it to search and descend, and scores the plans it
+    may apply by inverse dynamics (:mod:`srl_jax.planners.receding`).
+    """
+    from srl_jax.mjx_backend import mjx_outputs
+
+    comp = jnp.asarray(config.compensating)
+    c = len(config.compensating)
+    n_wrench = 6 if config.objective else 3
+    limited = list(limited_joints(system))
+    dtype = nominal.theta.dtype
+    a_max = jnp.broadcast_to(jnp.asarray(params.alpha_max, dtype), (c,))
+    delta = jnp.broadcast_to(jnp.asarray(params.delta_max, dtype), (c,))
+    step = jnp.concatenate([delta, jnp.sqrt(4.0 * a_max * delta), a_max])
+
+    def outputs(x: Array) -> Array:
+        q, v, a = (
+            n.at[:, comp].add(x[i * c : (i + 1) * c])
+            for i, n in enumerate((nominal.theta, nominal.omega, nominal.alpha))
+        )
+        out = mjx_outputs(system, q, v, a)
+        return jnp.concatenate([out[:, :n_wrench], out[:, 6 + jnp.asarray(limited, int)]], -1)
+
+    return WindowModel(*_fit_quadratic(outputs, jnp.zeros(3 * c, dtype), step, batched=False))
+
+
+def window_outputs(model: WindowModel, dev: Array, v: Array, r: Array) -> Array:
+    """(P, K) the modelled outputs at relative states (P, c) each, row by row."""
+    x = jnp.concatenate([dev, v, r], -1)
+    linear = jnp.einsum("pkm,pm->pk", model.jac, x)
+    quadratic = jnp.einsum("pkmn,pm,pn->pk", model.hess, x, x)
+    return model.f0 + linear + 0.5 * quadratic

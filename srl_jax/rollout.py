@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.dynamics import system_moment
+from srl_jax.dynamics import is_analytic, system_moment
 from srl_jax.layer import LayerState, Nominal, init_layer, layer_step
 from srl_jax.motion import constant_velocity, disturbance_motion
 from srl_jax.system import (
@@ -153,6 +153,18 @@ def paper_nominal(
     return Nominal(assemble(th_c, th_d), assemble(om_c, om_d), assemble(al_c, al_d))
 
 
+def uses_window_model(config: PlannerConfig, system) -> bool:
+    """Whether an episode fits a :class:`~srl_jax.mjx_scoring.WindowModel` (static).
+
+    A receding-horizon planner on an MJX model with ``mjx_scoring: quadratic``.
+    """
+    return (
+        config.kind.startswith("rh_")
+        and not is_analytic(system)
+        and config.mjx_scoring == "quadratic"
+    )
+
+
 def rollout(
     config: PlannerConfig,
     system: System,
@@ -165,6 +177,15 @@ def rollout(
     dtype = scenario.theta0.dtype
     j = jnp.arange(config.horizon + 1, dtype=dtype)
     dev0, rate0 = start_deviation(config, scenario)
+    model = None
+    if uses_window_model(config, system):
+        # The window's model, fitted once for the episode's rows (and the last window's).
+        from srl_jax.mjx_scoring import window_model
+
+        rows = jnp.arange(config.n_steps + config.horizon + 1, dtype=dtype)
+        model = window_model(
+            config, system, params, paper_nominal(config, params, scenario, rows * params.dt)
+        )
 
     def step(carry, k):
         dev, dev_rate, layer = carry
@@ -182,6 +203,7 @@ def rollout(
             nominal,
             scenario.compensate,
             config.n_steps - k,
+            None if model is None else model.rows(k, config.horizon + 1),
         )
         theta = nominal.theta[0].at[comp].set(theta_c)
         omega = nominal.omega[0].at[comp].set(omega_c)

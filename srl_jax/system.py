@@ -120,9 +120,10 @@ class PlannerConfig:
         probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.objective`); empty: |M| about T10, the paper's.
-        mjx_scoring: how an MJX model scores the held planner's candidates
-            (:mod:`srl_jax.mjx_scoring`): ``quadratic`` (a few inverse-dynamics calls a
-            step) or ``exact`` (one per candidate, the reference).
+        mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.mjx_scoring`):
+            ``quadratic`` (the held planner: a few inverse-dynamics calls a step; receding
+            planners: a :class:`~srl_jax.mjx_scoring.WindowModel` per episode to search on)
+            or ``exact`` (one per candidate or plan period, the reference).
     """
 
     n_candidates: int = 3000

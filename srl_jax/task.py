@@ -30,6 +30,7 @@ import operator
 from collections.abc import Callable
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 from jax import Array
 
@@ -84,6 +85,9 @@ class WindowTask(NamedTuple):
         weight: (P,) the weight of each period (0 past the episode's end).
         norm_at: the step's moment model (``norm_at(rows, theta, omega, alpha)``).
         limited: (static) whether the model has actuator limits that plans must keep.
+        evaluate_exact: where ``evaluate`` is a model's (a
+            :class:`~srl_jax.mjx_scoring.WindowModel`), the same by inverse dynamics;
+            None where ``evaluate`` is exact.
     """
 
     evaluate: Callable[[Array], PlanEvaluation]
@@ -95,6 +99,7 @@ class WindowTask(NamedTuple):
     weight: Array
     norm_at: Callable
     limited: bool = False
+    evaluate_exact: Callable[[Array], PlanEvaluation] | None = None
 
 
 def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Array], Array]:
@@ -129,7 +134,9 @@ def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tupl
     periods = config.horizon
     if not is_analytic(system):
         outputs = _mjx_window(config, system, params, nominal)
-        return lambda theta, omega, alpha: outputs(theta, omega, alpha)[0]
+        comp = jnp.asarray(config.compensating)
+        nom = [x[:periods, comp] for x in nominal]
+        return lambda *state: outputs(*(y.T - n for y, n in zip(state, nom, strict=True)))[0]
     terms = [
         (fixed[:periods].T, basis) for fixed, basis in term_models(config, system, params, nominal)
     ]
@@ -139,37 +146,37 @@ def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tupl
     )
 
 
-def _mjx_window(config, system, params, nominal) -> Callable[..., tuple[tuple, Array]]:
-    """Each wrench term's square (P,) and the limited joints' forces (P + K, m), MJX model.
+def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tuple]:
+    """Each wrench term's square (P,) and the limited joints' forces (P (+ 2), m), MJX model.
 
-    From limb-major states (c, P) each, and optionally K more (c, K) with the other limbs
-    at the window's end (the braking tail): one inverse-dynamics call per row.
+    From the compensating joints' deviation, relative rate and relative acceleration
+    (P, c) each at the window's period starts, and optionally ``tail`` (2, c) each with the
+    other limbs at the window's end (the braking tail): by inverse dynamics, one call per
+    row, or from a :class:`~srl_jax.mjx_scoring.WindowModel` of the window's P + 1 rows.
     """
     from srl_jax.mjx_backend import mjx_outputs
-    from srl_jax.mjx_scoring import limited_joints
+    from srl_jax.mjx_scoring import limited_joints, window_outputs
     from srl_jax.objective import term_vectors
 
     periods = config.horizon
     comp = jnp.asarray(config.compensating)
     limited = jnp.asarray(limited_joints(system), int)
+    n_wrench = 6 if config.objective else 3
 
-    def outputs(theta, omega, alpha, tail=()):
-        state = [
-            x[:periods].at[:, comp].set(y.T)
-            for x, y in zip(nominal, (theta, omega, alpha), strict=True)
-        ]
-        if tail:
-            k = tail[0].shape[1]
-            state = [
-                jnp.concatenate(
-                    [x, jnp.broadcast_to(n[periods], (k,) + n.shape[1:]).at[:, comp].set(y.T)]
-                )
-                for x, n, y in zip(state, nominal, tail, strict=True)
-            ]
-        out = mjx_outputs(system, *state)
-        wrench, forces = out[:periods, :6], out[:, 6:][:, limited]
+    def outputs(dev, v, r, tail=None):
+        rows = jnp.arange(periods)
+        if tail is not None:
+            rows = jnp.concatenate([rows, jnp.full(2, periods)])
+            dev, v, r = (jnp.concatenate([x, y]) for x, y in zip((dev, v, r), tail, strict=True))
+        if model is None:
+            state = [x[rows].at[:, comp].add(y) for x, y in zip(nominal, (dev, v, r), strict=True)]
+            out = mjx_outputs(system, *state)
+            wrench, forces = out[:periods, :n_wrench], out[:, 6:][:, limited]
+        else:
+            out = window_outputs(jax.tree.map(lambda x: x[rows], model), dev, v, r)
+            wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
         if not config.objective:
-            return (jnp.sum(wrench[:, :3] ** 2, axis=-1),), forces
+            return (jnp.sum(wrench**2, axis=-1),), forces
         vectors = term_vectors(config.objective, params.objective, system, wrench)
         return tuple(jnp.sum(vectors**2, axis=-1).T), forces  # (P, T) -> T arrays (P,)
 
@@ -177,7 +184,7 @@ def _mjx_window(config, system, params, nominal) -> Callable[..., tuple[tuple, A
 
 
 def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
-    """Relative states (c, 2) of braking at alpha_max to relative rest: half-way, stopped.
+    """Relative states (2, c) of braking at alpha_max to relative rest: half-way, stopped.
 
     Half-way the limb is at half its stopping time, braking; stopped, it holds relative
     rest (the acceleration of the tail's second row is the nominal's).
@@ -185,9 +192,9 @@ def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
     brake = -alpha_max * jnp.sign(v)
     half_t = 0.5 * jnp.abs(v) / alpha_max
     mid = dev + v * half_t + 0.5 * brake * half_t**2
-    theta = jnp.stack([mid, stopping_point(dev, v, alpha_max)], -1)
-    omega = jnp.stack([0.5 * v, jnp.zeros_like(v)], -1)
-    return theta, omega, jnp.stack([brake, jnp.zeros_like(v)], -1)
+    theta = jnp.stack([mid, stopping_point(dev, v, alpha_max)])
+    omega = jnp.stack([0.5 * v, jnp.zeros_like(v)])
+    return theta, omega, jnp.stack([brake, jnp.zeros_like(v)])
 
 
 def _window_ranges(config, system, nominal, dtype) -> tuple[Array, ...] | None:
@@ -227,7 +234,7 @@ def _square(fixed, basis, theta, omega, alpha) -> Array:
 
 
 def window_task(
-    config, system, params, theta, omega, nominal, remaining, norm_at, previous=None
+    config, system, params, theta, omega, nominal, remaining, norm_at, previous=None, model=None
 ) -> WindowTask:
     """The moment task of one step.
 
@@ -242,6 +249,9 @@ def window_task(
         norm_at: |M| at nominal rows with the compensating limbs at given states.
         previous: (c,) the previous step's acceleration, for an objective's jerk term
             (default: 0).
+        model: MJX only, a :class:`~srl_jax.mjx_scoring.WindowModel` of the window's
+            P + 1 rows: ``evaluate`` and ``smooth_cost`` use it, ``evaluate_exact`` runs
+            inverse dynamics (default None: ``evaluate`` does).
     """
     comp = jnp.asarray(config.compensating)
     periods = config.horizon
@@ -254,14 +264,14 @@ def window_task(
     rows = jnp.arange(periods)
     weight = (rows < remaining).astype(theta.dtype)
     ranges = _window_ranges(config, system, nominal, theta.dtype)
+    exact = fast = limit = None
     if is_analytic(system):
         squares = window_terms(config, system, params, nominal, norm_at)
-        limit = None
     else:
         from srl_jax.mjx_scoring import limited_joints
 
-        outputs = _mjx_window(config, system, params, nominal)
-        squares = lambda *state: outputs(*state)[0]  # noqa: E731
+        exact = _mjx_window(config, system, params, nominal)
+        fast = exact if model is None else _mjx_window(config, system, params, nominal, model)
         limit = jnp.asarray([system.torque_limit[i] for i in limited_joints(system)], theta.dtype)
         limit = limit if limit.size else None
     jerk = "jerk" in config.objective
@@ -283,29 +293,36 @@ def window_task(
         )
         lo, hi = jnp.maximum(lo, r_lo - accel), jnp.minimum(hi, r_hi - accel)
 
-    def evaluate(r: Array) -> PlanEvaluation:
-        r, dev, v, ok = filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)
-        state = (nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T)
-        if limit is None:
-            parts, excess = squares(*state), jnp.asarray(-1.0, theta.dtype)
-        else:
-            from srl_jax.mjx_scoring import torque_excess
+    def evaluator(outputs) -> Callable[[Array], PlanEvaluation]:
+        def evaluate(r: Array) -> PlanEvaluation:
+            r, dev, v, ok = filter_plan(
+                dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges
+            )
+            excess = jnp.asarray(-1.0, theta.dtype)
+            if outputs is None:
+                parts = squares(nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T)
+            elif limit is None:
+                parts = outputs(dev, v, r)[0]
+            else:
+                from srl_jax.mjx_scoring import torque_excess
 
-            # The forces over the window, and, where the window ends inside the episode,
-            # on braking to relative rest after it (so the plan does not end where gravity
-            # alone asks more than a limit).
-            dev_end = dev[-1] + v[-1] * dt + 0.5 * r[-1] * dt**2
-            tail = _braking_tail(dev_end, v[-1] + r[-1] * dt, a_max)
-            end = tuple(n[periods, comp][:, None] + x for n, x in zip(nominal, tail, strict=True))
-            parts, forces = outputs(*state, tail=end)
-            inside = jnp.concatenate([weight, jnp.full(2, remaining > periods, weight.dtype)])
-            excess = torque_excess(jnp.where(inside[:, None] > 0, forces, 0.0), limit)
-            ok &= excess <= 0.0
-        norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
-        if jerk:
-            norm = norm + jerk_cost(r)
-        cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
-        return PlanEvaluation(jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf), r, ok, excess)
+                # The forces over the window, and, where the window ends inside the
+                # episode, on braking to relative rest after it (so the plan does not end
+                # where gravity alone asks more than a limit).
+                dev_end = dev[-1] + v[-1] * dt + 0.5 * r[-1] * dt**2
+                tail = _braking_tail(dev_end, v[-1] + r[-1] * dt, a_max)
+                parts, forces = outputs(dev, v, r, tail)
+                inside = jnp.concatenate([weight, jnp.full(2, remaining > periods, weight.dtype)])
+                excess = torque_excess(jnp.where(inside[:, None] > 0, forces, 0.0), limit)
+                ok &= excess <= 0.0
+            norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
+            if jerk:
+                norm = norm + jerk_cost(r)
+            cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
+            cost = jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
+            return PlanEvaluation(cost, r, ok, excess)
+
+        return evaluate
 
     def smooth_cost(r: Array) -> Array:
         # States in closed form: v_j = v0 + dt sum_{i<j} r_i, dev_{j+1} = dev_j + v_j dt +
@@ -314,7 +331,10 @@ def window_task(
         v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
         step = v * dt + 0.5 * r * dt**2
         dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
-        parts = squares(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r)
+        if fast is None:
+            parts = squares(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r)
+        else:
+            parts = fast(dev.T, v.T, r.T)[0]
         norm = functools.reduce(operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts])
         if jerk:
             norm = norm + jerk_cost(r.T)
@@ -324,5 +344,14 @@ def window_task(
         return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)[0]
 
     return WindowTask(
-        evaluate, smooth_cost, project, alpha_nom, lo, hi, weight, norm_at, limit is not None
+        evaluator(fast),
+        smooth_cost,
+        project,
+        alpha_nom,
+        lo,
+        hi,
+        weight,
+        norm_at,
+        limit is not None,
+        evaluator(exact) if model is not None else None,
     )

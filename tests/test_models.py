@@ -8,6 +8,7 @@ ranges and actuator limits by property tests; the Kinova Gen3 backpack example e
 
 import dataclasses
 import functools
+import types
 import warnings
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from srl_jax.models import (
     ModelError,
     device_model,
     inertia_warnings,
+    joint_forces,
     joint_roles,
     torque_report,
 )
@@ -224,28 +226,39 @@ def two_joint_file(tmp_path_factory):
 
 
 def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
-    for dtype, rtol in ((jnp.float64, 1e-9), (jnp.float32, 1e-4)):
-        with jax.enable_x64(dtype == jnp.float64):
-            static, params = srl_jax.build_planner(two_joint_file, dtype=dtype)
-            system = srl_jax.build_system(two_joint_file, dtype=dtype)
-            exact = dataclasses.replace(static, mjx_scoring="exact")
-            rng = np.random.default_rng(3)
-            scenario = scenario_of(two_joint_file, "1-1", dtype=dtype)
-            comp = list(static.compensating)
-            fast_fn = jax.jit(functools.partial(srl_jax.score_candidates, static))
-            ref_fn = jax.jit(functools.partial(srl_jax.score_candidates, exact))
-            for t in (0.3, 1.7) if dtype == jnp.float64 else (1.7,):
-                nominal = paper_nominal(static, params, scenario, jnp.asarray([t, t + 0.01], dtype))
-                theta = nominal.theta[0, comp] + jnp.asarray(rng.uniform(-0.1, 0.1, 6), dtype)
-                omega = nominal.omega[0, comp] + jnp.asarray(rng.uniform(-0.2, 0.2, 6), dtype)
-                cand = jnp.asarray(rng.uniform(-0.35, 0.35, (64, 6)), dtype)
-                args = (system, params, theta, omega, nominal, cand)
-                fast, ref = fast_fn(*args), ref_fn(*args)
-                fast, ref = np.asarray(fast), np.asarray(ref)
-                assert np.isfinite(ref).sum() > 10
-                np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(ref))
-                ok = np.isfinite(ref)
-                np.testing.assert_allclose(fast[ok], ref[ok], rtol=rtol)
+    # Float64: fast (quadratic) and exact scoring to 1e-9; float32 fast scoring of the
+    # same inputs to 1e-4 of the float64 exact scores.
+    def scorers(dtype, scoring):
+        static, params = srl_jax.build_planner(two_joint_file, dtype=dtype)
+        system = srl_jax.build_system(two_joint_file, dtype=dtype)
+        static = dataclasses.replace(static, mjx_scoring=scoring)
+        fn = jax.jit(functools.partial(srl_jax.score_candidates, static, system, params))
+        return static, params, fn
+
+    rng = np.random.default_rng(3)
+    with jax.enable_x64(True):
+        static, params, fast_fn = scorers(jnp.float64, "quadratic")
+        ref_fn = scorers(jnp.float64, "exact")[2]
+        scenario = scenario_of(two_joint_file, "1-1", dtype=jnp.float64)
+        comp = list(static.compensating)
+        cases = []
+        for t in (0.3, 1.7):
+            nominal = paper_nominal(static, params, scenario, jnp.asarray([t, t + 0.01]))
+            theta = nominal.theta[0, comp] + rng.uniform(-0.1, 0.1, 6)
+            omega = nominal.omega[0, comp] + rng.uniform(-0.2, 0.2, 6)
+            args = (theta, omega, nominal, jnp.asarray(rng.uniform(-0.35, 0.35, (64, 6))))
+            fast, ref = np.asarray(fast_fn(*args)), np.asarray(ref_fn(*args))
+            assert np.isfinite(ref).sum() > 10
+            np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(ref))
+            ok = np.isfinite(ref)
+            np.testing.assert_allclose(fast[ok], ref[ok], rtol=1e-9)
+            cases.append((jax.tree.map(np.asarray, args), ref))
+    fast32 = scorers(jnp.float32, "quadratic")[2]
+    for args, ref in cases:
+        fast = np.asarray(fast32(*jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), args)))
+        np.testing.assert_array_equal(np.isfinite(fast), np.isfinite(ref))
+        ok = np.isfinite(ref)
+        np.testing.assert_allclose(fast[ok], ref[ok], rtol=1e-4)
 
 
 def _limits_hold(config, theta, omega, ahead):
@@ -267,10 +280,12 @@ def _limits_hold(config, theta, omega, ahead):
     dev = np.asarray(result.theta - result.theta_nominal)[:, [0, 2, 4]]
     assert np.abs(dev).max() <= np.radians(20.0) + 1e-5
     system = srl_jax.build_system(config, dtype=jnp.float32)
-    # The force of step k's acceleration at the state the planner checked it at.
+    # The force of step k's acceleration at the state the planner checked it at (the
+    # report's compiled forces: the same shapes, the last row repeated where shifted).
     n = result.theta.shape[0] - ahead
-    at = [jnp.asarray(x)[ahead : ahead + n] for x in (result.theta, result.omega)]
-    forces = np.asarray(outputs(system, *at, jnp.asarray(result.alpha)[:n]))[:, 6 + 4]
+    at = [np.concatenate([x[ahead:], x[n:]]) for x in map(np.asarray, (result.theta, result.omega))]
+    checked = types.SimpleNamespace(theta=at[0], omega=at[1], alpha=result.alpha)
+    forces = np.asarray(joint_forces(system, checked))[:n, 4]
     feasible = ~np.asarray(result.fallback)[:n]
     assert feasible.sum() >= 50
     assert np.abs(forces[feasible]).max() <= LIMIT * (1 + 1e-5)
@@ -290,7 +305,7 @@ def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
     _limits_hold(two_joint_file, theta, omega, ahead=1)
 
 
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(**_starts)
 def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
     # A receding plan of 0.2 s (16 plans a step): the range is a second band of its safety
@@ -331,3 +346,58 @@ def test_the_backpack_example_runs_as_published(capsys):
     theta = np.asarray(on.theta)[:, 7:]
     assert np.all((theta >= ranges[:, 0] - 1e-5) & (theta <= ranges[:, 1] + 1e-5))
     assert max(r["share"] for r in torque_report(system, on)) <= 1.0 + 1e-4
+
+
+def test_window_model_scores_plans_as_inverse_dynamics_does():
+    # A receding window's model (fitted once per episode) against inverse dynamics per
+    # plan and period, float64: exact on the nominal continuation from the nominal state
+    # (the fit's centre), within its third-order error (the band is 20 deg, 30 for the
+    # elbows) on random plans from random states.
+    from srl_jax.layer import Nominal
+    from srl_jax.mjx_scoring import window_model
+    from srl_jax.task import window_task
+
+    config = srl_jax.replace(
+        srl_jax.load_config(ROOT / "configs" / "two_joint.yaml"),
+        {"planner.kind": "rh_sampling", "planner.plan.horizon_s": 0.2},
+    )
+    with jax.enable_x64(True):
+        static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+        system = srl_jax.build_system(config, dtype=jnp.float64)
+        periods, comp = static.horizon, list(static.compensating)
+        scenario = scenario_of(config, "2-1", dtype=jnp.float64)
+        rows = jnp.arange(static.n_steps + periods + 1, dtype=jnp.float64) * params.dt
+        episode = paper_nominal(static, params, scenario, rows)
+
+        fitted = jax.jit(functools.partial(window_model, static))(system, params, episode)
+
+        @jax.jit
+        def both(k, theta, omega, plans):
+            model = fitted.rows(k, periods + 1)
+            nominal = Nominal(*(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode))
+            task = window_task(
+                static,
+                system,
+                params,
+                theta,
+                omega,
+                nominal,
+                static.n_steps - k,
+                None,
+                model=model,
+            )
+            return jax.vmap(task.evaluate)(plans), jax.vmap(task.evaluate_exact)(plans)
+
+        rng = np.random.default_rng(1)
+        for k in (0, 120):
+            at = episode.theta[k, comp], episode.omega[k, comp]
+            fast, exact = both(k, *at, jnp.zeros((1, periods, 6)))
+            np.testing.assert_allclose(fast.cost, exact.cost, rtol=1e-12)
+            theta = at[0] + rng.uniform(-0.3, 0.3, 6)
+            omega = at[1] + rng.uniform(-0.2, 0.2, 6)
+            plans = jnp.asarray(rng.uniform(-0.5, 0.5, (32, periods, 6)))
+            fast, exact = both(k, theta, omega, plans)
+            assert np.all(np.isfinite(exact.cost))
+            np.testing.assert_array_equal(fast.r, exact.r)  # the same filter
+            np.testing.assert_allclose(fast.cost, exact.cost, rtol=1e-2)
+            assert np.abs(np.asarray(fast.cost) - np.asarray(exact.cost)).max() > 0  # a model

@@ -37,6 +37,9 @@ class StepInputs(NamedTuple):
         theta, omega: (c,) measured state of the compensating limbs (rad, rad/s).
         nominal: the nominal motion of every limb over the window (H + 1 rows).
         remaining: () control periods left in the episode, this one included.
+        window_model: MJX and receding planners only, a
+            :class:`~srl_jax.mjx_scoring.WindowModel` of the window's rows (the episode's
+            rollout fits one per episode); None: plans are scored by inverse dynamics.
     """
 
     config: Any
@@ -49,6 +52,7 @@ class StepInputs(NamedTuple):
     omega: Array
     nominal: Any
     remaining: Array
+    window_model: Any = None
 
 
 class Choice(NamedTuple):

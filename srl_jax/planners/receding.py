@@ -65,6 +65,9 @@ __all__ = ["RecedingState", "SEARCHES", "receding_planner"]
 SEARCHES = ("predictive", "mppi", "cem", "none")
 MAX_PROBED_LIMBS = 4
 """Probe plans are scored for at most this many compensating limbs (2^c of them)."""
+CHECKED_LIMITED = 4
+"""On a window's model with actuator limits, the plans it ranks best that are scored by
+inverse dynamics (without limits: the best one)."""
 
 
 def _probes(z: Array, a_max: Array, fraction: float) -> Array:
@@ -156,6 +159,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             inputs.remaining,
             norm_at,
             inputs.previous,
+            inputs.window_model,
         )
         dtype = inputs.theta.dtype
         z, phase = shift(state.knots, state.phase, spacing)
@@ -168,6 +172,10 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         pick = lambda flag, x, y: jax.tree.map(lambda u, w: jnp.where(flag, u, w), x, y)  # noqa: E731
 
         incumbents = jnp.stack([z, jnp.zeros_like(z)])
+        n_anchors = 3 if task.limited else 2
+        # Plans the model ranks best that are then scored exactly: more where a limit's
+        # modelled force may be off by enough to make the best infeasible.
+        n_checked = CHECKED_LIMITED if task.limited else 1
         if task.limited:
             # With actuator limits, also the plan that stops the relative motion within
             # the window (a limb may have to, to keep within them).
@@ -188,6 +196,18 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         n_feasible = jnp.sum(jnp.isfinite(costs))
         best = jnp.argmin(costs)
         z_best, e_best = samples[best], jax.tree.map(lambda x: x[best], evaluations)
+        pool = samples, evaluations  # where a step with no feasible plan picks from
+        if task.evaluate_exact is not None:
+            # The search ran on the window's model: the plan it found and the anchors (the
+            # shifted previous plan, the nominal continuation, the stop plan) are scored
+            # exactly, and only exact scores decide from here on.
+            evaluate = lambda zz: task.evaluate_exact(b @ zz)  # noqa: E731
+            top = jnp.argsort(costs)[: min(n_checked, costs.shape[0])]
+            checked = jnp.concatenate([incumbents[:n_anchors], samples[top]])
+            exact = jax.vmap(evaluate)(checked)
+            i = jnp.argmin(_safe(exact.cost))
+            z_best, e_best = checked[i], jax.tree.map(lambda x: x[i], exact)
+            pool = checked, exact
 
         if search in ("mppi", "cem"):
             if search == "mppi":
@@ -216,11 +236,12 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
         if task.limited:
             # No plan keeps within the actuators' limits: the one that asks least of them.
-            excess = jnp.where(jnp.isnan(evaluations.excess), jnp.inf, evaluations.excess)
+            plans, scored = pool
+            excess = jnp.where(jnp.isnan(scored.excess), jnp.inf, scored.excess)
             least = jnp.argmin(excess)
             stuck = ~jnp.isfinite(e_best.cost)
-            e_least = jax.tree.map(lambda x: x[least], evaluations)
-            z_best, e_best = pick(stuck, samples[least], z_best), pick(stuck, e_least, e_best)
+            e_least = jax.tree.map(lambda x: x[least], scored)
+            z_best, e_best = pick(stuck, plans[least], z_best), pick(stuck, e_least, e_best)
 
         alpha = task.alpha_nom[0] + e_best.r[0]
         choice = Choice(
