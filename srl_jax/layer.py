@@ -288,7 +288,7 @@ def _mjx_step_problem(
     The candidates' wrench and joint forces come from :func:`srl_jax.mjx_scoring.outputs_model`
     (``quadratic`` or ``exact``). A compensating joint's range narrows the box
     (:func:`srl_jax.mjx_scoring.range_interval`); a candidate whose inverse-dynamics force
-    exceeds a joint's actuator limit at a predicted state is infeasible.
+    exceeds a joint's actuator limit at the step's start or a predicted state is infeasible.
     """
     from srl_jax.mjx_scoring import (
         has_ranges,

@@ -19,7 +19,7 @@ candidate (the reference; ``tests/test_models.py`` checks the two agree to 1e-9 
 in float64).
 
 The same outputs give the robot's limits: a candidate is infeasible where a joint's
-inverse-dynamics force exceeds its actuator limit at a predicted state
+inverse-dynamics force exceeds its actuator limit at the step's start or a predicted state
 (:func:`torque_excess`), and a compensating joint's range is one more band
 (:func:`range_interval`).
 """
@@ -59,10 +59,11 @@ _UNLIMITED = 1e6
 def outputs_model(
     config, system, nominal, theta: Array, omega: Array, tau: Array, alpha0: Array, step
 ) -> Callable[[Array], tuple[Array, Array]]:
-    """The map alpha (c,) -> (wrench (H, 3 or 6), forces (H, m)) at the predicted states.
+    """The map alpha (c,) -> (wrench (H, 3 or 6), forces (H + 1, m)) at the predicted states.
 
-    The wrench is M, and F after it with an objective; the forces are those of the joints
-    with an actuator limit (:func:`limited_joints`), in order.
+    The wrench is M, and F after it with an objective, at the H predicted states; the forces
+    are those of the joints with an actuator limit (:func:`limited_joints`), in order, at
+    the step's start (the measured state, accelerating at alpha) and the H predicted states.
 
     ``config.mjx_scoring``: ``quadratic`` (the expansion about ``alpha0``, fitted from
     points ``step`` (c,) apart, the acceleration box) or ``exact``.
@@ -74,21 +75,26 @@ def outputs_model(
     # Only what the step uses: M (and F for an objective), the limited joints' forces.
     n_wrench = 6 if config.objective else 3
     limited = limited_joints(system)
+    start = 1 if limited else 0  # the step's start, for the forces only
+    times = jnp.concatenate([jnp.zeros(start, tau.dtype), tau])
+    rows = nominal.theta.shape[0] - 1 + start
 
     def exact(alpha: Array) -> Array:
-        theta_j, omega_j = predict(theta, omega, alpha, tau)
-        q = nominal.theta[1:].at[:, comp].set(theta_j)
-        v = nominal.omega[1:].at[:, comp].set(omega_j)
-        a = nominal.alpha[1:].at[:, comp].set(jnp.broadcast_to(alpha, theta_j.shape))
+        theta_j, omega_j = predict(theta, omega, alpha, times)
+        q = nominal.theta[1 - start :].at[:, comp].set(theta_j)
+        v = nominal.omega[1 - start :].at[:, comp].set(omega_j)
+        a = nominal.alpha[1 - start :].at[:, comp].set(jnp.broadcast_to(alpha, theta_j.shape))
         out = mjx_outputs(system, q, v, a)
         return jnp.concatenate([out[..., :n_wrench]] + [out[..., 6 + i, None] for i in limited], -1)
 
-    split = lambda out: (out[..., :n_wrench], out[..., n_wrench:])  # noqa: E731
+    def split(out):
+        return out[..., start:, :n_wrench], out[..., n_wrench:]
+
     if config.mjx_scoring == "exact":
         return lambda alpha: split(exact(alpha))
     f0, jac, hess = _fit_quadratic(exact, alpha0, jnp.broadcast_to(step, alpha0.shape))
     c = alpha0.shape[0]
-    rows, k_out = f0.shape
+    k_out = f0.shape[1]
 
     def quadratic(alpha: Array) -> tuple[Array, Array]:
         # Written out output by output with scalar coefficients: under vmap each output is
@@ -96,15 +102,20 @@ def outputs_model(
         # product, or arrays of a few outputs, would leave XLA's CPU loops barely vectorised.
         d = [alpha[i] - alpha0[i] for i in range(c)]
         pairs = [(i, j, d[i] * d[j]) for i in range(c) for j in range(i, c)]
-        outs = []
-        for h in range(rows):
-            for k in range(k_out):
-                value = f0[h, k] + sum(jac[h, k, i] * d[i] for i in range(c))
-                value = value + sum(
-                    (0.5 if i == j else 1.0) * hess[h, k, i, j] * dd for i, j, dd in pairs
-                )
-                outs.append(value)
-        return split(jnp.stack(outs).reshape(rows, k_out))
+
+        def value(h, k):
+            out = f0[h, k] + sum(jac[h, k, i] * d[i] for i in range(c))
+            return out + sum((0.5 if i == j else 1.0) * hess[h, k, i, j] * dd for i, j, dd in pairs)
+
+        wrench = [[value(h, k) for k in range(n_wrench)] for h in range(start, rows)]
+        forces = [[value(h, k) for k in range(n_wrench, k_out)] for h in range(rows)]
+        wrench = jnp.stack([jnp.stack(row) for row in wrench])
+        forces = (
+            jnp.stack([jnp.stack(row) for row in forces])
+            if k_out > n_wrench
+            else jnp.zeros((rows, 0), f0.dtype)
+        )
+        return wrench, forces
 
     return quadratic
 

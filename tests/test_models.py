@@ -261,14 +261,13 @@ def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
         np.testing.assert_allclose(fast[ok], ref[ok], rtol=1e-4)
 
 
-def _limits_hold(config, theta, omega, ahead):
+def _limits_hold(config, theta, omega):
     """One episode from a random start: the range, the band and the actuator limit hold.
 
     Limb 1's shoulder never leaves [-0.1, 0.12] rad (the band alone would allow more).
     Limb 3's shoulder's actuator limit (LIMIT, gravity's torque at about 14 deg of hold,
-    inside the 20 deg band) holds at every step that found a feasible candidate, where the
-    planner checks it: at the period's start (``ahead=0``, receding plans) or its end
-    (``ahead=1``, held). Steps with none are counted, not hidden: a limb that deviates
+    inside the 20 deg band) holds, at the period's start and end, at every step that found
+    a feasible candidate. Steps with none are counted, not hidden: a limb that deviates
     towards where gravity alone nears the limit can be left with no acceleration in the box
     that keeps within it (``benchmarks/limits.py`` measures how often).
     """
@@ -280,15 +279,18 @@ def _limits_hold(config, theta, omega, ahead):
     dev = np.asarray(result.theta - result.theta_nominal)[:, [0, 2, 4]]
     assert np.abs(dev).max() <= np.radians(20.0) + 1e-5
     system = srl_jax.build_system(config, dtype=jnp.float32)
-    # The force of step k's acceleration at the state the planner checked it at (the
-    # report's compiled forces: the same shapes, the last row repeated where shifted).
-    n = result.theta.shape[0] - ahead
-    at = [np.concatenate([x[ahead:], x[n:]]) for x in map(np.asarray, (result.theta, result.omega))]
-    checked = types.SimpleNamespace(theta=at[0], omega=at[1], alpha=result.alpha)
-    forces = np.asarray(joint_forces(system, checked))[:n, 4]
-    feasible = ~np.asarray(result.fallback)[:n]
+    feasible = ~np.asarray(result.fallback)[:-1]
     assert feasible.sum() >= 50
-    assert np.abs(forces[feasible]).max() <= LIMIT * (1 + 1e-5)
+    # Step k's acceleration at its period's start and end (the report's compiled forces:
+    # the same shapes, the last row repeated at the end).
+    for ahead in (0, 1):
+        theta, omega = (
+            x if ahead == 0 else np.concatenate([x[1:], x[-1:]])
+            for x in map(np.asarray, (result.theta, result.omega))
+        )
+        checked = types.SimpleNamespace(theta=theta, omega=omega, alpha=result.alpha)
+        forces = np.asarray(joint_forces(system, checked))[:-1, 4]
+        assert np.abs(forces[feasible]).max() <= LIMIT * (1 + 1e-5)
     report = torque_report(system, result)
     assert [r["joint"] for r in report] == ["limb3_shoulder"]
 
@@ -302,7 +304,7 @@ _starts = dict(
 @settings(max_examples=4, deadline=None)
 @given(**_starts)
 def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
-    _limits_hold(two_joint_file, theta, omega, ahead=1)
+    _limits_hold(two_joint_file, theta, omega)
 
 
 @settings(max_examples=2, deadline=None)
@@ -320,7 +322,7 @@ def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
             "planner.plan.knot_period_s": 0.05,
         },
     )
-    _limits_hold(config, theta, omega, ahead=0)
+    _limits_hold(config, theta, omega)
 
 
 def test_the_backpack_example_runs_as_published(capsys):
