@@ -16,7 +16,12 @@ spent) and warm-starts the next step.
 
 On an MJX model with joint ranges and actuator limits the task keeps them
 (:mod:`srl_jax.task`); where no plan keeps within the actuators' limits, the one that
-asks least of them (the lowest largest force over limit) is applied.
+asks least of them (the lowest largest force over limit) is applied. Given a window's
+model (:class:`srl_jax.mjx_scoring.WindowModel`, fitted once per episode by the rollout),
+the search, the MPPI/CEM means and the gradient steps run on it, and the plans the step may
+apply (the model's best, the shifted previous plan, the nominal continuation, the stop
+plan) are scored by inverse dynamics: only those exact costs choose, so the guarantees
+below hold with exact costs.
 
 Never worse than its incumbents: every step scores the shifted previous plan and the
 nominal continuation (z = 0) with the rest, and keeps the lowest exact cost. When the
