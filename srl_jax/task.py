@@ -150,9 +150,10 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
     """Each wrench term's square (P,) and the limited joints' forces (P (+ 2), m), MJX model.
 
     From the compensating joints' deviation, relative rate and relative acceleration
-    (P, c) each at the window's period starts, and optionally ``tail`` (2, c) each with the
-    other limbs at the window's end (the braking tail): by inverse dynamics, one call per
-    row, or from a :class:`~srl_jax.mjx_scoring.WindowModel` of the window's P + 1 rows.
+    (P, c) each at the window's period starts, and optionally ``extra`` = (rows (E,),
+    deviation, rate, acceleration (E, c) each): more states, the other limbs at those
+    nominal rows (0..P), for the forces only. By inverse dynamics, one call per row, or
+    from a :class:`~srl_jax.mjx_scoring.WindowModel` of the window's P + 1 rows.
     """
     from srl_jax.mjx_backend import mjx_outputs
     from srl_jax.mjx_scoring import limited_joints, window_outputs
@@ -163,11 +164,13 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
     limited = jnp.asarray(limited_joints(system), int)
     n_wrench = 6 if config.objective else 3
 
-    def outputs(dev, v, r, tail=None):
+    def outputs(dev, v, r, extra=None):
         rows = jnp.arange(periods)
-        if tail is not None:
-            rows = jnp.concatenate([rows, jnp.full(2, periods)])
-            dev, v, r = (jnp.concatenate([x, y]) for x, y in zip((dev, v, r), tail, strict=True))
+        if extra is not None:
+            rows = jnp.concatenate([rows, extra[0]])
+            dev, v, r = (
+                jnp.concatenate([x, y]) for x, y in zip((dev, v, r), extra[1:], strict=True)
+            )
         if model is None:
             state = [x[rows].at[:, comp].add(y) for x, y in zip(nominal, (dev, v, r), strict=True)]
             out = mjx_outputs(system, *state)
@@ -181,6 +184,11 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
         return tuple(jnp.sum(vectors**2, axis=-1).T), forces  # (P, T) -> T arrays (P,)
 
     return outputs
+
+
+def _moved(dev, v, r, dt) -> tuple[Array, Array]:
+    """The deviation and relative rate one period on, at relative acceleration r."""
+    return dev + v * dt + 0.5 * r * dt**2, v + r * dt
 
 
 def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
@@ -306,13 +314,23 @@ def window_task(
             else:
                 from srl_jax.mjx_scoring import torque_excess
 
-                # The forces over the window, and, where the window ends inside the
-                # episode, on braking to relative rest after it (so the plan does not end
-                # where gravity alone asks more than a limit).
-                dev_end = dev[-1] + v[-1] * dt + 0.5 * r[-1] * dt**2
-                tail = _braking_tail(dev_end, v[-1] + r[-1] * dt, a_max)
-                parts, forces = outputs(dev, v, r, tail)
-                inside = jnp.concatenate([weight, jnp.full(2, remaining > periods, weight.dtype)])
+                # The forces at every period's start inside the episode, at the first
+                # period's end (at its acceleration: the period the step applies), and,
+                # where the window ends inside the episode, on braking to relative rest
+                # after it (so the plan does not end where gravity alone asks more than a
+                # limit).
+                first_end = _moved(dev[0], v[0], r[0], dt)
+                tail = _braking_tail(*_moved(dev[-1], v[-1], r[-1], dt), a_max)
+                extra = (
+                    jnp.asarray([1, periods, periods]),
+                    *(
+                        jnp.concatenate([x[None], y])
+                        for x, y in zip((*first_end, r[0]), tail, strict=True)
+                    ),
+                )
+                parts, forces = outputs(dev, v, r, extra)
+                later = jnp.full(2, remaining > periods, weight.dtype)
+                inside = jnp.concatenate([weight, jnp.ones(1, weight.dtype), later])
                 excess = torque_excess(jnp.where(inside[:, None] > 0, forces, 0.0), limit)
                 ok &= excess <= 0.0
             norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])

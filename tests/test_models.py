@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import srl_jax
@@ -309,6 +309,9 @@ def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
 
 @settings(max_examples=2, deadline=None)
 @given(**_starts)
+# A start from which a plan's first period ended 7e-5 over the limit at its acceleration
+# (then unchecked: only the periods' starts were).
+@example(theta=[0.0] * 6, omega=[0.25, 0.0, 0.287109375, 0.0, 0.0, 0.0])
 def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
     # A receding plan of 0.2 s (16 plans a step): the range is a second band of its safety
     # filter, and a plan over an actuator limit in its window (or on braking after it) is
