@@ -162,6 +162,20 @@ def period_interval(
     return jnp.maximum(lo, brake_lo), jnp.minimum(hi, brake_hi)
 
 
+def _interval_or_push(dev, v, duration, box_lo, box_hi, alpha_max, delta_max):
+    """:func:`period_interval`, or, where it is empty, the push back towards the band.
+
+    The interval is empty only on the band's or the braking curve's edge (round-off) or
+    from a state that cannot stop inside the band; there both ends are the acceleration
+    that pushes back towards the band as hard as the box allows, on the side the limb would
+    stop.
+    """
+    lo, hi = period_interval(dev, v, duration, box_lo, box_hi, alpha_max, delta_max)
+    inward = jnp.clip(jnp.where(stopping_point(dev, v, alpha_max) < 0, lo, hi), box_lo, box_hi)
+    empty = ~(lo <= hi)
+    return jnp.where(empty, inward, lo), jnp.where(empty, inward, hi)
+
+
 def filter_plan(
     dev0: Array,
     v0: Array,
@@ -207,33 +221,21 @@ def filter_plan(
         able to stop inside it (to ``band_tolerance``).
     """
 
-    def clip(r_j, dev, v, lo_box, hi_box):
-        lo, hi = period_interval(dev, v, duration, lo_box, hi_box, alpha_max, delta_max)
-        # lo > hi only on the band's or the braking curve's edge (round-off) or from a
-        # state that cannot stop inside the band: push back towards the band, as hard as
-        # the box allows, on the side the limb would stop.
-        inward = jnp.where(stopping_point(dev, v, alpha_max) < 0, lo, hi)
-        return jnp.where(lo <= hi, jnp.clip(r_j, lo, hi), jnp.clip(inward, lo_box, hi_box))
-
     def period(carry, inputs):
         dev, v = carry
         r_j, lo_box, hi_box = inputs[:3]
-        if ranges is None:
-            r_j = clip(r_j, dev, v, lo_box, hi_box)
-        else:  # the range: the same band about its middle, on the absolute motion
+        if ranges is not None:  # the range: the same band about its middle, absolute motion
             offset, rate, accel = inputs[3:]
-            at, rel = dev + offset, v + rate
-            lo, hi = period_interval(
-                at, rel, duration, lo_box + accel, hi_box + accel, alpha_max, ranges[3]
+            at, rel, half = dev + offset, v + rate, ranges[3]
+            lo_r, hi_r = _interval_or_push(
+                at, rel, duration, lo_box + accel, hi_box + accel, alpha_max, half
             )
-            inward = jnp.where(stopping_point(at, rel, alpha_max) < 0, lo, hi)
-            inward = jnp.clip(inward, lo_box + accel, hi_box + accel)
-            lo, hi = (
-                jnp.where(lo <= hi, lo, inward) - accel,
-                jnp.where(lo <= hi, hi, inward) - accel,
-            )
-            inner = clip(r_j, dev, v, jnp.maximum(lo_box, lo), jnp.minimum(hi_box, hi))
-            r_j = jnp.clip(inner, lo, hi)
+            lo_r, hi_r = lo_r - accel, hi_r - accel
+            lo_box, hi_box = jnp.maximum(lo_box, lo_r), jnp.minimum(hi_box, hi_r)
+        lo, hi = _interval_or_push(dev, v, duration, lo_box, hi_box, alpha_max, delta_max)
+        r_j = jnp.clip(r_j, lo, hi)
+        if ranges is not None:  # where the two bands leave nothing, the range wins
+            r_j = jnp.clip(r_j, lo_r, hi_r)
         nxt = (dev + v * duration + 0.5 * r_j * duration**2, v + r_j * duration)
         return nxt, (r_j, dev, v)
 

@@ -291,8 +291,8 @@ def _mjx_step_problem(
     exceeds a joint's actuator limit at the step's start or a predicted state is infeasible.
     """
     from srl_jax.mjx_scoring import (
+        actuator_limits,
         has_ranges,
-        limited_joints,
         outputs_model,
         range_interval,
         torque_excess,
@@ -309,8 +309,8 @@ def _mjx_step_problem(
         lo, hi = jnp.maximum(lo, range_box[0]), jnp.minimum(hi, range_box[1])
     alpha_nom = nominal.alpha[0, comp_idx]
     outputs = outputs_model(config, system, nominal, theta, omega, tau, alpha_nom, params.alpha_max)
-    limited = limited_joints(system)
-    limit = jnp.asarray([system.torque_limit[i] for i in limited], theta.dtype)
+    limit = actuator_limits(system, theta.dtype)
+    limited = limit.size > 0
 
     def evaluate(alpha: Array) -> tuple[Array, Array]:
         wrench, forces = outputs(alpha)

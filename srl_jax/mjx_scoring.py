@@ -39,14 +39,17 @@ from srl_jax.feasibility import feasible_interval
 __all__ = [
     "SCORING",
     "WindowModel",
+    "actuator_limits",
     "has_ranges",
     "limited_joints",
     "outputs_model",
     "range_band",
     "range_interval",
+    "select_outputs",
     "torque_excess",
     "window_model",
     "window_outputs",
+    "wrench_size",
 ]
 
 SCORING = ("quadratic", "exact")
@@ -54,6 +57,22 @@ SCORING = ("quadratic", "exact")
 
 _UNLIMITED = 1e6
 """Half-width (rad) standing in for an unlimited joint's range."""
+
+
+def select_outputs(config, system, out: Array) -> Array:
+    """(..., K) what a step scores of :func:`~srl_jax.mjx_backend.mjx_outputs`' (..., 6 + n).
+
+    The wrench: M (3), and F after it (6) with an objective; then the forces of the joints
+    with an actuator limit (:func:`limited_joints`), in order.
+    """
+    n_wrench = wrench_size(config)
+    limited = jnp.asarray(limited_joints(system), int)
+    return jnp.concatenate([out[..., :n_wrench], out[..., 6 + limited]], -1)
+
+
+def wrench_size(config) -> int:
+    """How many wrench outputs a step scores: M (3), and F too (6) with an objective."""
+    return 6 if config.objective else 3
 
 
 def outputs_model(
@@ -72,10 +91,8 @@ def outputs_model(
     from srl_jax.mjx_backend import mjx_outputs
 
     comp = jnp.asarray(config.compensating)
-    # Only what the step uses: M (and F for an objective), the limited joints' forces.
-    n_wrench = 6 if config.objective else 3
-    limited = limited_joints(system)
-    start = 1 if limited else 0  # the step's start, for the forces only
+    n_wrench = wrench_size(config)
+    start = 1 if limited_joints(system) else 0  # the step's start, for the forces only
     times = jnp.concatenate([jnp.zeros(start, tau.dtype), tau])
     rows = nominal.theta.shape[0] - 1 + start
 
@@ -84,8 +101,7 @@ def outputs_model(
         q = nominal.theta[1 - start :].at[:, comp].set(theta_j)
         v = nominal.omega[1 - start :].at[:, comp].set(omega_j)
         a = nominal.alpha[1 - start :].at[:, comp].set(jnp.broadcast_to(alpha, theta_j.shape))
-        out = mjx_outputs(system, q, v, a)
-        return jnp.concatenate([out[..., :n_wrench]] + [out[..., 6 + i, None] for i in limited], -1)
+        return select_outputs(config, system, mjx_outputs(system, q, v, a))
 
     def split(out):
         return out[..., start:, :n_wrench], out[..., n_wrench:]
@@ -153,6 +169,11 @@ def _fit_quadratic(f, x0: Array, h: Array, batched: bool = True) -> tuple[Array,
 def limited_joints(system) -> tuple[int, ...]:
     """The joints with an actuator force limit (static)."""
     return tuple(i for i, lim in enumerate(system.torque_limit) if math.isfinite(lim))
+
+
+def actuator_limits(system, dtype) -> Array:
+    """(m,) the force limits of the joints with one (:func:`limited_joints`), in order."""
+    return jnp.asarray([system.torque_limit[i] for i in limited_joints(system)], dtype)
 
 
 def has_ranges(system, config) -> bool:
@@ -233,8 +254,6 @@ def window_model(config, system, params, nominal) -> WindowModel:
 
     comp = jnp.asarray(config.compensating)
     c = len(config.compensating)
-    n_wrench = 6 if config.objective else 3
-    limited = list(limited_joints(system))
     dtype = nominal.theta.dtype
     a_max = jnp.broadcast_to(jnp.asarray(params.alpha_max, dtype), (c,))
     delta = jnp.broadcast_to(jnp.asarray(params.delta_max, dtype), (c,))
@@ -245,8 +264,7 @@ def window_model(config, system, params, nominal) -> WindowModel:
             n.at[:, comp].add(x[i * c : (i + 1) * c])
             for i, n in enumerate((nominal.theta, nominal.omega, nominal.alpha))
         )
-        out = mjx_outputs(system, q, v, a)
-        return jnp.concatenate([out[:, :n_wrench], out[:, 6 + jnp.asarray(limited, int)]], -1)
+        return select_outputs(config, system, mjx_outputs(system, q, v, a))
 
     return WindowModel(*_fit_quadratic(outputs, jnp.zeros(3 * c, dtype), step, batched=False))
 

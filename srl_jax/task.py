@@ -84,6 +84,7 @@ class WindowTask(NamedTuple):
         lo, hi: (c,) the first period's feasible relative accelerations.
         weight: (P,) the weight of each period (0 past the episode's end).
         norm_at: the step's moment model (``norm_at(rows, theta, omega, alpha)``).
+        v0: (c,) the compensating limbs' relative rate now (their rate minus the nominal's).
         limited: (static) whether the model has actuator limits that plans must keep.
         evaluate_exact: where ``evaluate`` is a model's (a
             :class:`~srl_jax.mjx_scoring.WindowModel`), the same by inverse dynamics;
@@ -98,6 +99,7 @@ class WindowTask(NamedTuple):
     hi: Array
     weight: Array
     norm_at: Callable
+    v0: Array
     limited: bool = False
     evaluate_exact: Callable[[Array], PlanEvaluation] | None = None
 
@@ -156,13 +158,12 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
     from a :class:`~srl_jax.mjx_scoring.WindowModel` of the window's P + 1 rows.
     """
     from srl_jax.mjx_backend import mjx_outputs
-    from srl_jax.mjx_scoring import limited_joints, window_outputs
+    from srl_jax.mjx_scoring import select_outputs, window_outputs, wrench_size
     from srl_jax.objective import term_vectors
 
     periods = config.horizon
     comp = jnp.asarray(config.compensating)
-    limited = jnp.asarray(limited_joints(system), int)
-    n_wrench = 6 if config.objective else 3
+    n_wrench = wrench_size(config)
 
     def outputs(dev, v, r, extra=None):
         rows = jnp.arange(periods)
@@ -173,11 +174,10 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
             )
         if model is None:
             state = [x[rows].at[:, comp].add(y) for x, y in zip(nominal, (dev, v, r), strict=True)]
-            out = mjx_outputs(system, *state)
-            wrench, forces = out[:periods, :n_wrench], out[:, 6:][:, limited]
+            out = select_outputs(config, system, mjx_outputs(system, *state))
         else:
             out = window_outputs(jax.tree.map(lambda x: x[rows], model), dev, v, r)
-            wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
+        wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
         if not config.objective:
             return (jnp.sum(wrench**2, axis=-1),), forces
         vectors = term_vectors(config.objective, params.objective, system, wrench)
@@ -276,11 +276,11 @@ def window_task(
     if is_analytic(system):
         squares = window_terms(config, system, params, nominal, norm_at)
     else:
-        from srl_jax.mjx_scoring import limited_joints
+        from srl_jax.mjx_scoring import actuator_limits
 
         exact = _mjx_window(config, system, params, nominal)
         fast = exact if model is None else _mjx_window(config, system, params, nominal, model)
-        limit = jnp.asarray([system.torque_limit[i] for i in limited_joints(system)], theta.dtype)
+        limit = actuator_limits(system, theta.dtype)
         limit = limit if limit.size else None
     jerk = "jerk" in config.objective
     last = jnp.zeros_like(theta) if previous is None else previous
@@ -294,8 +294,8 @@ def window_task(
 
     nom_t = (theta_nom.T, omega_nom.T, alpha_nom.T)
     lo, hi = period_interval(dev0, v0, dt, box_lo[0], box_hi[0], a_max, delta)
-    if ranges is not None:
-        offset, rate, accel, half = (x[0] if x.ndim > 1 else x for x in ranges)
+    if ranges is not None:  # and the range's, about its middle (filter_plan's first period)
+        (offset, rate, accel), half = (x[0] for x in ranges[:3]), ranges[3]
         r_lo, r_hi = period_interval(
             dev0 + offset, v0 + rate, dt, box_lo[0] + accel, box_hi[0] + accel, a_max, half
         )
@@ -370,6 +370,7 @@ def window_task(
         hi,
         weight,
         norm_at,
+        v0,
         limit is not None,
         evaluator(exact) if model is not None else None,
     )

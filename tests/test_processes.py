@@ -86,10 +86,10 @@ def single(spec_path, tmp_path_factory):
     return _results(out)
 
 
-@pytest.mark.parametrize("n", [2, 4])
-def test_processes_give_the_single_process_results(n, spec_path, single, tmp_path):
-    out = tmp_path / f"out{n}"
-    procs = _launch(n, ["sweep", str(spec_path), "--out", str(out), "--quiet"])
+def test_processes_give_the_single_process_results(spec_path, single, tmp_path):
+    # Two processes here, three in the two tests below: 11 chunks never split evenly.
+    out = tmp_path / "out2"
+    procs = _launch(2, ["sweep", str(spec_path), "--out", str(out), "--quiet"])
     _wait(procs)
     merged = _results(out)
     assert merged.identical(single)  # every value, coordinate and attribute, to the bit

@@ -184,7 +184,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         if task.limited:
             # With actuator limits, also the plan that stops the relative motion within
             # the window (a limb may have to, to keep within them).
-            v0 = inputs.omega - inputs.nominal.omega[0, jnp.asarray(inputs.config.compensating)]
+            v0 = task.v0
             stop = -jnp.sign(v0) * jnp.minimum(a_max, jnp.abs(v0) / (periods * params.dt))
             incumbents = jnp.concatenate([incumbents, jnp.broadcast_to(stop, z.shape)[None]])
         if config.probe_fraction > 0 and z.shape[-1] <= MAX_PROBED_LIMBS:
