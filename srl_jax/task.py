@@ -35,7 +35,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.dynamics import is_analytic, moment_basis
-from srl_jax.feasibility import filter_plan, period_interval, stopping_point
+from srl_jax.feasibility import filter_plan, period_interval, predict, stopping_point
 
 __all__ = [
     "SMOOTHING_NM",
@@ -186,11 +186,6 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
     return outputs
 
 
-def _moved(dev, v, r, dt) -> tuple[Array, Array]:
-    """The deviation and relative rate one period on, at relative acceleration r."""
-    return dev + v * dt + 0.5 * r * dt**2, v + r * dt
-
-
 def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
     """Relative states (2, c) of braking at alpha_max to relative rest: half-way, stopped.
 
@@ -319,8 +314,8 @@ def window_task(
                 # where the window ends inside the episode, on braking to relative rest
                 # after it (so the plan does not end where gravity alone asks more than a
                 # limit).
-                first_end = _moved(dev[0], v[0], r[0], dt)
-                tail = _braking_tail(*_moved(dev[-1], v[-1], r[-1], dt), a_max)
+                first_end = predict(dev[0], v[0], r[0], dt)
+                tail = _braking_tail(*predict(dev[-1], v[-1], r[-1], dt), a_max)
                 extra = (
                     jnp.asarray([1, periods, periods]),
                     *(
