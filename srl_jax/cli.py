@@ -302,12 +302,18 @@ def _compensating_option(parser) -> None:
     )
 
 
-def _compute_options(parser) -> None:
+def _compute_options(parser, precision: str = "float32") -> None:
     parser.add_argument(
         "--precision",
         choices=("float32", "float64"),
-        default="float32",
-        help="floating point precision (default: float32)",
+        default=precision,
+        help=f"floating point precision (default: {precision}"
+        + (
+            ": figures that hold on every CPU, where float32's compensated max moves by "
+            "tenths of a percent between instruction sets)"
+            if precision == "float64"
+            else ")"
+        ),
     )
     parser.add_argument(
         "--device",
@@ -328,9 +334,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(p):
+        # The commands that print an episode's figures compute in float64 by default: those
+        # figures are then the same on every CPU (README, "Reproducibility").
         _config_option(p)
         _seed_option(p)
-        _compute_options(p)
+        _compute_options(p, precision="float64")
 
     paper = sub.add_parser(
         "paper",

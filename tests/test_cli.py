@@ -88,7 +88,8 @@ def test_simulate_command_prints_what_simulate_gives(capsys):
     assert _cli("simulate", "--config", PAPER, "--case", "2-1", "--seed", 3) == 0
     line = capsys.readouterr().out.strip()
     assert line.startswith("case 2-1: max |M|")
-    result = srl_jax.simulate(srl_jax.load_config(PAPER), "2-1", seed=3, dtype=jnp.float32)
+    # The printing commands compute in float64 unless told otherwise.
+    result = srl_jax.simulate(srl_jax.load_config(PAPER), "2-1", seed=3, dtype=jnp.float64)
     norm = np.asarray(result.moment_norm, float)
     dev = np.degrees(np.abs(np.asarray(result.theta - result.theta_nominal, float)).max())
     np.testing.assert_allclose(_numbers(line), [norm.max(), norm.mean(), dev], atol=5e-4)

@@ -3,7 +3,6 @@ registry, and never doing worse than no compensation."""
 
 import dataclasses
 import math
-import re
 
 import jax
 import jax.numpy as jnp
@@ -239,24 +238,6 @@ def test_same_seed_same_result_and_no_recompilation(recommended):
     np.testing.assert_array_equal(np.asarray(first.alpha), np.asarray(again.alpha))
 
 
-def test_readme_table_is_what_the_paper_planner_gives(paper_config):
-    """A regression guard: the README's results table of configs/paper.yaml (float32)."""
-    text = (ROOT / "README.md").read_text()
-    block = text.split("srl-jax paper --config configs/paper.yaml --out out/paper` (seed 0")[1]
-    rows = re.findall(r"^(\d-\d)\s+([\d.]+)\s+([\d.]+)\s", block.split("```")[1], re.MULTILINE)
-    assert len(rows) == 4
-    with jax.enable_x64(False):
-        for case, max_m, mean_m in rows:
-            result = srl_jax.simulate(paper_config, case, seed=0, dtype=jnp.float32)
-            if not paper_config.cases[case].compensate:
-                static, params = srl_jax.build_planner(paper_config, dtype=jnp.float32)
-                system = srl_jax.build_system(paper_config, dtype=jnp.float32)
-                scenario = scenario_of(paper_config, case, dtype=jnp.float32)
-                result = uncompensated(static, system, params, scenario)
-            assert f"{float(np.max(result.moment_norm)):.3f}" == max_m
-            assert f"{float(np.mean(result.moment_norm)):.3f}" == mean_m
-
-
 def test_probe_plans_are_every_direction_combination():
     from srl_jax.planners.receding import _probes
 
@@ -282,21 +263,3 @@ def test_recommended_float32_agrees_with_float64_on_every_shipped_case():
         norm32, norm64 = (np.asarray(r.moment_norm, float) for r in runs)
         assert norm32.mean() == pytest.approx(norm64.mean(), rel=1e-3), case
         assert norm32.max() == pytest.approx(norm64.max(), rel=3e-2 if spec.compensate else 1e-6)
-
-
-def test_readme_table_is_what_the_recommended_planner_gives():
-    """A regression guard: the README's table of configs/recommended.yaml (float32), as
-    ``srl-jax paper`` computes it (the four cases in one vmapped call, 10 %BM)."""
-    config = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
-    text = (ROOT / "README.md").read_text()
-    block = text.split("srl-jax paper --config configs/recommended.yaml --out out/recommended`")[1]
-    rows = re.findall(r"^(\d-\d)\s+([\d.]+)\s+([\d.]+)\s", block.split("```")[1], re.MULTILINE)
-    assert len(rows) == 4
-    with jax.enable_x64(False):
-        study = srl_jax.paper_study(
-            srl_jax.replace(config, mass_sweep_percent_bm=[10.0]), seed=0, progress=False
-        )
-    for case, max_m, mean_m in rows:
-        metrics = study["metrics"][10.0][case]
-        assert f"{metrics['max_moment_nm']:.3f}" == max_m, case
-        assert f"{metrics['mean_moment_nm']:.3f}" == mean_m, case

@@ -3,6 +3,7 @@ figures of one episode and of sweeps, the optimum's progress (issue 15)."""
 
 import json
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 import yaml
@@ -86,7 +87,12 @@ def test_cli_compensating(capsys):
     from srl_jax.cli import main
 
     assert main(["simulate", "--config", str(PAPER), "--case", "2-1", "--compensating", "1,3"]) == 0
-    assert "limbs 1+3 compensating: max |M| 88.793 N m" in capsys.readouterr().out
+    # The printed max is the API's for the same limbs (float64, the CLI's default), not a
+    # typed figure: a sampled planner's max is not the same to the last digit on every CPU.
+    line = capsys.readouterr().out
+    config = srl_jax.load_config(PAPER)
+    want = srl_jax.simulate(config, "2-1", compensating=["1", "3"], dtype=jnp.float64)
+    assert f"limbs 1+3 compensating: max |M| {float(want.moment_norm.max()):.3f} N m" in line
     with pytest.raises(SystemExit) as stop:
         main(["simulate", "--compensating", "1,,3"])
     assert stop.value.code == 2 and "limb names separated by commas" in capsys.readouterr().err
