@@ -9,6 +9,7 @@ nav:
   - Performance: performance.md
   - Scaling: scaling.md
   - Reliability: reliability.md
+  - Architecture: architecture.md
   - API reference: api.md
 plugins:
   - search

@@ -28,7 +28,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.experiments import scenario_of  # noqa: E402
+from srl_jax.app.experiments import scenario_of  # noqa: E402
 
 FOUND = (
     (-33.0, -52.0, 21.0, -4.0, 7.5, 3.0),
@@ -80,12 +80,13 @@ def main() -> None:
 
 def cause(static, system, params, scenario) -> None:
     """Step by step: the shifted plan from the measured and from the predicted state."""
-    from srl_jax.dynamics import system_moment
-    from srl_jax.feasibility import filter_plan
-    from srl_jax.layer import _norm_model, init_layer, layer_step
-    from srl_jax.plans import interpolation_tables, n_knots, shift
-    from srl_jax.rollout import paper_nominal, start_deviation
-    from srl_jax.task import window_task
+    from srl_jax.control.layer import init_layer, layer_step
+    from srl_jax.control.rollout import paper_nominal, start_deviation
+    from srl_jax.physics.dynamics import system_moment
+    from srl_jax.physics.feasibility import filter_plan
+    from srl_jax.planners.plans import interpolation_tables, n_knots, shift
+    from srl_jax.task.step import norm_model
+    from srl_jax.task.window import window_task
 
     comp, periods, dt = jnp.asarray(static.compensating), static.horizon, params.dt
     rows = jnp.arange(periods + 1, dtype=jnp.float64)
@@ -122,7 +123,7 @@ def cause(static, system, params, scenario) -> None:
         and the deviation the planner measures."""
         nominal = at(step)
         theta, omega = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + rate
-        norm_at = _norm_model(static, system, nominal, params)
+        norm_at = norm_model(static, system, nominal, params)
         task = window_task(
             static,
             system,

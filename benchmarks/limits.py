@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import srl_jax
-from srl_jax.models import joint_forces
+from srl_jax.setup.models import joint_forces
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMIT = 8.0

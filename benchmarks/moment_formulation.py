@@ -3,7 +3,7 @@
     python benchmarks/moment_formulation.py [--batch-log2 14] [--repeats 500]
 
 srl_jax scores candidates with the compensating limbs' moment written component by
-component as sums of products (``srl_jax.dynamics.moment_components``). This times, in one
+component as sums of products (``srl_jax.physics.dynamics.moment_components``). This times, in one
 run on one device, that and two alternatives for the same features x basis sum: an einsum
 (a batched dot) and broadcast products with one small reduction. For each: the median
 latency of one control step (3,000 candidates, the paper system, jitted ``layer_step``)
@@ -26,11 +26,11 @@ import jax.numpy as jnp
 import numpy as np
 
 import srl_jax
-import srl_jax.layer
-from srl_jax.dynamics import moment_components
-from srl_jax.experiments import scenario_of
-from srl_jax.rollout import paper_nominal
-from srl_jax.sweeps import sweep_chunk
+import srl_jax.control.layer
+from srl_jax.app.experiments import scenario_of
+from srl_jax.app.sweeps import sweep_chunk
+from srl_jax.control.rollout import paper_nominal
+from srl_jax.physics.dynamics import moment_components
 
 
 def _features(theta, omega, alpha):
@@ -121,7 +121,7 @@ def main() -> None:
     scenario = scenario_of(config, "2-1")
     rows = []
     for name, form in FORMS.items():
-        srl_jax.layer.moment_components = _counting(name, form)
+        srl_jax.control.layer.moment_components = _counting(name, form)
         latency = step_latency(static, system, params, scenario, args.repeats)
         after_step = TRACED.get(name, 0)
         rate = throughput(static, system, params, 2**args.batch_log2)
@@ -131,7 +131,7 @@ def main() -> None:
                 "the timing would be another formulation's"
             )
         rows.append((name, latency, rate))
-    srl_jax.layer.moment_components = moment_components
+    srl_jax.control.layer.moment_components = moment_components
     print(f"{jax.devices()[0].device_kind}, jax {jax.__version__}, one run:")
     rate_label = f"episodes/s at 2^{args.batch_log2}"
     print(f"  {'formulation':<24} {'step (ms, median)':>18} {rate_label:>22}")

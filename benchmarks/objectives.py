@@ -48,7 +48,8 @@ def main() -> None:
     import numpy as np
 
     import srl_jax
-    from srl_jax.objective import objective_report, objective_terms
+    from srl_jax.io.report import objective_report
+    from srl_jax.task.objective import objective_terms
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--name", default="objectives_cpu", help="results file stem")
@@ -107,7 +108,9 @@ def main() -> None:
     weight = 84.6 * 9.81 + float(np.sum(system.mass)) * 9.81
     for case in ("1-1", "2-1"):
         result = srl_jax.simulate(paper, case, dtype=jnp.float64)
-        wrench = srl_jax.dynamics.system_wrench(system, result.theta, result.omega, result.alpha)
+        wrench = srl_jax.physics.dynamics.system_wrench(
+            system, result.theta, result.omega, result.alpha
+        )
         static_fz = -float(np.sum(system.mass)) * 9.81
         change = np.max(np.abs(np.asarray(wrench[:, 5]) - static_fz)) / weight
         say(

@@ -72,10 +72,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import reference_impl as ref  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.experiments import scenario_of  # noqa: E402
-from srl_jax.mjx_backend import mjx_system  # noqa: E402
-from srl_jax.rollout import paper_nominal  # noqa: E402
-from srl_jax.sweeps import sweep_chunk  # noqa: E402
+from srl_jax.app.experiments import scenario_of  # noqa: E402
+from srl_jax.app.sweeps import sweep_chunk  # noqa: E402
+from srl_jax.control.rollout import paper_nominal  # noqa: E402
+from srl_jax.physics.mjx_backend import mjx_system  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FP32_PEAK_TFLOPS = {"H100": 66.9, "H200": 66.9, "A100": 19.5}  # dense, non-tensor-core

@@ -27,7 +27,7 @@ again with seeds 1 .. ``--planner-seeds`` - 1, and a second table gives, per pla
 the range over the seeds of the mean, p95 and worst ratio, of the cases' ratios and of the
 share above uncompensated, so that a gap between two planners can be told from seed noise.
 
-The offline optimum (float64, :mod:`srl_jax.offline`) starts from no compensation and from
+The offline optimum (float64, :mod:`srl_jax.control.offline`) starts from no compensation and from
 the best online plan of any planner here, so no online plan can beat it unless the
 optimiser fails; the table reports the smallest ratio so that such a failure shows.
 """
@@ -54,8 +54,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.experiments import scenario_of  # noqa: E402
-from srl_jax.rollout import Scenario, paper_nominal, rollout, uncompensated  # noqa: E402
+from srl_jax.app.experiments import scenario_of  # noqa: E402
+from srl_jax.control.rollout import paper_nominal, rollout, uncompensated  # noqa: E402
+from srl_jax.core.types import Scenario  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 RECOMMENDED = "rh_hybrid (recommended)"
@@ -133,8 +134,8 @@ def optimum_of(args) -> tuple[float, float, float]:
     own (vmapping the line-searched solver over starts is slower on a CPU) and the best
     feasible one is kept.
     """
-    from srl_jax.offline import VIOLATION_TOLERANCE, OptimumSettings, solve_optimum
-    from srl_jax.rollout import evaluate_plan
+    from srl_jax.control.offline import VIOLATION_TOLERANCE, OptimumSettings, solve_optimum
+    from srl_jax.control.rollout import evaluate_plan
 
     path, theta0, omega0, starts = args
     with jax.enable_x64(True):

@@ -30,7 +30,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 
 def _timed(spec, config, out: Path) -> float:
-    from srl_jax.sweeps import run_sweep
+    from srl_jax.app.sweeps import run_sweep
 
     start = time.perf_counter()
     run_sweep(spec, config, out, progress=False)
@@ -49,8 +49,8 @@ def main() -> None:
     args = parser.parse_args()
 
     import srl_jax
-    from srl_jax.results import format_population, population_summary
-    from srl_jax.sweeps import SweepSpec, load_sweep
+    from srl_jax.app.sweep_spec import SweepSpec, load_sweep
+    from srl_jax.io.results import format_population, population_summary
 
     population, config = load_sweep(ROOT / "configs" / "sweeps" / "population_1000.yaml")
     population = population.model_copy(

@@ -25,7 +25,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.experiments import scenario_of  # noqa: E402
+from srl_jax.app.experiments import scenario_of  # noqa: E402
 
 PERTURBATIONS = (1e-7, -1e-7, 3e-7, -3e-7)
 SEEDS = (1, 2, 3, 4, 5)

@@ -42,7 +42,7 @@ SINGLE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads
 CHILD = """
 import os, sys, time
 os.sched_setaffinity(0, [int(c) for c in sys.argv[1].split(",")])  # before JAX starts
-import srl_jax.report as report
+import srl_jax.io.files as report
 write = report.write_atomic
 
 def timed(path, how):  # the time each chunk file lands, for the steady-state rate

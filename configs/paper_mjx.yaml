@@ -1,5 +1,5 @@
 # The paper's system and cases (see paper.yaml), with the moment computed by the MJX backend:
-# MuJoCo XLA's torque sensor on a massless harness at T10 (srl_jax.mjx_backend).
+# MuJoCo XLA's torque sensor on a massless harness at T10 (srl_jax.physics.mjx_backend).
 name: paper_mjx
 backend: mjx                # the moment from MuJoCo XLA's torque sensor at T10
 

@@ -1,6 +1,6 @@
 # The paper's system and cases (see paper.yaml), planned by the paper's random search
 # followed by gradient refinement: 10 projected optax Adam steps per control step inside the
-# exact feasible set of the step (srl_jax.refine).
+# exact feasible set of the step (srl_jax.planners.refine).
 name: paper_refined
 
 human:

@@ -4,33 +4,38 @@ The public API (see README.md). Importing this package does nothing else: no XLA
 global JAX config changes, no output.
 """
 
-from srl_jax.api import OfflinePlan, nominal_from_samples, nominal_window, plan_offline
-from srl_jax.checks import InputError, InputTypeError, SuspiciousValueWarning
-from srl_jax.config import Config, ConfigError, load_config, parse_config, replace
-from srl_jax.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
-from srl_jax.experiments import episode_metrics, optimum, paper_study, simulate
-from srl_jax.figures import plot, plot_sweep
-from srl_jax.kinematics import com_acceleration, com_position, com_velocity
-from srl_jax.layer import (
+from srl_jax.app.experiments import episode_metrics, optimum, paper_study, simulate
+from srl_jax.app.sweep_spec import SweepSpec, load_sweep
+from srl_jax.app.sweeps import run_sweep, sweep
+from srl_jax.control.api import OfflinePlan, nominal_from_samples, nominal_window, plan_offline
+from srl_jax.control.layer import init_layer, layer_step
+from srl_jax.control.rollout import Summary, episode, rollout, summarize
+from srl_jax.core.checks import InputError, InputTypeError, SuspiciousValueWarning
+from srl_jax.core.types import (
     LayerState,
     Nominal,
+    PlannerConfig,
+    PlannerParams,
+    Result,
+    Scenario,
     StepInfo,
-    StepProblem,
-    init_layer,
-    layer_step,
-    score_candidates,
-    step_problem,
+    System,
 )
-from srl_jax.mjcf import to_mjcf
-from srl_jax.objective import Objective, objective_report, objective_series, objective_terms
-from srl_jax.results import open_results, population_summary, result_dataset, study_dataset
-from srl_jax.rollout import Result, Scenario, Summary, episode, rollout, summarize
-from srl_jax.sweeps import SweepSpec, load_sweep, run_sweep, sweep
-from srl_jax.system import PlannerConfig, PlannerParams, System, build_planner, build_system
+from srl_jax.io.figures import plot, plot_sweep
+from srl_jax.io.report import objective_report
+from srl_jax.io.results import open_results, population_summary, result_dataset, study_dataset
+from srl_jax.physics.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
+from srl_jax.physics.kinematics import com_acceleration, com_position, com_velocity
+from srl_jax.physics.mjcf import to_mjcf
+from srl_jax.setup.build import Built, build, build_planner, build_system
+from srl_jax.setup.config import Config, ConfigError, load_config, parse_config, replace
+from srl_jax.task.objective import Objective, objective_series, objective_terms
+from srl_jax.task.step import StepProblem, score_candidates, step_problem
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Built",
     "Config",
     "ConfigError",
     "InputError",
@@ -49,6 +54,7 @@ __all__ = [
     "SuspiciousValueWarning",
     "SweepSpec",
     "System",
+    "build",
     "build_planner",
     "build_system",
     "com_acceleration",

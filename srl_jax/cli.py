@@ -14,6 +14,26 @@ import time
 import warnings
 from pathlib import Path
 
+from srl_jax.app import experiments
+from srl_jax.app.experiments import with_compensating
+from srl_jax.app.processes import join
+from srl_jax.app.sweep_spec import load_sweep
+from srl_jax.app.sweeps import run_sweep
+from srl_jax.core.checks import InputError
+from srl_jax.io import files
+from srl_jax.io.figures import plot_sweep
+from srl_jax.io.render import render_episode_gif, render_fig1
+from srl_jax.io.report import (
+    format_summary,
+    objective_report,
+    summary_table,
+    write_paper_outputs,
+)
+from srl_jax.io.results import format_population, population_summary
+from srl_jax.setup.build import build_system
+from srl_jax.setup.config import load_config
+from srl_jax.setup.models import torque_report
+
 __all__ = ["main"]
 
 DEFAULT_CONFIG = "configs/paper.yaml"
@@ -46,8 +66,6 @@ _positive_int, _non_negative_int = _int_at_least(1), _int_at_least(0)
 
 def _output_dir(path: str, option: str = "--out") -> Path:
     """The output folder, created now: a bad path fails before any work starts."""
-    from srl_jax.checks import InputError
-
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise InputError(f"{option} {path}: is a file; allowed: a folder (created if missing)")
@@ -74,8 +92,6 @@ def _precision(args):
         try:
             jax.devices()
         except Exception:  # noqa: BLE001 - JAX raises several kinds here
-            from srl_jax.checks import InputError
-
             raise InputError(
                 f"--device {device}: no such device is available to JAX here; "
                 "allowed: auto, or a platform this machine has"
@@ -86,15 +102,12 @@ def _precision(args):
 
 
 def _cmd_paper(args) -> int:
-    from srl_jax.config import load_config
-    from srl_jax.experiments import paper_study
-    from srl_jax.report import format_summary, summary_table, write_paper_outputs
 
     config = load_config(args.config)
     out = _output_dir(args.out)
     dtype = _precision(args)
     start = time.perf_counter()
-    study = paper_study(config, seed=args.seed, progress=not args.quiet, dtype=dtype)
+    study = experiments.paper_study(config, seed=args.seed, progress=not args.quiet, dtype=dtype)
     paths = write_paper_outputs(study, config, out)
     summary = summary_table(study, config)
     pct = 10.0 if 10.0 in study["mass_percent_bm"] else study["mass_percent_bm"][0]
@@ -106,12 +119,10 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    from srl_jax.config import load_config
-    from srl_jax.experiments import simulate, with_compensating
 
     config = load_config(args.config)
     dtype = _precision(args)
-    result = simulate(
+    result = experiments.simulate(
         config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating
     )
     _report_episode(
@@ -143,8 +154,6 @@ def _report_episode(label: str, result, config=None) -> None:
     import jax
     import numpy as np
 
-    from srl_jax.objective import objective_report
-
     norm = np.asarray(result.moment_norm)
     dev = np.abs(np.asarray(result.theta - result.theta_nominal))
     print(
@@ -157,9 +166,6 @@ def _report_episode(label: str, result, config=None) -> None:
         terms = ", ".join(f"{k} {v:.4g}" for k, v in report.items() if k != "objective")
         print(f"  objective (mean) {report['objective']:.4f} N m: {terms}")
     if config is not None and config.backend == "mjx":
-        from srl_jax.models import torque_report
-        from srl_jax.system import build_system
-
         with jax.enable_x64(np.asarray(result.theta).dtype == np.float64):
             rows = torque_report(build_system(config, dtype=np.asarray(result.theta).dtype), result)
         if rows:
@@ -171,13 +177,11 @@ def _report_episode(label: str, result, config=None) -> None:
 
 
 def _cmd_optimum(args) -> int:
-    from srl_jax.config import load_config
-    from srl_jax.experiments import optimum, simulate, with_compensating
 
     config = load_config(args.config)
     dtype = _precision(args)
     start = time.perf_counter()
-    best = optimum(
+    best = experiments.optimum(
         config,
         args.case,
         objective=args.objective,
@@ -191,7 +195,9 @@ def _cmd_optimum(args) -> int:
     _report_episode(f"{label}, offline optimum ({args.objective} {what})", best, chosen)
     _report_episode(
         f"{label}, online layer (seed {args.seed})",
-        simulate(config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating),
+        experiments.simulate(
+            config, args.case, seed=args.seed, dtype=dtype, compensating=args.compensating
+        ),
         chosen,
     )
     print(f"in {time.perf_counter() - start:.1f} s")
@@ -201,16 +207,12 @@ def _cmd_optimum(args) -> int:
 def _cmd_sweep(args) -> int:
     import xarray as xr
 
-    from srl_jax.figures import plot_sweep
-    from srl_jax.sweeps import load_sweep, run_sweep
-
     spec, config = load_sweep(args.spec)
     if args.chunk_size is not None:
         spec = spec.model_copy(update={"chunk_size": args.chunk_size})
     if args.batch is not None:
         spec = spec.model_copy(update={"batch": args.batch})
     out = _output_dir(args.out)
-    from srl_jax.processes import join
 
     start = time.perf_counter()
     process, processes = join(args.coordinator, args.num_processes, args.process_id)
@@ -238,12 +240,9 @@ def _cmd_sweep(args) -> int:
     if "subject" in ds:
         import json
 
-        from srl_jax.report import write_atomic
-        from srl_jax.results import format_population, population_summary
-
         population = population_summary(ds, by="case" if "case" in ds else None)
         print(format_population(population))
-        write_atomic(
+        files.write_atomic(
             out / "population.json",
             lambda p: p.write_text(json.dumps(population, indent=2, allow_nan=False) + "\n"),
         )
@@ -259,23 +258,17 @@ def _cmd_render(args) -> int:
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
-    from srl_jax.config import load_config
-    from srl_jax.render import render_episode_gif, render_fig1
 
     config = load_config(args.config)
     out = _output_dir(args.out)
     if args.episode is not None and args.episode not in config.cases:
-        from srl_jax.checks import InputError
-
         raise InputError(
             f"--episode {args.episode}: not a case of {config.source}; allowed: "
             f"{sorted(config.cases)}"
         )
     written = [render_fig1(config, out, width=args.width, height=args.height)]
     if args.episode is not None:
-        from srl_jax.experiments import simulate
-
-        result = simulate(config, args.episode, seed=args.seed)
+        result = experiments.simulate(config, args.episode, seed=args.seed)
         written.append(render_episode_gif(config, result, out))
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
@@ -460,7 +453,6 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``srl-jax``: the exit code (0, 1 failure, 2 bad input, 130 Ctrl-C)."""
     args = build_parser().parse_args(argv)
-    from srl_jax.checks import InputError
 
     formatwarning = warnings.formatwarning
     warnings.formatwarning = _one_line_warning

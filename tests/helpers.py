@@ -46,7 +46,7 @@ def kill_at_chunk(n: int, process: str | None = None) -> str:
     only = "True" if process is None else f"argv[-1] == {process!r}"
     return f"""
 import os, signal, sys
-import srl_jax.report as report
+import srl_jax.io.files as report
 argv = sys.argv[1:]
 real, chunks = report.write_atomic, []
 

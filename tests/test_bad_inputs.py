@@ -10,7 +10,7 @@ import pytest
 
 import srl_jax
 from srl_jax import cli
-from srl_jax.config import ConfigError
+from srl_jax.setup.config import ConfigError
 
 CORPUS = sorted((Path(__file__).parent / "bad_inputs").glob("*.yaml"))
 

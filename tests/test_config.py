@@ -11,7 +11,7 @@ import yaml
 from conftest import PAPER
 
 import srl_jax
-from srl_jax.config import ConfigError
+from srl_jax.setup.config import ConfigError
 
 
 def test_paper_config_gives_the_spec_system(paper_config):

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import srl_jax
 from srl_jax import cli
-from srl_jax.samplers import cross_entropy, mppi, uniform_search
+from srl_jax.planners.samplers import cross_entropy, mppi, uniform_search
 
 DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)

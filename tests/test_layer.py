@@ -12,8 +12,8 @@ from hypothesis import event, given
 from hypothesis import strategies as st
 
 import srl_jax
-from srl_jax.experiments import BAND_TOLERANCE
-from srl_jax.feasibility import band_ok, braking_ok, feasible_interval, predict
+from srl_jax.app.experiments import BAND_TOLERANCE
+from srl_jax.physics.feasibility import band_ok, braking_ok, feasible_interval, predict
 
 DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from test_moment import random_systems
 
 import srl_jax
-from srl_jax.mjx_backend import mjx_system, mjx_system_from_xml
+from srl_jax.physics.mjx_backend import mjx_system, mjx_system_from_xml
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +20,7 @@ def mjx_config():
 def test_analytic_equals_mjx_float32(paper_config, mjx_config):
     analytic = srl_jax.build_system(paper_config, dtype=jnp.float32)
     mjx = srl_jax.build_system(mjx_config)
-    assert not srl_jax.dynamics.is_analytic(mjx) and mjx.n_limbs == 4
+    assert not srl_jax.core.types.is_analytic(mjx) and mjx.n_limbs == 4
     rng = np.random.default_rng(0)
     theta, omega, alpha = (jnp.asarray(rng.uniform(-3, 3, (500, 4)), jnp.float32) for _ in range(3))
     a = np.asarray(srl_jax.moment(analytic, theta, omega, alpha), float)
@@ -70,7 +70,7 @@ def test_mjcf_without_sensors_is_refused():
 
 
 def test_render_fig1_has_the_size_and_is_not_blank(paper_config, tmp_path):
-    from srl_jax.render import render_fig1, render_posture
+    from srl_jax.io.render import render_fig1, render_posture
 
     neutral, unbalanced = render_posture(
         paper_config, [np.zeros(4), [0, np.pi / 2, 0, 0]], width=160, height=120
@@ -130,7 +130,8 @@ def test_joint_names_must_match_the_model(tmp_path):
 
 
 def test_sweep_with_the_mjx_backend_matches_analytic(paper_config, mjx_config):
-    from srl_jax.sweeps import SweepSpec, sweep
+    from srl_jax.app.sweep_spec import SweepSpec
+    from srl_jax.app.sweeps import sweep
 
     small = {"planner.n_candidates": 64, "planner.n_steps": 30}
     spec = SweepSpec.model_validate(

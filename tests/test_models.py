@@ -21,17 +21,17 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import srl_jax
-from srl_jax.experiments import scenario_of
-from srl_jax.mjx_backend import mjx_outputs, mjx_system_from_model
-from srl_jax.models import (
-    ModelError,
+from srl_jax.app.experiments import scenario_of
+from srl_jax.control.rollout import paper_nominal
+from srl_jax.core.checks import ModelError
+from srl_jax.physics.mjx_backend import mjx_outputs, mjx_system_from_model
+from srl_jax.setup.models import (
     device_model,
     inertia_warnings,
     joint_forces,
     joint_roles,
     torque_report,
 )
-from srl_jax.rollout import paper_nominal
 
 outputs = jax.jit(mjx_outputs)
 
@@ -358,9 +358,9 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
     # plan and period, float64: exact on the nominal continuation from the nominal state
     # (the fit's centre), within its third-order error (the band is 20 deg, 30 for the
     # elbows) on random plans from random states.
-    from srl_jax.layer import Nominal
-    from srl_jax.mjx_scoring import window_model
-    from srl_jax.task import window_task
+    from srl_jax.core.types import Nominal
+    from srl_jax.physics.mjx_scoring import window_model
+    from srl_jax.task.window import window_task
 
     config = srl_jax.replace(
         srl_jax.load_config(ROOT / "configs" / "two_joint.yaml"),

@@ -16,11 +16,14 @@ import numpy as np
 import pytest
 
 import srl_jax
-from srl_jax.experiments import scenario_of
-from srl_jax.layer import Nominal, _norm_model
-from srl_jax.objective import objective_report, objective_series, objective_terms
-from srl_jax.rollout import paper_nominal
-from srl_jax.sweeps import episode_keys, sweep
+from srl_jax.app.experiments import scenario_of
+from srl_jax.app.sweep_inputs import episode_keys
+from srl_jax.app.sweeps import sweep
+from srl_jax.control.rollout import paper_nominal
+from srl_jax.core.types import Nominal
+from srl_jax.io.report import objective_report
+from srl_jax.task.objective import objective_series, objective_terms
+from srl_jax.task.step import norm_model
 
 G = 9.81
 BM = 84.6  # the 50th-percentile man (kg)
@@ -100,7 +103,7 @@ def test_wrench_terms_match_mujoco_sensors(terms_config):
     others = np.setdiff1d(np.arange(4), comp)
     nominal = Nominal(*(jnp.asarray(np.repeat(x[:1], 2, 0)) for x in (theta, omega, alpha)))
     rows = jnp.zeros(100, int)
-    model = _norm_model(static, system, nominal, params)
+    model = norm_model(static, system, nominal, params)
     held = [x.copy() for x in (theta, omega, alpha)]
     for x in held:
         x[:, others] = x[0, others]
@@ -239,7 +242,7 @@ def test_step_scores_are_the_objective_at_the_predicted_state(terms_config):
 def test_the_optimum_minimises_the_same_objective(paper_config):
     # 60 steps, a short solve: the CoP optimum has a smaller CoP objective than the |M|
     # optimum's plan, and the |M| optimum a smaller mean |M| than the CoP optimum's plan.
-    from srl_jax.offline import OptimumSettings, optimise_episode
+    from srl_jax.control.offline import OptimumSettings, optimise_episode
 
     short = srl_jax.replace(paper_config, {"planner.n_steps": 60, "disturbance.duration_s": 0.6})
     cop = _with(short, {"kind": "cop_shift", "weight": 1000.0}, {"kind": "jerk", "weight": 0.01})
@@ -278,7 +281,7 @@ def test_sweep_rows_report_each_wearers_objective(small_paper):
     )
     ds = sweep(config, spec)
     assert ds.mean_objective.attrs["units"] == "N m"
-    from srl_jax.anthropometry import body_of_subject
+    from srl_jax.setup.anthropometry import body_of_subject
 
     for i in range(4):
         row = ds.isel(episode=i)
@@ -297,7 +300,7 @@ def test_sweep_rows_report_each_wearers_objective(small_paper):
 def test_mjx_backend_scores_the_same_objective(terms_config):
     # The MJX model of the same system (sensors at T10 only): its wrench through the terms'
     # maps gives the analytic terms, per candidate state and over a receding window.
-    from srl_jax.task import window_terms
+    from srl_jax.task.window import window_terms
 
     mjx_config = srl_jax.replace(terms_config, {"backend": "mjx"})
     static, params = srl_jax.build_planner(terms_config, dtype=jnp.float64)
@@ -313,7 +316,7 @@ def test_mjx_backend_scores_the_same_objective(terms_config):
         window = dataclasses.replace(static, horizon=3)
         limb_major = [x[:3].T for x in (theta, omega, alpha)]
         return (
-            _norm_model(static, system, nominal, params)(rows, theta, omega, alpha),
+            norm_model(static, system, nominal, params)(rows, theta, omega, alpha),
             window_terms(window, system, params, nominal, None)(*limb_major),
         )
 

@@ -16,10 +16,10 @@ from hypothesis import strategies as st
 from jax.test_util import check_grads
 
 import srl_jax
-from srl_jax.experiments import BAND_TOLERANCE, scenario_of
-from srl_jax.feasibility import feasible_interval, predict
-from srl_jax.offline import OptimumSettings, deviation_of, evaluate_plan, solve_optimum
-from srl_jax.refine import make_optimizer, refine
+from srl_jax.app.experiments import BAND_TOLERANCE, scenario_of
+from srl_jax.control.offline import OptimumSettings, deviation_of, evaluate_plan, solve_optimum
+from srl_jax.physics.feasibility import feasible_interval, predict
+from srl_jax.planners.refine import make_optimizer, refine
 
 DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)
@@ -199,7 +199,7 @@ def test_offline_optimum_is_feasible_and_locally_optimal(optimum_100):
     # Feasibility checked from the result's arrays (box, band, braking at the end), and
     # local optimality by perturbation: no feasible plan near the optimum, along random
     # directions or along the negative gradient, has a lower mean |M|.
-    import srl_jax.offline as offline
+    import srl_jax.control.offline as offline
 
     config, best, (static, system, params, scenario) = optimum_100
     comp, dt = list(static.compensating), float(params.dt)
@@ -262,7 +262,7 @@ def test_offline_optimum_of_the_max_objective(optimum_100):
 
 
 def test_offline_optimum_without_a_feasible_start_is_refused(paper_config, monkeypatch):
-    import srl_jax.offline as offline
+    import srl_jax.control.offline as offline
 
     config = srl_jax.replace(paper_config, {"planner.n_steps": 20})
     static, params = srl_jax.build_planner(config, dtype=jnp.float64)
@@ -335,14 +335,14 @@ def test_offline_optimum_agrees_with_slsqp_on_a_short_episode(paper64):
 @pytest.mark.parametrize("shape", [(2998, 3), (7,), (5, 2, 3)])
 def test_candidate_draws_are_jax_random_bit_for_bit(shape):
     # srl_jax unrolls JAX's threefry for speed on the CPU; the draws must stay JAX's own.
-    from srl_jax.samplers import _standard_normal, _unit_uniform
+    from srl_jax.planners.samplers import _unit_uniform, standard_normal
 
     keys = (jax.random.key(0), jax.random.key(12345), jax.random.PRNGKey(7))
     for key in keys + (jax.random.key(3, impl="rbg"),):
         ours = jax.jit(_unit_uniform, static_argnums=1)(key, shape)
         theirs = jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0)
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
-        ours = jax.jit(_standard_normal, static_argnums=1)(key, shape)
+        ours = jax.jit(standard_normal, static_argnums=1)(key, shape)
         theirs = jax.random.normal(key, shape, jnp.float32)
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
 

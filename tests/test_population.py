@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 import srl_jax
-from srl_jax.anthropometry import (
+from srl_jax.app.sweep_inputs import episode_keys
+from srl_jax.app.sweeps import sweep
+from srl_jax.io.results import format_population, population_summary
+from srl_jax.setup.anthropometry import (
     Body,
     body_from_table,
     body_of_subject,
@@ -13,8 +16,6 @@ from srl_jax.anthropometry import (
     percentile_table,
     subject_table,
 )
-from srl_jax.results import format_population, population_summary
-from srl_jax.sweeps import episode_keys, sweep
 
 
 def test_shipped_subjects_give_the_percentile_table():

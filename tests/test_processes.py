@@ -16,7 +16,7 @@ import yaml
 from helpers import kill_at_chunk
 
 import srl_jax
-from srl_jax.processes import join
+from srl_jax.app.processes import join
 
 
 @pytest.fixture(scope="module")
@@ -100,11 +100,11 @@ def test_processes_give_the_single_process_results(spec_path, single, tmp_path):
 def test_in_memory_sweep_over_processes(spec_path, single, tmp_path):
     code = textwrap.dedent(f"""
         import sys
-        from srl_jax.processes import join
+        from srl_jax.app.processes import join
         _, address, _, n, _, i = sys.argv[1:]
         join(address, int(n), int(i))
         import srl_jax
-        from srl_jax.sweeps import load_sweep
+        from srl_jax.app.sweep_spec import load_sweep
         spec, config = load_sweep({str(spec_path)!r})
         ds = srl_jax.sweep(config, spec)
         ds.to_netcdf({str(tmp_path)!r} + f"/p{{i}}.nc", engine="h5netcdf")

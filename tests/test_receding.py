@@ -13,11 +13,11 @@ from hypothesis import event, example, given
 from hypothesis import strategies as st
 
 import srl_jax
-from srl_jax.experiments import scenario_of
-from srl_jax.feasibility import filter_plan, period_interval, stopping_point
+from srl_jax.app.experiments import scenario_of
+from srl_jax.control.rollout import uncompensated
+from srl_jax.physics.feasibility import filter_plan, period_interval, stopping_point
 from srl_jax.planners import PLANNERS, RECEDING
-from srl_jax.plans import INTERPOLATIONS, interpolation_matrix, n_knots, shift
-from srl_jax.rollout import uncompensated
+from srl_jax.planners.plans import INTERPOLATIONS, interpolation_matrix, n_knots, shift
 
 DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)

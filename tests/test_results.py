@@ -11,8 +11,10 @@ from conftest import PAPER
 from helpers import spec_moment
 
 import srl_jax
-from srl_jax.figures import quantity_label
-from srl_jax.sweeps import episode_keys, load_sweep, run_sweep, sweep
+from srl_jax.app.sweep_inputs import episode_keys
+from srl_jax.app.sweep_spec import load_sweep
+from srl_jax.app.sweeps import run_sweep, sweep
+from srl_jax.io.figures import quantity_label
 
 # --- a subset of compensating limbs --------------------------------------------------
 
@@ -179,7 +181,7 @@ def test_study_and_sweep_open_the_same_way(small_paper, tmp_path):
     one = study["results"][10.0]["2-1"].to_xarray(small_paper)
     assert np.array_equal(ds.theta.sel(mass_percent_bm=10.0, case="2-1").values, one.theta.values)
     assert ds.theta.attrs == one.theta.attrs and ds.mass_percent_bm.attrs["units"] == "%BM"
-    from srl_jax.report import write_paper_outputs
+    from srl_jax.io.report import write_paper_outputs
 
     write_paper_outputs(study, small_paper, tmp_path / "paper")
     assert np.array_equal(
@@ -286,8 +288,8 @@ def test_optimum_progress_reports_each_update(small_paper):
     import jax
     import jax.numpy as jnp
 
-    from srl_jax.experiments import scenario_of
-    from srl_jax.offline import OptimumSettings, optimise_episode, progress_bar
+    from srl_jax.app.experiments import scenario_of
+    from srl_jax.control.offline import OptimumSettings, optimise_episode, progress_bar
 
     config = small_paper.replace({"planner.n_steps": 15})
     with jax.enable_x64(True):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import srl_jax
-from srl_jax.samplers import cross_entropy, mppi, uniform_search
+from srl_jax.planners.samplers import cross_entropy, mppi, uniform_search
 
 A_MAX = float(np.radians(20.0))
 

@@ -15,9 +15,11 @@ from conftest import PAPER
 from helpers import kill_at_chunk
 
 import srl_jax
-from srl_jax.checks import InputError
-from srl_jax.config import ConfigError
-from srl_jax.sweeps import episode_keys, load_sweep, run_sweep, sweep
+from srl_jax.app.sweep_inputs import episode_keys
+from srl_jax.app.sweep_spec import load_sweep
+from srl_jax.app.sweeps import run_sweep, sweep
+from srl_jax.core.checks import InputError
+from srl_jax.setup.config import ConfigError
 
 METRICS = [
     "max_moment_nm",

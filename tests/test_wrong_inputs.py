@@ -18,8 +18,8 @@ from conftest import PAPER
 
 import srl_jax
 from srl_jax import cli
-from srl_jax.checks import InputError, InputTypeError, SuspiciousValueWarning, prng_key
-from srl_jax.config import ConfigError, PlannerSettings
+from srl_jax.core.checks import InputError, InputTypeError, SuspiciousValueWarning, prng_key
+from srl_jax.setup.config import ConfigError, PlannerSettings
 
 
 @pytest.fixture(scope="module")
@@ -280,7 +280,7 @@ def test_sweep_resume_rules(tmp_path, small, capsys):
 
 
 def test_ctrl_c_during_a_sweep_says_how_far_it_got(tmp_path, small, capsys, monkeypatch):
-    import srl_jax.sweeps as sweeps
+    import srl_jax.app.sweeps as sweeps
 
     spec, out = _small_sweep(tmp_path, small), tmp_path / "out"
     real, calls = sweeps._chunk_results, []
@@ -300,7 +300,7 @@ def test_ctrl_c_during_a_sweep_says_how_far_it_got(tmp_path, small, capsys, monk
 
 @pytest.mark.parametrize("command", ["paper", "render"])
 def test_output_paths_are_checked_before_any_work(tmp_path, capsys, command, monkeypatch):
-    import srl_jax.experiments as experiments
+    import srl_jax.app.experiments as experiments
 
     monkeypatch.setattr(experiments, "paper_study", lambda *a, **k: pytest.fail("ran"))
     target = tmp_path / "a_file"
@@ -311,7 +311,7 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys, command, mon
 
 
 def test_exit_codes_input_2_failure_1(tmp_path, capsys, monkeypatch):
-    import srl_jax.experiments as experiments
+    import srl_jax.app.experiments as experiments
 
     assert cli.main(["simulate", "--config", str(PAPER), "--case", "9-9"]) == 2
     _one_line(capsys, r"^srl-jax: error: case '9-9' is not in")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 
-from srl_jax.checks import InputError
+from srl_jax.core.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
 from srl_jax.planners.held import held_planner
 from srl_jax.planners.receding import RecedingState, receding_planner

@@ -2,7 +2,7 @@
 
 As optax's ``GradientTransformation`` or evosax's strategies, a planner chooses the
 compensating limbs' accelerations for one control step. It is built from the static
-:class:`~srl_jax.system.PlannerConfig` by a factory in the registry
+:class:`~srl_jax.core.types.PlannerConfig` by a factory in the registry
 (:data:`srl_jax.planners.PLANNERS`) and is a :class:`Planner`:
 
 * ``init(params, n_compensating, dtype) -> plan``: its own state before the first
@@ -11,7 +11,7 @@ compensating limbs' accelerations for one control step. It is built from the sta
 
 Activation (``always``/``rate``), the compensate switch and the returned ``LayerState``
 are the layer's (:func:`srl_jax.layer_step`), the same for every planner. What the planner
-minimises is the task's (:mod:`srl_jax.task`), not the planner's.
+minimises is the task's (:mod:`srl_jax.task.window`), not the planner's.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ class StepInputs(NamedTuple):
         nominal: the nominal motion of every limb over the window (H + 1 rows).
         remaining: () control periods left in the episode, this one included.
         window_model: MJX and receding planners only, a
-            :class:`~srl_jax.mjx_scoring.WindowModel` of the window's rows (the episode's
+            :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's rows (the episode's
             rollout fits one per episode); None: plans are scored by inverse dynamics.
     """
 
@@ -64,7 +64,7 @@ class Choice(NamedTuple):
         n_feasible: () feasible candidates the planner evaluated.
         fallback: () whether no candidate was feasible and the limbs braked.
         lo, hi: (c,) this period's feasible accelerations (for the layer's steer-back).
-        norm_at: the step's moment model (see :func:`srl_jax.layer.step_problem`).
+        norm_at: the step's moment model (see :func:`srl_jax.task.step.step_problem`).
         tau: (H',) prediction times over which ``rate`` activation measures the rise.
     """
 

@@ -2,9 +2,9 @@ r"""The paper's planner: one acceleration held over a short horizon (SPEC sectio
 
 Each step scores N candidate accelerations alpha (c,), each held over H periods, against
 the step's cost (horizon-mean |M|) inside the step's exact feasible box
-(:func:`srl_jax.layer.step_problem`), with the configured sampler (``uniform``: the
-paper's random search; ``mppi``; ``cem``; :mod:`srl_jax.samplers`) and optional projected
-optax refinement (:mod:`srl_jax.refine`). Candidate 0 is the nominal acceleration,
+(:func:`srl_jax.task.step.step_problem`), with the configured sampler (``uniform``: the
+paper's random search; ``mppi``; ``cem``; :mod:`srl_jax.planners.samplers`) and optional projected
+optax refinement (:mod:`srl_jax.planners.refine`). Candidate 0 is the nominal acceleration,
 candidate 1 the previous choice. If no candidate is feasible the limbs brake. It carries no
 state of its own (the previous choice is the layer's).
 """
@@ -15,8 +15,9 @@ import jax
 import jax.numpy as jnp
 
 from srl_jax.planners.base import Choice, Planner, StepInputs
-from srl_jax.refine import make_optimizer, refine
-from srl_jax.samplers import make_sampler
+from srl_jax.planners.refine import make_optimizer, refine
+from srl_jax.planners.samplers import make_sampler
+from srl_jax.task.step import step_problem
 
 __all__ = ["held_planner"]
 
@@ -31,7 +32,6 @@ def held_planner(config) -> Planner:
         return ()
 
     def step(inputs: StepInputs) -> tuple[Choice, tuple]:
-        from srl_jax.layer import step_problem
 
         config, params, nominal = inputs.config, inputs.params, inputs.nominal
         comp_idx = jnp.asarray(config.compensating)

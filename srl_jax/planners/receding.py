@@ -2,22 +2,22 @@ r"""Receding-horizon planners with time-varying plans over knots.
 
 At step k each planner solves, over a window of P control periods (up to the rest of the
 episode), for the compensating limbs' relative accelerations r_j (their accelerations minus
-the nominal's), parameterised by knots z (K, c) (:mod:`srl_jax.plans`, r = B z),
+the nominal's), parameterised by knots z (K, c) (:mod:`srl_jax.planners.plans`, r = B z),
 
     minimise   J(z) = sum_{j<P} w_j |M(x_j, alpha_j)| / sum_j w_j          (the task)
     subject to |alpha_j| <= alpha_max,  |theta(t) - theta_nom(t)| <= delta_max for all t,
                the braking condition at the end of every period,
 
 where every evaluated plan is made feasible by construction: the task's safety filter
-(:func:`srl_jax.feasibility.filter_plan`) clips each period's acceleration to that period's
-exact feasible interval (:mod:`srl_jax.task`). Only the first period is applied; the plan
-is shifted by one period (:func:`srl_jax.plans.shift`: the same trajectory, one period
+(:func:`srl_jax.physics.feasibility.filter_plan`) clips each period's acceleration to that period's
+exact feasible interval (:mod:`srl_jax.task.window`). Only the first period is applied; the plan
+is shifted by one period (:func:`srl_jax.planners.plans.shift`: the same trajectory, one period
 spent) and warm-starts the next step.
 
 On an MJX model with joint ranges and actuator limits the task keeps them
-(:mod:`srl_jax.task`); where no plan keeps within the actuators' limits, the one that
+(:mod:`srl_jax.task.window`); where no plan keeps within the actuators' limits, the one that
 asks least of them (the lowest largest force over limit) is applied. Given a window's
-model (:class:`srl_jax.mjx_scoring.WindowModel`, fitted once per episode by the rollout),
+model (:class:`srl_jax.physics.mjx_scoring.WindowModel`, fitted once per episode by the rollout),
 the search, the MPPI/CEM means and the gradient steps run on it, and the plans the step may
 apply (the model's best, the shifted previous plan, the nominal continuation, the stop
 plan) are scored by inverse dynamics: only those exact costs choose, so the guarantees
@@ -58,12 +58,13 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.checks import InputError
+from srl_jax.core.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
-from srl_jax.plans import interpolation_tables, n_knots, shift
-from srl_jax.refine import make_optimizer
-from srl_jax.samplers import _standard_normal
-from srl_jax.task import window_task
+from srl_jax.planners.plans import interpolation_tables, n_knots, shift
+from srl_jax.planners.refine import make_optimizer
+from srl_jax.planners.samplers import standard_normal
+from srl_jax.task.step import norm_model
+from srl_jax.task.window import window_task
 
 __all__ = ["RecedingState", "SEARCHES", "receding_planner"]
 
@@ -92,7 +93,7 @@ class RecedingState(NamedTuple):
 
     Attributes:
         knots: (K, c) the plan's knots (relative accelerations, rad/s^2).
-        phase: () int32, periods since the plan's first knot (see :mod:`srl_jax.plans`).
+        phase: () int32, periods since the plan's first knot (see :mod:`srl_jax.planners.plans`).
         std: (K, c) CEM's per-knot standard deviation (rad/s^2; unused by the others).
         opt_state: the gradient optimiser's state, shifted with the knots.
     """
@@ -120,7 +121,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
     """A receding-horizon planner: a search over knots, then optional gradient steps.
 
     Args:
-        config: the static :class:`~srl_jax.system.PlannerConfig` (window ``horizon``,
+        config: the static :class:`~srl_jax.core.types.PlannerConfig` (window ``horizon``,
             ``knot_periods``, ``interpolation``, ``n_candidates`` plans per step,
             ``refine_steps``, ``refine_optimizer``, ``cem_elite_fraction``).
         search: ``predictive``, ``mppi``, ``cem`` or ``none``.
@@ -151,9 +152,8 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
     def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
         params, state = inputs.params, inputs.plan
-        from srl_jax.layer import _norm_model
 
-        norm_at = _norm_model(inputs.config, inputs.system, inputs.nominal, params)
+        norm_at = norm_model(inputs.config, inputs.system, inputs.nominal, params)
         task = window_task(
             inputs.config,
             inputs.system,
@@ -193,7 +193,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             samples = incumbents
         else:
             scale = std if search == "cem" else params.sampler_std * a_max
-            eps = _standard_normal(inputs.key, (n_draws,) + z.shape).astype(dtype)
+            eps = standard_normal(inputs.key, (n_draws,) + z.shape).astype(dtype)
             draws = jnp.clip(z + scale * eps, -2.0 * a_max, 2.0 * a_max)
             samples = jnp.concatenate([incumbents, draws])
         evaluations = jax.vmap(evaluate)(samples)

@@ -1,6 +1,6 @@
 # expect: objective.terms[4]: point_m: missing: kind 'moment' needs the point (m, in H)
 # The paper's system and cases with the recommended planner (recommended.yaml), minimising
-# a balance-aware objective instead of |M| about T10 alone (srl_jax.objective,
+# a balance-aware objective instead of |M| about T10 alone (srl_jax.task.objective,
 # docs/model.md "Objectives"): the moments about T10 and about L5/S1, the shift of the
 # centre of pressure under the wearer's feet, and the robot's jerk. The offline optimum
 # (srl-jax optimum) minimises the same sum.

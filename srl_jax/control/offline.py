@@ -1,0 +1,224 @@
+r"""The offline optimum: the whole episode's accelerations optimised at once.
+
+With the compensating limbs' accelerations alpha (T, c) as the unknowns (T control steps),
+the deviation from the nominal is linear in them,
+
+    dev_k = dev_0 + v_0 k dt + dt^2 sum_{i<k} (k - i - 1/2) (alpha_i - alpha_nom_i),
+
+so the problem
+
+    minimise   J(alpha) = (1/T) sum_k |M(t_k)|      (or a smooth max, below)
+    subject to |alpha_k| <= alpha_max,  |dev_k| <= delta_max,  k = 1..T
+
+is a smooth objective over a polytope. It is solved by an augmented Lagrangian method
+(Hestenes-Powell-Rockafellar): the band's 2 T c linear inequalities g(alpha) <= 0 enter
+
+    L_rho(alpha, lambda) = J(alpha) + (rho/2) sum max(0, g + lambda/rho)^2,
+
+(the box, and by default the braking condition at the episode's end, are constraints too)
+which is minimised by L-BFGS (``optax.lbfgs``); then lambda <- max(0, lambda + rho g) and
+rho grows geometrically. The
+series is evaluated exactly as an online episode's (state at t_k, accelerations applied from
+t_k). ``objective="max"`` minimises the smooth maximum tau log mean exp(|M|/tau) instead.
+With a config's objective (:mod:`srl_jax.task.objective`) |M(t_k)| is replaced by the step's
+objective, the same the online layer minimises: the optimum is its reference.
+
+It is a reference, not a certificate: the problem is not convex (|M| is trigonometric in the
+angles), so it is solved from several starts (no compensation, and the online layer's
+plan) and the best feasible result is kept. Unlike the online layer it needs the braking
+condition only at the episode's end (``terminal_braking``, on by default: without it the
+optimum may end the episode leaving the band at speed, which no online plan may).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+from jax import Array
+
+from srl_jax.control.rollout import deviation_of, evaluate_plan, paper_nominal, start_deviation
+from srl_jax.core.types import PlannerConfig, PlannerParams, Result, Scenario, System
+from srl_jax.task.objective import objective_series
+
+__all__ = [
+    "VIOLATION_TOLERANCE",
+    "OptimumSettings",
+    "deviation_of",
+    "evaluate_plan",
+    "optimise_episode",
+    "progress_bar",
+    "solve_optimum",
+]
+
+
+class OptimumSettings(NamedTuple):
+    """Settings of the augmented Lagrangian (static).
+
+    Attributes:
+        objective: ``mean`` (mean |M|) or ``max`` (its smooth surrogate).
+        terminal_braking: also require the braking condition at the episode's end, as the
+            online layer always does (the fair comparison; default).
+        outer: multiplier updates.
+        inner: L-BFGS iterations per update.
+        rho0: initial penalty weight.
+        rho_growth: penalty growth when the violation has not shrunk enough.
+        shrink: the factor by which each update must shrink the violation.
+        smooth_max_nm: temperature of the smooth max (N m).
+        progress: report each multiplier update (objective, violation) to the bar of
+            :func:`progress_bar` (a host callback; off: the same compiled solver as ever).
+    """
+
+    objective: str = "mean"
+    terminal_braking: bool = True
+    outer: int = 40
+    inner: int = 150
+    rho0: float = 100.0
+    rho_growth: float = 2.0
+    shrink: float = 0.5
+    smooth_max_nm: float = 0.5
+    progress: bool = False
+
+
+_BARS: list = []
+
+
+def _report(value, violation) -> None:
+    if _BARS:
+        bar = _BARS[-1]
+        bar.set_postfix_str(f"objective {float(value):.4f} N m, violation {float(violation):.2e}")
+        bar.update(1)
+
+
+@contextlib.contextmanager
+def progress_bar(total: int, desc: str = "offline optimum"):
+    """A tqdm bar that solvers with ``OptimumSettings(progress=True)`` advance."""
+    from tqdm.auto import tqdm
+
+    with tqdm(total=total, desc=desc, unit="update") as bar:
+        _BARS.append(bar)
+        try:
+            yield bar
+        finally:
+            _BARS.remove(bar)
+
+
+def _objective(settings: OptimumSettings, norm: Array) -> Array:
+    if settings.objective == "max":
+        tau = settings.smooth_max_nm
+        return tau * jax.nn.logsumexp(norm / tau, b=1.0 / norm.shape[0])
+    return jnp.mean(norm)
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def solve_optimum(
+    config: PlannerConfig,
+    settings: OptimumSettings,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    alpha_init: Array,
+) -> tuple[Array, Array, Array]:
+    """Augmented-Lagrangian solution from ``alpha_init`` (T, c).
+
+    Every constraint (box, band, terminal braking) is an inequality g(alpha) <= 0 in the
+    augmented Lagrangian; each subproblem is minimised by ``optax.lbfgs`` (zoom line
+    search), which copes with the poor scaling of accelerations that act through double
+    integration.
+
+    Returns:
+        The plan (T, c), its objective, and its largest constraint violation (>= 0; rad for
+        the band, rad/s^2 for the box).
+    """
+    a_max, delta = params.alpha_max, params.delta_max
+    comp = jnp.asarray(config.compensating)
+    t = jnp.arange(config.n_steps, dtype=alpha_init.dtype) * params.dt
+    alpha_nom = paper_nominal(config, params, scenario, t).alpha[:, comp]
+    dev0, v0 = start_deviation(config, scenario)
+
+    def objective(alpha):
+        result = evaluate_plan(config, system, params, scenario, alpha)
+        return _objective(settings, objective_series(config, system, params, result))
+
+    def constraints(alpha):
+        dev, v = deviation_of(alpha - alpha_nom, dev0, v0, params.dt)
+        parts = [dev[1:] - delta, -dev[1:] - delta, alpha - a_max, -alpha - a_max]
+        if settings.terminal_braking:
+            stop = dev[-1] + v[-1] * jnp.abs(v[-1]) / (2.0 * a_max)
+            parts += [stop - delta, -stop - delta]
+        return jnp.concatenate([p.ravel() for p in parts])
+
+    def lagrangian(alpha, lam, rho):
+        g = constraints(alpha)
+        shifted = jnp.maximum(0.0, g + lam / rho)
+        return objective(alpha) + 0.5 * rho * jnp.sum(shifted**2) - 0.5 * jnp.sum(lam**2) / rho
+
+    optimizer = optax.lbfgs()
+
+    def minimise(alpha, lam, rho):
+        f = lambda x: lagrangian(x, lam, rho)  # noqa: E731
+        value_and_grad = optax.value_and_grad_from_state(f)
+
+        def body(carry, _):
+            x, state = carry
+            value, grad = value_and_grad(x, state=state)
+            updates, state = optimizer.update(grad, state, x, value=value, grad=grad, value_fn=f)
+            return (optax.apply_updates(x, updates), state), None
+
+        (alpha, _), _ = jax.lax.scan(
+            body, (alpha, optimizer.init(alpha)), None, length=settings.inner
+        )
+        return alpha
+
+    def outer(carry, _):
+        alpha, lam, rho, last = carry
+        alpha = minimise(alpha, lam, rho)
+        g = constraints(alpha)
+        lam = jnp.maximum(0.0, lam + rho * g)
+        violation = jnp.max(jnp.maximum(g, 0.0))
+        # Raise the penalty only while the violation does not shrink fast enough.
+        rho = jnp.where(violation > settings.shrink * last, rho * settings.rho_growth, rho)
+        if settings.progress:
+            jax.debug.callback(_report, objective(alpha), violation)
+        return (alpha, lam, rho, jnp.minimum(violation, last)), None
+
+    g0 = constraints(alpha_init)
+    carry = (
+        alpha_init,
+        jnp.zeros_like(g0),
+        jnp.asarray(settings.rho0, g0.dtype),
+        jnp.asarray(jnp.inf, g0.dtype),
+    )
+    (alpha, _, _, _), _ = jax.lax.scan(outer, carry, None, length=settings.outer)
+    violation = jnp.max(jnp.maximum(constraints(alpha), 0.0))
+    return alpha, objective(alpha), violation
+
+
+VIOLATION_TOLERANCE = 1e-7
+"""Largest constraint violation (rad, rad/s^2) at which a solution counts as feasible."""
+
+
+def optimise_episode(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    starts: Array,
+    settings: OptimumSettings | None = None,
+) -> tuple[Result, Array, Array]:
+    """The best feasible solution over several starts (S, T, c).
+
+    Returns:
+        Its :class:`~srl_jax.core.types.Result`, its objective and its violation.
+    """
+    settings = OptimumSettings() if settings is None else settings
+    solve = jax.vmap(solve_optimum, in_axes=(None, None, None, None, None, 0))
+    plans, values, violations = solve(config, settings, system, params, scenario, starts)
+    ranked = jnp.where(violations <= VIOLATION_TOLERANCE, values, jnp.inf)
+    best = jnp.argmin(jnp.where(jnp.isfinite(ranked).any(), ranked, violations))
+    result = evaluate_plan(config, system, params, scenario, plans[best])
+    return result, values[best], violations[best]

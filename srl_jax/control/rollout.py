@@ -1,0 +1,360 @@
+"""A whole episode in one compiled call: ``lax.scan`` over the control steps.
+
+An episode starts the compensating limbs at their nominal initial state (or any other
+state), moves the disturbing limb along its known motion, and lets the layer choose the
+compensating accelerations every control period dt, integrating each period exactly
+(constant acceleration). The series it returns is evaluated at t_k = k dt with the state at
+t_k and the accelerations applied from t_k (SPEC section 7).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.control.layer import init_layer, layer_step
+from srl_jax.core.types import (
+    LayerState,
+    Nominal,
+    PlannerConfig,
+    PlannerParams,
+    Result,
+    Scenario,
+    System,
+    compensating_in_moving,
+    is_analytic,
+    moving,
+)
+from srl_jax.physics.dynamics import system_moment
+from srl_jax.physics.mjx_scoring import window_model
+from srl_jax.physics.motion import constant_velocity, disturbance_motion
+
+__all__ = [
+    "BAND_TOLERANCE",
+    "Result",
+    "Scenario",
+    "Summary",
+    "deviation_of",
+    "episode",
+    "evaluate_plan",
+    "layer_scan",
+    "paper_nominal",
+    "rollout",
+    "start_deviation",
+    "summarize",
+    "uncompensated",
+]
+
+BAND_TOLERANCE = 1e-6
+"""Slack (rad) above delta_max before a sample counts as outside the band (round-off)."""
+
+
+def paper_nominal(
+    config: PlannerConfig, params: PlannerParams, scenario: Scenario, t: Array
+) -> Nominal:
+    """The nominal motion of every limb at times t (...,): arrays (..., n).
+
+    Moving limbs (compensating and passive) at constant velocity from (theta0, omega0);
+    the disturbing limb from rest to its target at constant acceleration, then still (SPEC
+    section 5).
+    """
+    limbs = moving(config)
+    n = len(limbs) + 1 + len(config.fixed)  # fixed joints rest at 0
+    th_c, om_c, al_c = constant_velocity(scenario.theta0, scenario.omega0, t)
+    th_d, om_d, al_d = disturbance_motion(params.disturbance_target, params.disturbance_duration, t)
+    comp = jnp.asarray(limbs)
+
+    def assemble(comp_part, disturbance_part):
+        out = jnp.zeros(jnp.shape(t) + (n,), comp_part.dtype)
+        return out.at[..., comp].set(comp_part).at[..., config.disturbing].set(disturbance_part)
+
+    return Nominal(assemble(th_c, th_d), assemble(om_c, om_d), assemble(al_c, al_d))
+
+
+def uses_window_model(config: PlannerConfig, system) -> bool:
+    """Whether an episode fits a :class:`~srl_jax.physics.mjx_scoring.WindowModel` (static).
+
+    A receding-horizon planner on an MJX model with ``mjx_scoring: quadratic``.
+    """
+    return (
+        config.kind.startswith("rh_")
+        and not is_analytic(system)
+        and config.mjx_scoring == "quadratic"
+    )
+
+
+def layer_scan(
+    config: PlannerConfig,
+    system,
+    params: PlannerParams,
+    key: Array,
+    n_steps: int,
+    window_at: Callable[[Array], Nominal],
+    start,
+    measure: Callable,
+    advance: Callable,
+    outputs: Callable,
+    compensate: Array = True,
+    model=None,
+):
+    """The layer over ``n_steps`` control periods: the one episode scan (``lax.scan``).
+
+    At step k the nominal window is ``window_at(k)`` (every limb, rows k..k+H); the
+    compensating limbs' measured state is ``measure(carry, window) -> (theta_c, omega_c)``;
+    the layer chooses their acceleration (:func:`srl_jax.layer_step`, with the periods left,
+    ``n_steps - k``); ``advance(carry, window, alpha_c)`` integrates the period and
+    ``outputs(k, window, theta, omega, alpha, info)`` gives the step's series, with every
+    limb's state (``theta``, ``omega``, ``alpha`` (n,): the window's first row, the
+    compensating limbs' replaced). :func:`rollout` carries the deviation from the paper's
+    closed-form nominal; :func:`srl_jax.plan_offline` the limbs' own state along sampled
+    trajectories.
+
+    Args:
+        config: the planner's static side.
+        system: the limbs (either backend).
+        params: the planner's numbers.
+        key: the PRNG key of the layer's state.
+        n_steps: control periods.
+        window_at: k -> the :class:`Nominal` window of step k.
+        start: the carry before the first step.
+        measure: (carry, window) -> the compensating limbs' (theta_c, omega_c).
+        advance: (carry, window, alpha_c) -> the carry one period on.
+        outputs: (k, window, theta, omega, alpha, info) -> the step's series.
+        compensate: () False turns the layer off.
+        model: a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of every window's rows
+            (MJX receding planners), or None.
+
+    Returns:
+        ``outputs``' series, stacked over the steps.
+    """
+    comp = jnp.asarray(config.compensating)
+
+    def step(carry, k):
+        state, layer = carry
+        nominal = window_at(k)
+        theta_c, omega_c = measure(state, nominal)
+        alpha_c, layer, info = layer_step(
+            config,
+            system,
+            params,
+            layer,
+            theta_c,
+            omega_c,
+            nominal,
+            compensate,
+            n_steps - k,
+            None if model is None else model.rows(k, config.horizon + 1),
+        )
+        theta = nominal.theta[0].at[comp].set(theta_c)
+        omega = nominal.omega[0].at[comp].set(omega_c)
+        alpha = nominal.alpha[0].at[comp].set(alpha_c)
+        out = outputs(k, nominal, theta, omega, alpha, info)
+        return (advance(state, nominal, alpha_c), layer), out
+
+    dtype = jnp.result_type(*jax.tree.leaves(start))
+    layer0: LayerState = init_layer(
+        key, len(config.compensating), dtype, config=config, params=params
+    )
+    _, series = jax.lax.scan(step, (start, layer0), jnp.arange(n_steps))
+    return series
+
+
+def rollout(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    key: Array,
+) -> Result:
+    """Run one episode (pure; jit it or use :func:`episode`)."""
+    comp = jnp.asarray(config.compensating)
+    dtype = scenario.theta0.dtype
+    j = jnp.arange(config.horizon + 1, dtype=dtype)
+    dev0, rate0 = start_deviation(config, scenario)
+    model = None
+    if uses_window_model(config, system):
+        # The window's model, fitted once for the episode's rows (and the last window's).
+
+        rows = jnp.arange(config.n_steps + config.horizon + 1, dtype=dtype)
+        model = window_model(
+            config, system, params, paper_nominal(config, params, scenario, rows * params.dt)
+        )
+
+    def window_at(k):
+        return paper_nominal(config, params, scenario, k.astype(dtype) * params.dt + j * params.dt)
+
+    def measure(state, nominal):
+        dev, dev_rate = state
+        return nominal.theta[0, comp] + dev, nominal.omega[0, comp] + dev_rate
+
+    def advance(state, nominal, alpha_c):
+        # Exact constant-acceleration integration of the deviation from the nominal (whose
+        # acceleration is constant over the period): no drift off an unchanged nominal.
+        dev, dev_rate = state
+        extra, dt = alpha_c - nominal.alpha[0, comp], params.dt
+        return dev + dev_rate * dt + 0.5 * extra * dt**2, dev_rate + extra * dt
+
+    def outputs(k, nominal, theta, omega, alpha, info):
+        t_k = k.astype(dtype) * params.dt
+        m = system_moment(system, theta, omega, alpha)
+        norm = jnp.linalg.norm(m)
+        theta_off = nominal.theta[0].at[comp].add(dev0 + rate0 * t_k)
+        omega_off = nominal.omega[0].at[comp].add(rate0)
+        norm_off = jnp.linalg.norm(system_moment(system, theta_off, omega_off, nominal.alpha[0]))
+        return (t_k, theta, omega, alpha, nominal.theta[0], m, norm, norm_off, *info[:4])
+
+    series = layer_scan(
+        config,
+        system,
+        params,
+        key,
+        config.n_steps,
+        window_at,
+        (dev0, rate0),
+        measure,
+        advance,
+        outputs,
+        scenario.compensate,
+        model,
+    )
+    return Result(*series, compensating=compensating_mask(config))
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def episode(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    key: Array,
+) -> Result:
+    """jit-compiled :func:`rollout`: one compiled call per episode (``config`` is static)."""
+    return rollout(config, system, params, scenario, key)
+
+
+def compensating_mask(config: PlannerConfig) -> Array:
+    """(n,) True at the limbs the layer may change."""
+    n = len(moving(config)) + 1 + len(config.fixed)
+    return jnp.zeros(n, bool).at[jnp.asarray(config.compensating)].set(True)
+
+
+def start_deviation(config: PlannerConfig, scenario: Scenario) -> tuple[Array, Array]:
+    """(c,) deviation and rate of the compensating limbs from their nominal at the start."""
+    dev, rate = scenario.theta_start - scenario.theta0, scenario.omega_start - scenario.omega0
+    if not config.passive:
+        return dev, rate
+    sel = jnp.asarray(compensating_in_moving(config))
+    return dev[sel], rate[sel]
+
+
+def deviation_of(alpha_extra: Array, dev0: Array, v0: Array, dt: Array) -> tuple[Array, Array]:
+    """Deviation and its rate at t_k, k = 0..T, from the extra accelerations (T, c)."""
+    v = v0 + dt * jnp.concatenate([jnp.zeros_like(alpha_extra[:1]), jnp.cumsum(alpha_extra, 0)])
+    step = v[:-1] * dt + 0.5 * alpha_extra * dt**2
+    dev = dev0 + jnp.concatenate([jnp.zeros_like(step[:1]), jnp.cumsum(step, 0)])
+    return dev, v
+
+
+def evaluate_plan(
+    config: PlannerConfig,
+    system: System,
+    params: PlannerParams,
+    scenario: Scenario,
+    alpha_c: Array | None = None,
+) -> Result:
+    """The :class:`Result` of an acceleration plan (T, c) of the compensating limbs.
+
+    ``alpha_c=None`` is the nominal acceleration: the episode with the layer off.
+    """
+    comp = jnp.asarray(config.compensating)
+    dtype = scenario.theta0.dtype
+    t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
+    nominal = paper_nominal(config, params, scenario, t)
+    planned = alpha_c is not None
+    start = start_deviation(config, scenario)
+
+    def series(alpha_c):
+        dev, v = deviation_of(alpha_c - nominal.alpha[:, comp], *start, params.dt)
+        theta = nominal.theta.at[:, comp].add(dev[:-1])
+        omega = nominal.omega.at[:, comp].add(v[:-1])
+        alpha = nominal.alpha.at[:, comp].set(alpha_c)
+        return theta, omega, alpha, system_moment(system, theta, omega, alpha)
+
+    off = series(nominal.alpha[:, comp])
+    theta, omega, alpha, m = series(alpha_c) if planned else off
+    norm, norm_off = jnp.linalg.norm(m, axis=-1), jnp.linalg.norm(off[3], axis=-1)
+    n = config.n_steps
+    return Result(
+        t=t,
+        theta=theta,
+        omega=omega,
+        alpha=alpha,
+        theta_nominal=nominal.theta,
+        moment=m,
+        moment_norm=norm,
+        moment_norm_off=norm_off,
+        cost=norm if planned else jnp.full(n, jnp.inf, dtype),
+        n_feasible=jnp.zeros(n, jnp.int32),
+        active=jnp.full(n, planned),
+        fallback=jnp.zeros(n, bool),
+        compensating=compensating_mask(config),
+    )
+
+
+def uncompensated(
+    config: PlannerConfig, system: System, params: PlannerParams, scenario: Scenario
+) -> Result:
+    """The episode with the layer off, in closed form (no sampling).
+
+    The compensating limbs keep the nominal acceleration, so their deviation from the
+    nominal stays dev_0 + v_0 t: what :func:`rollout` gives with ``compensate=False``.
+    """
+    return evaluate_plan(config, system, params, scenario)
+
+
+class Summary(NamedTuple):
+    """SPEC section 7's figures of one episode against its uncompensated twin.
+
+    Attributes:
+        max_moment: () max over k of |M(t_k)| (N m).
+        mean_moment: () mean over k of |M(t_k)| (N m).
+        max_moment_off: () the uncompensated twin's max |M| (N m).
+        mean_moment_off: () the uncompensated twin's mean |M| (N m).
+        max_deviation: (c,) largest |theta - theta_nom| of each compensating limb (rad).
+        steps_outside_band: () steps with a compensating limb more than delta_max +
+            :data:`BAND_TOLERANCE` off its nominal.
+        fallback_steps: () steps where no candidate was feasible and the limbs braked.
+    """
+
+    max_moment: Array
+    mean_moment: Array
+    max_moment_off: Array
+    mean_moment_off: Array
+    max_deviation: Array
+    steps_outside_band: Array
+    fallback_steps: Array
+
+
+def summarize(
+    result: Result, reference: Result, compensating: tuple[int, ...], delta_max: Array
+) -> Summary:
+    """The :class:`Summary` of an episode ``result`` against its uncompensated ``reference``.
+
+    Pure JAX (jit and vmap it): ``srl-jax paper`` and sweeps report the same figures from it.
+    """
+    comp = jnp.asarray(compensating)
+    dev = jnp.abs(result.theta - result.theta_nominal)[..., comp]
+    return Summary(
+        max_moment=jnp.max(result.moment_norm, axis=-1),
+        mean_moment=jnp.mean(result.moment_norm, axis=-1),
+        max_moment_off=jnp.max(reference.moment_norm, axis=-1),
+        mean_moment_off=jnp.mean(reference.moment_norm, axis=-1),
+        max_deviation=jnp.max(dev, axis=-2),
+        steps_outside_band=jnp.sum(jnp.any(dev > delta_max + BAND_TOLERANCE, axis=-1), axis=-1),
+        fallback_steps=jnp.sum(result.fallback, axis=-1),
+    )

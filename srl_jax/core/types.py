@@ -1,0 +1,303 @@
+"""Every pytree and static spec the core computes with (SI units only).
+
+Three kinds of object, never mixed:
+
+* :class:`System`: the limbs' geometry and masses, a pytree of arrays (traced under jit, so
+  sweeps vmap over it);
+* :class:`PlannerParams`: the layer's numeric limits and the disturbance motion, a pytree;
+* :class:`PlannerConfig`: sizes and modes, frozen and hashable (static under jit);
+
+and the states and series that pass between the layers: :class:`Nominal`,
+:class:`LayerState`, :class:`StepInfo`, :class:`Scenario` and :class:`Result`.
+
+This module imports jax and numpy only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Literal, NamedTuple
+
+import jax.numpy as jnp
+from jax import Array
+
+__all__ = [
+    "LayerState",
+    "Nominal",
+    "PlannerConfig",
+    "PlannerParams",
+    "Result",
+    "Scenario",
+    "StepInfo",
+    "System",
+    "compensating_in_moving",
+    "is_analytic",
+    "moving",
+]
+
+
+class System(NamedTuple):
+    """n hinged point-mass limbs worn on the trunk, in the body frame H (origin at T10).
+
+    Attributes:
+        pivot: (n, 3) hinge pivots p_i (m).
+        axis: (n, 3) unit hinge axes u_i.
+        zero_direction: (n, 3) unit directions d_i of the COM at theta = 0, d_i . u_i = 0.
+        com_distance: (n,) pivot-to-COM distances l_i = c_i L_i (m).
+        mass: (n,) limb masses m_i (kg).
+        gravity: (3,) gravitational acceleration g in H (m/s^2).
+    """
+
+    pivot: Array
+    axis: Array
+    zero_direction: Array
+    com_distance: Array
+    mass: Array
+    gravity: Array
+
+    @property
+    def n_limbs(self) -> int:
+        """Number of limbs n."""
+        return self.mass.shape[-1]
+
+
+class PlannerParams(NamedTuple):
+    """The numeric side of the compensation layer (SI units; traced, so sweepable).
+
+    Attributes:
+        alpha_max: () box on the compensating accelerations (rad/s^2).
+        delta_max: () deviation band around the nominal trajectories (rad).
+        dt: () control period (s).
+        rate_threshold: () nominal |M| rise rate that activates ``rate`` mode (N m/s).
+        sampler_std: () std of the Gaussian samplers as a fraction of alpha_max.
+        sampler_temperature: () MPPI temperature lambda (N m).
+        refine_learning_rate: () learning rate of the refinement optimiser.
+        disturbance_target: () final angle of the disturbing limb (rad).
+        disturbance_duration: () time it takes to get there from rest (s).
+        objective: the numbers of the objective's terms
+            (:class:`srl_jax.task.objective.Objective`); None: |M| about T10.
+    """
+
+    alpha_max: Array
+    delta_max: Array
+    dt: Array
+    rate_threshold: Array
+    sampler_std: Array
+    sampler_temperature: Array
+    refine_learning_rate: Array
+    disturbance_target: Array
+    disturbance_duration: Array
+    objective: Any = None
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerConfig:
+    """The static side of the layer: sizes and modes (hashable; static under jit).
+
+    Attributes:
+        n_candidates: candidates scored per control step, N.
+        horizon: control periods each candidate is held and scored over, H.
+        n_steps: control steps per episode.
+        feasibility: ``braking`` (band + stopping condition) or ``paper`` (band only).
+        activation: ``always`` or ``rate``.
+        compensating: indices of the limbs the layer may change.
+        disturbing: index of the limb whose sudden motion is compensated.
+        fixed: indices of joints that hold their nominal (at rest at 0).
+        passive: indices of limbs that move on their nominal (constant velocity from the
+            scenario's state) and that the layer does not change. A :class:`Scenario`
+            holds the state of the *moving* limbs, :func:`moving` (compensating and
+            passive, in limb order).
+        sampler: ``uniform`` (the paper), ``mppi`` or ``cem``.
+        cem_iterations: CEM rounds per step (the N candidates are split between them).
+        cem_elite_fraction: CEM's elite fraction of a round.
+        refine_steps: projected optax steps after sampling (0: off).
+        refine_optimizer: ``sgd``, ``adam`` or ``rmsprop``.
+        kind: the planner, a name of :data:`srl_jax.planners.PLANNERS` (``held``: the
+            paper's; ``rh_*``: receding horizon, whose window is ``horizon`` periods).
+        knot_periods: control periods between a receding plan's knots.
+        interpolation: how a receding plan's knots are interpolated (``zoh``, ``linear``,
+            ``cubic``).
+        probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
+        objective: the kinds of the objective's terms, in config order
+            (:mod:`srl_jax.task.objective`); empty: |M| about T10, the paper's.
+        mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.physics.mjx_scoring`):
+            ``quadratic`` (the held planner: a few inverse-dynamics calls a step; receding
+            planners: a :class:`~srl_jax.physics.mjx_scoring.WindowModel` per episode to search on)
+            or ``exact`` (one per candidate or plan period, the reference).
+    """
+
+    n_candidates: int = 3000
+    horizon: int = 1
+    n_steps: int = 250
+    feasibility: Literal["braking", "paper"] = "braking"
+    activation: Literal["always", "rate"] = "always"
+    compensating: tuple[int, ...] = (0, 2, 3)
+    disturbing: int = 1
+    fixed: tuple[int, ...] = ()
+    passive: tuple[int, ...] = ()
+    sampler: Literal["uniform", "mppi", "cem"] = "uniform"
+    cem_iterations: int = 5
+    cem_elite_fraction: float = 0.1
+    refine_steps: int = 0
+    refine_optimizer: str = "adam"
+    kind: str = "held"
+    knot_periods: int = 10
+    interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
+    probe_fraction: float = 0.0
+    objective: tuple[str, ...] = ()
+    mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
+
+
+def moving(config: PlannerConfig) -> tuple[int, ...]:
+    """The limbs a :class:`~srl_jax.core.types.Scenario` describes: compensating and passive.
+
+    In limb order; without passive limbs, ``config.compensating`` as it is.
+    """
+    return (
+        tuple(sorted(config.compensating + config.passive))
+        if config.passive
+        else config.compensating
+    )
+
+
+def compensating_in_moving(config: PlannerConfig) -> tuple[int, ...]:
+    """Where the compensating limbs sit among :func:`moving`'s (positions in a Scenario)."""
+    limbs = moving(config)
+    return tuple(limbs.index(i) for i in config.compensating)
+
+
+class Nominal(NamedTuple):
+    """The planned motion of every limb at t_k + j dt, j = 0..H: arrays (H + 1, n).
+
+    For the limbs the layer does not change this is their actual motion.
+    """
+
+    theta: Array
+    omega: Array
+    alpha: Array
+
+
+class LayerState(NamedTuple):
+    """What the layer carries between steps.
+
+    Attributes:
+        key: PRNG key, split at the top of every step.
+        previous: (c,) the previous step's choice (candidate 1).
+        plan: the planner's own state (``()`` for the paper's; a receding plan's knots).
+    """
+
+    key: Array
+    previous: Array
+    plan: Any = ()
+
+
+class StepInfo(NamedTuple):
+    """What a step reports besides its choice.
+
+    Attributes:
+        cost: () horizon-mean |M| of the choice (N m; +inf for a fallback).
+        n_feasible: () number of feasible candidates.
+        active: () whether the layer optimised (False: nominal or return-to-nominal).
+        fallback: () whether no candidate was feasible and the limbs braked.
+        invalid: () whether the measured state or the nominal was not finite (NaN, inf):
+            the step then returns the nominal acceleration (0 where that is not finite
+            either) and keeps the layer's state, so it never returns a non-finite value.
+    """
+
+    cost: Array
+    n_feasible: Array
+    active: Array
+    fallback: Array
+    invalid: Array = False
+
+
+class Scenario(NamedTuple):
+    """One episode's initial conditions (SI units).
+
+    The arrays hold one value per *moving* limb (:func:`srl_jax.core.types.moving`: the
+    compensating limbs and the passive ones, in limb order; without passive limbs, the
+    compensating limbs). A passive limb follows its nominal from ``theta0``/``omega0``.
+
+    Attributes:
+        theta0: (m,) nominal initial angles of the moving limbs (rad).
+        omega0: (m,) nominal (constant) rates of the moving limbs (rad/s).
+        compensate: () whether the layer runs.
+        theta_start: (m,) actual initial angles (usually ``theta0``; a passive limb's is
+            not used).
+        omega_start: (m,) actual initial rates (usually ``omega0``).
+    """
+
+    theta0: Array
+    omega0: Array
+    compensate: Array
+    theta_start: Array
+    omega_start: Array
+
+    @classmethod
+    def on_nominal(cls, theta0, omega0, compensate=True, dtype=None) -> Scenario:
+        """A scenario whose limbs start on their nominal trajectories."""
+        theta0 = jnp.asarray(theta0, dtype=dtype)
+        omega0 = jnp.asarray(omega0, dtype=dtype)
+        return cls(theta0, omega0, jnp.asarray(compensate), theta0, omega0)
+
+
+class Result(NamedTuple):
+    """An episode's time series (k = 0..n_steps-1); angles in rad, moments in N m.
+
+    Attributes:
+        t: (T,) times t_k (s).
+        theta, omega, alpha: (T, n) every limb's state and applied acceleration.
+        theta_nominal: (T, n) the nominal angles (the disturbance follows its own motion).
+        moment: (T, 3) M(t_k) in H.
+        moment_norm: (T,) |M(t_k)|.
+        moment_norm_off: (T,) |M(t_k)| of the uncompensated twin: the same start, the
+            compensating limbs keeping their nominal acceleration
+            (:func:`uncompensated`), for comparison (e.g. :func:`srl_jax.plot`).
+        cost: (T,) the layer's horizon-mean |M| of each choice (+inf where it did not choose).
+        n_feasible: (T,) feasible candidates per step.
+        active: (T,) whether the layer optimised.
+        fallback: (T,) whether it had to brake.
+        compensating: (n,) which limbs the layer may change (the others follow their
+            nominal motion).
+    """
+
+    t: Array
+    theta: Array
+    omega: Array
+    alpha: Array
+    theta_nominal: Array
+    moment: Array
+    moment_norm: Array
+    moment_norm_off: Array
+    cost: Array
+    n_feasible: Array
+    active: Array
+    fallback: Array
+    compensating: Array
+
+    def to_xarray(self, config=None):
+        """This episode as a labelled :class:`xarray.Dataset` (dims step, limb, axis).
+
+        Angles in degrees, units and descriptions in attrs; give the config for the limb
+        names and roles (see :func:`srl_jax.io.results.result_dataset`).
+        """
+        # The two upward imports of the package (import-linter's ignore_imports): a
+        # convenience method of the core's Result that calls the io layer at call time.
+        from srl_jax.io.results import result_dataset
+
+        return result_dataset(self, config)
+
+    def plot(self, config=None, **kwargs):
+        """Draw the episode (:func:`srl_jax.plot`); returns the figure.
+
+        The |M| profile with and without compensation, and the compensating limbs' angles
+        in their bands.
+        """
+        from srl_jax.io.figures import plot
+
+        return plot(self, config, **kwargs)
+
+
+def is_analytic(system) -> bool:
+    """Whether ``system`` is the closed-form :class:`System` (else an MJX backend's)."""
+    return isinstance(system, System)

@@ -1,0 +1,328 @@
+"""Figures of results (an edge: matplotlib).
+
+* :func:`plot`: one episode, the paper's Fig. 2(b) for any result: |M| with and without
+  compensation, and the compensating limbs' angles inside their bands;
+* :func:`plot_sweep`: a sweep's figures, drawn for what the sweep is. A grid gets lines
+  over each axis and heat maps over pairs; a random sweep gets binned statistics (median
+  and quantile bands of the reduction against each axis, the share of episodes where
+  compensation helps) and binned medians over pairs; both get the distribution of the
+  reduction.
+
+Labels name the quantity, the limb and the unit (``initial angle of limb #1 (deg)``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from srl_jax.io import files
+from srl_jax.io.results import quantity_label
+
+__all__ = ["SweepFigures", "plot", "plot_sweep"]
+
+_REDUCTIONS = (
+    ("reduction_max_percent", "max |M|", "C0"),
+    ("reduction_mean_percent", "mean |M|", "C1"),
+)
+DISCRETE_VALUES = 12
+"""An axis with at most this many distinct values is drawn value by value, else in bins."""
+
+
+def _save(fig, path) -> None:
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    files.write_atomic(path, lambda p: fig.savefig(p, dpi=120, format="png"))
+
+
+def plot(result, config=None, *, path=None, title: str | None = None):
+    """Draw one episode: |M| with and without compensation, and the limbs in their bands.
+
+    Args:
+        result: a :class:`~srl_jax.core.types.Result` (:func:`srl_jax.simulate`,
+            :func:`srl_jax.optimum`, ...).
+        config: its config, for the limb names and the bands (without it: limbs by
+            index, no band).
+        path: also write the figure there (PNG).
+        title: the top panel's title.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure` (shown inline in a notebook).
+    """
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(result.t, float)
+    theta = np.degrees(np.asarray(result.theta, float))
+    nominal = np.degrees(np.asarray(result.theta_nominal, float))
+    limbs = [int(i) for i in np.flatnonzero(np.asarray(result.compensating))]
+    names = config.limb_names if config is not None else [str(i) for i in range(theta.shape[1])]
+    bands = _bands(config) if config is not None else {}
+    fig, axes = plt.subplots(
+        1 + len(limbs), 1, figsize=(8, 2.6 + 2.0 * len(limbs)), sharex=True, squeeze=False
+    )
+    axes = axes[:, 0]
+    on, off = np.asarray(result.moment_norm, float), np.asarray(result.moment_norm_off, float)
+    axes[0].plot(t, off, "--", color="0.4", label="without compensation")
+    axes[0].plot(t, on, color="C0", label="with compensation")
+    if title is None and off.max() > 0:
+        red_max, red_mean = 100 * (1 - on.max() / off.max()), 100 * (1 - on.mean() / off.mean())
+        title = f"|M| about T10; reduction of max {red_max:.1f} %, of mean {red_mean:.1f} %"
+    axes[0].set(ylabel="|M| about T10 (N m)", title=title or "|M| about T10")
+    axes[0].legend(fontsize=8)
+    axes[0].grid(alpha=0.3)
+    for ax, i in zip(axes[1:], limbs, strict=True):
+        if i in bands:
+            ax.fill_between(
+                t,
+                nominal[:, i] - bands[i],
+                nominal[:, i] + bands[i],
+                color="0.88",
+                label=f"band +-{bands[i]:g} deg",
+            )
+        ax.plot(t, nominal[:, i], "k--", lw=1, label="nominal")
+        ax.plot(t, theta[:, i], color="C0", label="compensated")
+        ax.set(ylabel=f"angle of limb #{names[i]} (deg)")
+        ax.grid(alpha=0.3)
+    if limbs:
+        axes[1].legend(fontsize=7, loc="best")
+    axes[-1].set(xlabel="time (s)")
+    fig.tight_layout()
+    if path is not None:
+        _save(fig, path)
+    return fig
+
+
+def _bands(config) -> dict[int, float]:
+    """Each moving limb's band (deg): its joint's own, else the planner's."""
+    own = {
+        config.limb_names.index(j.name): j.delta_max_deg
+        for j in config.joint_list
+        if j.delta_max_deg
+    }
+    return {i: own.get(i, config.planner.delta_max_deg) for i in config.moving_limbs}
+
+
+def _written(fig, path: Path, plt) -> Path:
+    """Lay out, write and close a sweep figure; its path."""
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return path
+
+
+class SweepFigures(NamedTuple):
+    """What :func:`plot_sweep` did: the files written, and one line per figure not drawn."""
+
+    written: list[Path]
+    skipped: list[str]
+
+
+class _Axis(NamedTuple):
+    name: str
+    label: str
+    x: np.ndarray  # per episode: the value, or the category's or bin's position
+    positions: np.ndarray  # the distinct positions drawn
+    ticks: list[str] | None  # category labels (None: numeric)
+    binned: bool
+
+
+def _axis(ds, name: str, frame) -> _Axis:
+    values = frame[name].to_numpy()
+    label = quantity_label(name, dict(ds[name].attrs))
+    if values.dtype.kind in "OUS":
+        # Sets of limbs ("1+3") by size, then by name.
+        cats = sorted({str(v) for v in values}, key=lambda c: (c.count("+"), c))
+        codes = np.asarray([cats.index(str(v)) for v in values], float)
+        return _Axis(name, label, codes, np.arange(len(cats), dtype=float), cats, False)
+    values = values.astype(float)
+    distinct = np.unique(values)
+    if distinct.size <= DISCRETE_VALUES:
+        return _Axis(name, label, values, distinct, None, False)
+    n_bins = int(np.clip(len(values) // 40, 4, 16))
+    edges = np.linspace(values.min(), values.max(), n_bins + 1)
+    which = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, n_bins - 1)
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    return _Axis(name, label, centres[which], centres, None, True)
+
+
+def plot_sweep(ds, out: Path) -> SweepFigures:
+    """Write a sweep's figures into ``out``; returns them and why any were left out.
+
+    For each axis: the reduction of max and mean |M| (median, 25-75 % and 5-95 % bands
+    over the episodes at each value, or in each bin of a random sweep's axis) and the share
+    of episodes where compensation helps. For each pair of axes: a heat map of the mean
+    reduction (grid) or of the median in bins (random). Always: the distribution of the
+    reduction over all episodes; with a ``subject`` axis, the distribution of max |M| across
+    the wearers, and the reduction against their body mass and stature.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = [a.replace(".", "_") for a in json.loads(ds.attrs.get("axes", "[]"))]
+    if "subject" in names:  # a wearer is drawn against his body mass and stature
+        i = names.index("subject")
+        names[i : i + 1] = [n for n in ("body_mass_kg", "stature_m") if n in ds]
+    frame = ds[[n for n in names if n in ds] + [r for r, _, _ in _REDUCTIONS]].to_dataframe()
+    finite = np.isfinite(frame[[r for r, _, _ in _REDUCTIONS]].to_numpy()).all(axis=1)
+    written, skipped = [], []
+    if not finite.all():
+        skipped.append(
+            f"{int((~finite).sum())} episodes with no uncompensated moment (reduction "
+            "undefined) are left out"
+        )
+        frame = frame[finite]
+    if len(frame) == 0:
+        return SweepFigures([], skipped + ["no episode has a defined reduction: no figure drawn"])
+    written.append(_distribution(frame, out / "reduction_distribution.png", plt))
+    if "body_mass_kg" in ds:
+        written.append(_population(ds, out / "population_max_moment.png", plt))
+    axes = []
+    for name in names:
+        if name not in frame:
+            continue
+        if frame[name].nunique() < 2:
+            skipped.append(
+                f"axis {name}: one value ({frame[name].iloc[0]}), nothing to draw against"
+            )
+            continue
+        axes.append(_axis(ds, name, frame))
+    # A grid's cells are means over the other axes; a random sweep's, medians in bins.
+    mode = ds.attrs.get("mode", "random" if any(a.binned for a in axes) else "grid")
+    grid = mode == "grid"
+    for axis in axes:
+        written.append(_over_axis(frame, axis, out / f"reduction_over_{axis.name}.png", plt))
+    for i, a in enumerate(axes):
+        for b in axes[i + 1 :]:
+            written.append(
+                _over_pair(frame, a, b, grid, out / f"reduction_{a.name}_vs_{b.name}.png", plt)
+            )
+    return SweepFigures(written, skipped)
+
+
+def _distribution(frame, path: Path, plt) -> Path:
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, (key, title, color) in zip(axes, _REDUCTIONS, strict=True):
+        values = frame[key].to_numpy()
+        helped = 100 * np.mean(values > 0)
+        ax.hist(values, bins=min(60, max(10, len(values) // 20)), color=color, alpha=0.8)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.axvline(
+            np.median(values), color="k", ls="--", lw=1, label=f"median {np.median(values):.1f} %"
+        )
+        ax.set(
+            xlabel=f"reduction of {title} by compensation (%)",
+            ylabel="episodes",
+            title=f"{title}: helped in {helped:.1f} % of {len(values)} episodes",
+        )
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    return _written(fig, path, plt)
+
+
+def _population(ds, path: Path, plt) -> Path:
+    """Across wearers: the distribution (CDF) of max |M| with and without compensation."""
+    groups = {"": ds} if "case" not in ds else {f", case {k}": g for k, g in ds.groupby("case")}
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for (label, g), color in zip(groups.items(), ("C0", "C1", "C2", "C3", "C4"), strict=False):
+        for var, style, what in (
+            ("max_moment_off_nm", "--", "without"),
+            ("max_moment_nm", "-", "with"),
+        ):
+            values = np.sort(np.asarray(g[var].values, float))
+            share = 100 * np.arange(1, values.size + 1) / values.size
+            p95 = np.percentile(values, 95)
+            ax.plot(
+                values,
+                share,
+                style,
+                color=color,
+                label=f"{what} compensation{label}: p95 {p95:.1f} N m",
+            )
+    ax.axhline(95, color="k", lw=0.8, ls=":")
+    ax.set(
+        xlabel="max |M| about T10 over the episode (N m)",
+        ylabel="wearers at or below (%)",
+        title=f"max |M| across {int(np.unique(ds.subject.values).size)} wearers (ANSUR II men)",
+    )
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return _written(fig, path, plt)
+
+
+def _over_axis(frame, axis: _Axis, path: Path, plt) -> Path:
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    groups = [frame[axis.x == p] for p in axis.positions]
+    for key, title, color in _REDUCTIONS:
+        q = np.asarray(
+            [np.percentile(g[key], (5, 25, 50, 75, 95)) if len(g) else [np.nan] * 5 for g in groups]
+        )
+        left.fill_between(axis.positions, q[:, 0], q[:, 4], color=color, alpha=0.12)
+        left.fill_between(axis.positions, q[:, 1], q[:, 3], color=color, alpha=0.3)
+        left.plot(
+            axis.positions, q[:, 2], "o-", color=color, label=f"{title}: median, 25-75 %, 5-95 %"
+        )
+        share = [100 * np.mean(g[key] > 0) if len(g) else np.nan for g in groups]
+        right.plot(axis.positions, share, "o-", color=color, label=title)
+    left.axhline(0, color="k", lw=0.8)
+    left.set(ylabel="reduction by compensation (%)", title="reduction of |M| by compensation")
+    right.set(
+        ylabel="episodes where compensation helps (%)",
+        ylim=(-2, 102),
+        title="share of episodes helped",
+    )
+    counts = [len(g) for g in groups]
+    per = f"{min(counts)}-{max(counts)}" if min(counts) != max(counts) else f"{counts[0]}"
+    for ax in (left, right):
+        ax.set_xlabel(axis.label + (" (bins)" if axis.binned else ""))
+        if axis.ticks is not None:
+            ax.set_xticks(axis.positions, axis.ticks)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{per} episodes {'per bin' if axis.binned else 'per value'}", fontsize=9)
+    return _written(fig, path, plt)
+
+
+def _over_pair(frame, a: _Axis, b: _Axis, grid: bool, path: Path, plt) -> Path:
+    fig, panels = plt.subplots(1, 2, figsize=(11, 4.2))
+    stat = "mean" if grid else "median"
+    for panel, (key, title, _) in zip(panels, _REDUCTIONS, strict=True):
+        table = (
+            frame.assign(_a=a.x, _b=b.x)
+            .groupby(["_b", "_a"])[key]
+            .agg(stat)
+            .unstack()
+            .reindex(index=b.positions, columns=a.positions)
+        )
+        values = table.to_numpy(float)
+        limit = float(np.nanmax(np.abs(values))) if np.isfinite(values).any() else 1.0
+        mesh = panel.pcolormesh(
+            _edges(a.positions),
+            _edges(b.positions),
+            values,
+            cmap="RdBu",
+            vmin=-limit or -1,
+            vmax=limit or 1,
+        )
+        fig.colorbar(mesh, ax=panel, label=f"{stat} reduction (%)")
+        panel.set(xlabel=a.label, ylabel=b.label, title=f"reduction of {title} ({stat})")
+        if a.ticks is not None:
+            panel.set_xticks(a.positions, a.ticks)
+        if b.ticks is not None:
+            panel.set_yticks(b.positions, b.ticks)
+    return _written(fig, path, plt)
+
+
+def _edges(centres: np.ndarray) -> np.ndarray:
+    """Cell edges around sorted centres (midpoints; the ends mirrored)."""
+    if centres.size == 1:
+        return np.asarray([centres[0] - 0.5, centres[0] + 0.5])
+    mid = 0.5 * (centres[1:] + centres[:-1])
+    return np.concatenate([[2 * centres[0] - mid[0]], mid, [2 * centres[-1] - mid[-1]]])

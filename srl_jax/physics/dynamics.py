@@ -1,0 +1,264 @@
+"""The load the limbs put on the wearer at T10 (SPEC section 3, the paper's eq. 1).
+
+    M = sum_i r_i x m_i (g - a_i)        F = sum_i m_i (g - a_i)
+
+M is the moment and F the force that the limbs apply to the human about T10: what a
+force/torque sensor between the trunk and a massless harness carrying the limbs measures
+(a MuJoCo ``torque`` sensor at T10 reads -M). The paper's a_h,i is the d'Alembert
+acceleration -a_i.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.core.checks import InputError, InputTypeError
+from srl_jax.core.types import System, is_analytic
+from srl_jax.physics.kinematics import com_acceleration, com_position, swing_frame
+from srl_jax.physics.mjx_backend import mjx_force, mjx_moment, mjx_wrench
+
+__all__ = [
+    "MomentBasis",
+    "check_state",
+    "force",
+    "force_at_t10",
+    "is_analytic",
+    "moment",
+    "moment_about_t10",
+    "moment_basis",
+    "moment_components",
+    "moment_from_basis",
+    "moment_norm",
+    "system_force",
+    "system_moment",
+    "system_wrench",
+    "wrench_basis",
+]
+
+
+def _loads(system: System, theta: Array, omega: Array, alpha: Array) -> tuple[Array, Array]:
+    r = com_position(system, theta)
+    f = system.mass[..., None] * (system.gravity - com_acceleration(system, theta, omega, alpha))
+    return r, f
+
+
+def moment_about_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+    """The moment M (..., 3) the limbs apply to the human about T10, in N m.
+
+    Args:
+        system: the limbs (see :func:`srl_jax.build_system`).
+        theta: (..., n) joint angles (rad).
+        omega: (..., n) joint rates (rad/s).
+        alpha: (..., n) joint accelerations (rad/s^2).
+
+    Leading dimensions broadcast; the result has the inputs' floating dtype.
+    """
+    r, f = _loads(system, theta, omega, alpha)
+    return jnp.sum(jnp.cross(r, f), axis=-2)
+
+
+def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+    """The force F (..., 3) the limbs apply to the human at T10, in N."""
+    _, f = _loads(system, theta, omega, alpha)
+    return jnp.sum(f, axis=-2)
+
+
+def moment_norm(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+    """|M| (...), the Euclidean norm of the moment (N m), either backend."""
+    return jnp.linalg.norm(system_moment(system, theta, omega, alpha), axis=-1)
+
+
+class MomentBasis(NamedTuple):
+    """M (or any linear function of the wrench) as a linear map of per-limb features.
+
+    See :func:`moment_basis` (K = 3 columns: M) and :func:`wrench_basis` (K = 6: M, F).
+
+    Attributes:
+        constant: (K,) the part without features (for M: sum_i m_i p_i x g, N m).
+        basis: (n, 5, K) the vectors multiplying the features [cos theta, sin theta, A, B,
+            alpha] of each limb.
+    """
+
+    constant: Array
+    basis: Array
+
+
+def moment_basis(system: System) -> MomentBasis:
+    """The moment written as a linear function of five features per limb.
+
+    With c = cos theta, s = sin theta, A = -alpha s - omega^2 c and B = alpha c - omega^2 s
+    (so that a_i = l (A d + B e)), and d x e = u,
+
+        r_i x m_i (g - a_i) = m_i [p x g + c l (d x g) + s l (e x g)
+                                   - A l (p x d) - B l (p x e) - alpha l^2 u].
+
+    Scoring thousands of candidates then costs one sincos and a small matrix product per
+    limb, instead of building each COM vector.
+    """
+    d, e = swing_frame(system)
+    p, g, l, m = system.pivot, system.gravity, system.com_distance[:, None], system.mass[:, None]
+    rows = [
+        l * jnp.cross(d, g),
+        l * jnp.cross(e, g),
+        -l * jnp.cross(p, d),
+        -l * jnp.cross(p, e),
+        -(l**2) * system.axis,
+    ]
+    constant = jnp.sum(m * jnp.cross(p, jnp.broadcast_to(g, p.shape)), axis=0)
+    return MomentBasis(constant=constant, basis=m[:, None, :] * jnp.stack(rows, axis=1))
+
+
+def wrench_basis(system: System) -> MomentBasis:
+    """The wrench (M, F) on the wearer at T10 as a linear function of the same features.
+
+    F = sum_i m_i (g - a_i) = sum_i m_i g - A m_i l d - B m_i l e, so the force columns
+    (3..5) hold zeros for cos theta, sin theta and alpha. Columns 0..2 are
+    :func:`moment_basis`'s.
+    """
+    moment = moment_basis(system)
+    d, e = swing_frame(system)
+    ml = (system.mass * system.com_distance)[:, None]
+    zero = jnp.zeros_like(d)
+    rows = jnp.stack([zero, zero, -ml * d, -ml * e, zero], axis=1)
+    weight = jnp.sum(system.mass) * system.gravity
+    return MomentBasis(
+        constant=jnp.concatenate([moment.constant, weight]),
+        basis=jnp.concatenate([moment.basis, rows], axis=-1),
+    )
+
+
+def moment_components(
+    basis: MomentBasis, theta: Array, omega: Array, alpha: Array
+) -> tuple[Array, ...]:
+    """The K components of a :class:`MomentBasis`, each (...): (Mx, My, Mz) for M's.
+
+    The sum over limbs and features is written out as products of batch-shaped arrays with
+    scalars, so the whole evaluation is one elementwise loop over the batch. An einsum over
+    the small limb and feature axes instead becomes a batched dot that XLA's CPU backend
+    does not vectorise: scoring a control step's candidates this way is about 3x faster
+    on the CPU, and no slower on a GPU (``benchmarks/moment_formulation.py``).
+    """
+    c, s = jnp.cos(theta), jnp.sin(theta)
+    w2 = omega**2
+    features = (c, s, -alpha * s - w2 * c, alpha * c - w2 * s, alpha)
+    n = basis.basis.shape[0]
+    return tuple(
+        basis.constant[k]
+        + sum(x[..., i] * basis.basis[i, f, k] for f, x in enumerate(features) for i in range(n))
+        for k in range(basis.constant.shape[-1])
+    )
+
+
+def moment_from_basis(basis: MomentBasis, theta: Array, omega: Array, alpha: Array) -> Array:
+    """M (..., 3) from a :class:`MomentBasis`; equal to :func:`moment_about_t10`."""
+    return jnp.stack(moment_components(basis, theta, omega, alpha), axis=-1)
+
+
+def check_state(system, theta, omega, alpha) -> None:
+    """Trace-time checks of a state's shapes and dtypes against the system (clear errors).
+
+    Raises:
+        ValueError: a last axis that is not the number of limbs, or batch shapes that do
+            not broadcast.
+        TypeError: a non-floating dtype.
+    """
+    n = system.n_limbs
+    shapes = {}
+    for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
+        shape, dtype = jnp.shape(x), jnp.result_type(x)
+        if not jnp.issubdtype(dtype, jnp.floating):
+            raise InputTypeError(
+                f"{name}: dtype {dtype} is not allowed; allowed: a floating dtype "
+                "(rad, rad/s, rad/s^2)"
+            )
+        if len(shape) == 0 or shape[-1] != n:
+            raise InputError(
+                f"{name}: shape {shape} is not allowed; allowed: (..., {n}), one value per limb"
+            )
+        shapes[name] = shape
+    try:
+        jnp.broadcast_shapes(*shapes.values())
+    except ValueError:
+        raise InputError(
+            f"theta, omega, alpha: shapes {tuple(shapes.values())} do not broadcast"
+        ) from None
+
+
+def system_moment(system, theta: Array, omega: Array, alpha: Array) -> Array:
+    """M (..., 3) of either backend: the closed form, or MJX's torque sensor."""
+    check_state(system, theta, omega, alpha)
+    if is_analytic(system):
+        return moment_about_t10(system, theta, omega, alpha)
+
+    return mjx_moment(system, theta, omega, alpha)
+
+
+def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
+    """F (..., 3) of either backend."""
+    check_state(system, theta, omega, alpha)
+    if is_analytic(system):
+        return force_at_t10(system, theta, omega, alpha)
+
+    return mjx_force(system, theta, omega, alpha)
+
+
+def system_wrench(system, theta: Array, omega: Array, alpha: Array) -> Array:
+    """(M, F) (..., 6) of either backend: the moment about T10 (N m), then the force (N)."""
+    check_state(system, theta, omega, alpha)
+    if is_analytic(system):
+        r, f = _loads(system, theta, omega, alpha)
+        return jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
+
+    return mjx_wrench(system, theta, omega, alpha)
+
+
+_moment_jit = jax.jit(system_moment)
+_force_jit = jax.jit(system_force)
+
+
+def _state_arrays(system, theta, omega, alpha):
+    """Sequences to arrays (outside jit: a Python list would be traced number by number)."""
+    if not hasattr(system, "n_limbs"):
+        raise InputTypeError(
+            f"system: {type(system).__name__} is not allowed; allowed: a srl_jax.System or an "
+            "MJX system (srl_jax.build_system)"
+        )
+    out = []
+    for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
+        if isinstance(x, list | tuple):
+            try:
+                x = jnp.asarray(x, dtype=jnp.result_type(float))
+            except (TypeError, ValueError):
+                raise InputTypeError(
+                    f"{name}: {x!r} is not allowed; allowed: an array of numbers (..., n)"
+                ) from None
+        out.append(x)
+    return out
+
+
+def moment(system, theta, omega, alpha) -> Array:
+    """M (..., 3) about T10 (N m) of either backend, jit-compiled.
+
+    Args:
+        system: the limbs (:func:`srl_jax.build_system`).
+        theta: (..., n) angles (rad); arrays or nested lists.
+        omega: (..., n) rates (rad/s).
+        alpha: (..., n) accelerations (rad/s^2).
+    """
+    return _moment_jit(system, *_state_arrays(system, theta, omega, alpha))
+
+
+def force(system, theta, omega, alpha) -> Array:
+    """F (..., 3) at T10 (N) of either backend, jit-compiled (arguments as :func:`moment`).
+
+    Args:
+        system: the limbs (:func:`srl_jax.build_system`).
+        theta: (..., n) angles (rad).
+        omega: (..., n) rates (rad/s).
+        alpha: (..., n) accelerations (rad/s^2).
+    """
+    return _force_jit(system, *_state_arrays(system, theta, omega, alpha))

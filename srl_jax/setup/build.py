@@ -1,0 +1,296 @@
+"""From a validated config to the numbers the core computes with (SI units only).
+
+Three kinds of object, never mixed:
+
+* :class:`System`: the limbs' geometry and masses, a pytree of arrays (traced under jit, so
+  sweeps vmap over it);
+* :class:`PlannerParams`: the layer's numeric limits and the disturbance motion, a pytree;
+* :class:`PlannerConfig`: sizes and modes, frozen and hashable (static under jit).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+
+from srl_jax.core.checks import ModelError, SuspiciousValueWarning, check_dtype
+from srl_jax.core.types import PlannerConfig, PlannerParams, System
+from srl_jax.physics.mjx_backend import mjx_system, mjx_system_from_model
+from srl_jax.setup.anthropometry import Body, body_from_table
+from srl_jax.setup.config import Config, ConfigError, LimbConfig, validated
+from srl_jax.setup.models import compiled_model, inertia_warnings, model_path
+from srl_jax.task.objective import Objective
+
+__all__ = [
+    "Built",
+    "build",
+    "body_of",
+    "build_objective",
+    "build_analytic_system",
+    "build_planner",
+    "build_system",
+    "build_valid",
+    "l5s1_height",
+    "mount_point",
+    "t10_height",
+]
+
+
+def body_of(config: Config) -> Body:
+    """The human body of a config: its table row with the config's overrides applied."""
+    return body_from_table(config.human.percentile)._replace(**config.human.overrides)
+
+
+def t10_height(config: Config, body: Body | None = None) -> float:
+    """Height of T10 above the floor (m): explicit, or fraction x stature, rounded.
+
+    ``body``: the wearer (default: the config's, :func:`body_of`).
+    """
+    human = config.human
+    if human.t10_height_m is not None:
+        return human.t10_height_m
+    estimate = human.t10_height_fraction * (body or body_of(config)).stature
+    step = human.t10_height_rounding_m
+    return round(estimate / step) * step if step > 0 else estimate
+
+
+def mount_point(body: Body, mount: str, t10_height: float, harness_offset: float) -> tuple:
+    """Pivot of a named mount in H (SPEC section 4): shoulders or iliac crests, behind T10."""
+    level, side = mount.split("_")
+    if level == "upper":
+        height, breadth = body.acromial_height, body.biacromial_breadth
+    else:
+        height, breadth = body.iliocristale_height, body.hip_breadth
+    sign = -1.0 if side == "right" else 1.0
+    return (-harness_offset, sign * breadth / 2.0, height - t10_height)
+
+
+def _limb_numbers(limb: LimbConfig, body: Body, t10: float, offset: float) -> dict:
+    pivot = limb.pivot_m or mount_point(body, limb.mount, t10, offset)
+    length = body.thumb_tip_reach if limb.length == "thumb_tip_reach" else limb.length
+    mass = limb.mass_kg if limb.mass_kg is not None else limb.mass_percent_bm / 100 * body.body_mass
+    return dict(
+        pivot=pivot,
+        axis=limb.axis,
+        zero_direction=limb.zero_direction,
+        com_distance=limb.com_fraction * length,
+        mass=mass,
+    )
+
+
+def build_system(config: Config, *, dtype=None):
+    """The system of a config, for its backend.
+
+    ``backend: analytic`` gives the :class:`System` pytree (SI units); ``backend: mjx`` the
+    :class:`~srl_jax.physics.mjx_backend.MjxSystem` of the same system's MJCF.
+
+    Args:
+        config: a validated config (see :func:`srl_jax.load_config`), or its path.
+        dtype: array dtype; default JAX's default float (float32, or float64 with x64).
+    """
+    return _system_of(validated(config), check_dtype(dtype))
+
+
+def _system_of(config: Config, dtype):
+    if config.model is not None:
+        return _mjcf_system(config)
+    system = build_analytic_system(config, dtype=dtype)
+    if config.backend == "mjx":
+        return mjx_system(system)
+    return system
+
+
+def mjcf_path(config: Config):
+    """The path of a config's model file (relative to the config file's folder)."""
+    return model_path(config)
+
+
+_WARNED: set[tuple[str, float]] = set()
+
+
+def _mjcf_system(config: Config):
+    import warnings
+
+    path = mjcf_path(config)
+    try:
+        model, sensors = compiled_model(config)
+        system = mjx_system_from_model(model, sensors)
+    except (ModelError, ValueError) as error:
+        raise ConfigError(f"{config.source}: model: {path}: {error}") from None
+    stamp = (str(path.resolve()), path.stat().st_mtime)
+    if stamp not in _WARNED:  # once per model file (as it is now)
+        _WARNED.add(stamp)
+        for line in inertia_warnings(model):
+            warnings.warn(f"{path}: {line}", SuspiciousValueWarning, stacklevel=3)
+    if list(system.joint_names) != config.limb_names:
+        raise ConfigError(
+            f"{config.source}: joints: names {config.limb_names} are not allowed; allowed: "
+            f"the model's joints in qpos order, {list(system.joint_names)}"
+        )
+    return system
+
+
+def build_analytic_system(config: Config, *, dtype=None, body: Body | None = None) -> System:
+    """The closed-form :class:`System` pytree of a config, whatever its backend.
+
+    ``body``: the wearer, in place of the config's (a population sweep's subject).
+    """
+    if config.model is not None:
+        raise ConfigError(
+            f"{config.source}: model: an MJCF model has no closed form; "
+            "allowed: a config with 'limbs'"
+        )
+    body = body or body_of(config)
+    t10 = t10_height(config, body)
+    rows = [_limb_numbers(limb, body, t10, config.human.harness_offset_m) for limb in config.limbs]
+    for name, row in zip((limb.name for limb in config.limbs), rows, strict=True):
+        if not all(math.isfinite(x) for x in (*row["pivot"], row["mass"], row["com_distance"])):
+            raise ConfigError(f"{config.source}: limbs[{name}]: derived geometry is not finite")
+    stack = {key: jnp.asarray([row[key] for row in rows], dtype=dtype) for key in rows[0]}
+    return System(**stack, gravity=jnp.asarray(config.gravity_m_s2, dtype=dtype))
+
+
+def build_planner(
+    config: Config, *, dtype=None, body: Body | None = None
+) -> tuple[PlannerConfig, PlannerParams]:
+    """The static :class:`PlannerConfig` and numeric :class:`PlannerParams` of a config.
+
+    ``body``: the wearer whose anthropometry the objective's terms use (default: the
+    config's).
+    """
+    return _planner_of(validated(config), check_dtype(dtype), body)
+
+
+def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig, PlannerParams]:
+    p = config.planner
+    horizon, knot_periods = p.horizon, 10
+    if p.kind != "held":
+        horizon = max(1, round(p.plan.horizon_s / p.control_period_s))
+        knot_periods = max(1, round(p.plan.knot_period_s / p.control_period_s))
+    static = PlannerConfig(
+        n_candidates=p.n_candidates,
+        horizon=horizon,
+        n_steps=p.n_steps,
+        feasibility=p.feasibility,
+        activation=p.activation,
+        compensating=config.compensating_limbs,
+        disturbing=config.disturbing_limb,
+        fixed=config.fixed_limbs,
+        passive=config.passive_limbs,
+        sampler=p.sampler.kind,
+        cem_iterations=p.sampler.cem_iterations,
+        cem_elite_fraction=p.sampler.cem_elite_fraction,
+        refine_steps=p.refine.steps,
+        refine_optimizer=p.refine.optimizer,
+        kind=p.kind,
+        knot_periods=knot_periods,
+        interpolation=p.plan.interpolation,
+        probe_fraction=p.plan.probe_fraction,
+        objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
+        mjx_scoring=p.mjx_scoring,
+    )
+    alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
+    joints = config.joint_list
+    if any(j.alpha_max_deg_s2 is not None or j.delta_max_deg is not None for j in joints):
+        # Per-joint limits of an MJCF model: (c,) arrays, compensating joints in order.
+        comp = [joints[i] for i in config.compensating_limbs]
+        alpha_max = [j.alpha_max_deg_s2 or p.alpha_max_deg_s2 for j in comp]
+        delta_max = [j.delta_max_deg or p.delta_max_deg for j in comp]
+    params = PlannerParams(
+        alpha_max=jnp.deg2rad(jnp.asarray(alpha_max, dtype=dtype)),
+        delta_max=jnp.deg2rad(jnp.asarray(delta_max, dtype=dtype)),
+        dt=jnp.asarray(p.control_period_s, dtype=dtype),
+        rate_threshold=jnp.asarray(p.rate_threshold_nm_s, dtype=dtype),
+        sampler_std=jnp.asarray(p.sampler.std_fraction, dtype=dtype),
+        sampler_temperature=jnp.asarray(p.sampler.temperature_nm, dtype=dtype),
+        refine_learning_rate=jnp.asarray(p.refine.learning_rate, dtype=dtype),
+        disturbance_target=jnp.asarray(math.radians(config.disturbance.target_deg), dtype=dtype),
+        disturbance_duration=jnp.asarray(config.disturbance.duration_s, dtype=dtype),
+        objective=build_objective(config, body=body, dtype=dtype),
+    )
+    return static, params
+
+
+def l5s1_height(config, body=None) -> float:
+    """Height of L5/S1 above the floor (m): explicit, or iliocristale height minus a level."""
+    human = config.human
+    if human.l5s1_height_m is not None:
+        return human.l5s1_height_m
+    return (body or body_of(config)).iliocristale_height - human.l5s1_below_iliac_crest_m
+
+
+def build_objective(config, *, body=None, dtype=None) -> Objective | None:
+    """The :class:`Objective` of a config (None without an ``objective``).
+
+    ``body``: the wearer (default: the config's), whose L5/S1, T10 height and weight the
+    terms use.
+    """
+    if config.objective is None:
+        return None
+
+    body = body or body_of(config)
+    t10 = t10_height(config, body)
+    weights, axes, points, jerk = [], [], [], 0.0
+    for term in config.objective.terms:
+        if term.kind == "jerk":
+            jerk = term.weight
+            continue
+        default = {
+            "t10_moment": (0.0, 0.0, 0.0),
+            "l5s1_moment": (0.0, 0.0, l5s1_height(config, body) - t10),
+            "cop_shift": (0.0, 0.0, -t10),
+        }.get(term.kind)
+        weights.append(term.weight)
+        axes.append(term.axis_weights or (1.0, 1.0, 1.0))
+        points.append(term.point_m or default)
+    g = sum(x * x for x in config.gravity_m_s2) ** 0.5
+
+    def array(x, shape):
+        return jnp.asarray(x, dtype).reshape(shape)
+
+    return Objective(
+        weight=array(weights, (len(weights),)),
+        axis_weights=array(axes, (len(axes), 3)),
+        point=array(points, (len(points), 3)),
+        body_weight=array(body.body_mass * g, ()),
+        jerk_weight=array(jerk, ()),
+    )
+
+
+class Built(NamedTuple):
+    """The numeric side of a config: everything the layers below ``setup`` compute with.
+
+    Attributes:
+        static: the :class:`~srl_jax.core.types.PlannerConfig` (hashable, static under jit).
+        params: the :class:`~srl_jax.core.types.PlannerParams` pytree (traced).
+        system: the limbs, a :class:`~srl_jax.core.types.System` or an MJX system.
+    """
+
+    static: PlannerConfig
+    params: PlannerParams
+    system: Any
+
+
+def build(config: Config, *, dtype=None, body: Body | None = None) -> Built:
+    """A config made numbers, validated once: its planner's two parts and its system.
+
+    :func:`build_planner` and :func:`build_system` in one.
+
+    Args:
+        config: a config (:func:`srl_jax.load_config`), or its path; validated here.
+        dtype: array dtype; default JAX's default float.
+        body: the wearer whose anthropometry the objective's terms use (default: the
+            config's).
+    """
+    return build_valid(validated(config), dtype=check_dtype(dtype), body=body)
+
+
+def build_valid(config: Config, *, dtype, body: Body | None = None) -> Built:
+    """:func:`build` of a config its caller has validated already (no second validation).
+
+    For the public entry points of the layers above, which validate their config once.
+    """
+    static, params = _planner_of(config, dtype, body)
+    return Built(static, params, _system_of(config, dtype))

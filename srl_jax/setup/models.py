@@ -1,0 +1,308 @@
+"""A robot model as it is published (MJCF or URDF), made ready for the MJX backend.
+
+The user's file is left untouched. :func:`device_spec` reads it with ``mujoco.MjSpec``
+(URDF is compiled by MuJoCo, with its static links kept) and adds, in memory:
+
+* a site at T10 on the body the limbs are mounted on (``model.mount_body``: the wearer's
+  trunk or the backpack frame, welded to the world), oriented as H (the model's world axes:
+  x anterior, y left, z up), with ``force`` and ``torque`` sensors. MuJoCo's sensors report
+  the wrench the parent (the world: the wearer) exerts on that body and everything it
+  carries, so M = -torque and F = -force (SPEC section 3). Without a mount body the world
+  is the trunk and every body hanging from it gets such a site; their wrenches add.
+
+:func:`joint_roles` gives each joint its role from name patterns (``fnmatch``):
+the disturbing joint is ``disturbance.limb``; then ``compensating`` patterns; then
+``fixed`` patterns; a joint no pattern names is an error, so ``fixed: ["*"]`` fixes the
+rest. :func:`inertia_warnings` names the bodies whose mass or inertia looks like a
+placeholder.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import functools
+import math
+from pathlib import Path
+
+import numpy as np
+
+from srl_jax.core.checks import ModelError
+from srl_jax.physics.mjcf import joint_names
+from srl_jax.physics.mjx_backend import mjx_outputs
+
+__all__ = [
+    "PLACEHOLDER_GYRATION_M",
+    "ModelError",
+    "compiled_model",
+    "device_model",
+    "device_spec",
+    "inertia_warnings",
+    "joint_forces",
+    "joint_names",
+    "joint_roles",
+    "load_spec",
+    "model_path",
+    "resolve_joints",
+    "torque_report",
+]
+
+PLACEHOLDER_GYRATION_M = 1.0
+"""A body whose radius of gyration sqrt(I_max / m) exceeds this (m) gets a warning: a
+1 kg m^2 inertia on a 0.4 kg link (1.6 m) is a placeholder, not a limb."""
+
+
+def load_spec(path: str | Path):
+    """The ``mujoco.MjSpec`` of an MJCF or URDF file (URDF: static links kept).
+
+    Raises:
+        ModelError: the file cannot be read or parsed.
+    """
+    import mujoco
+
+    path = Path(path)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except (OSError, ValueError) as error:
+        raise ModelError(f"{path} cannot be read as MJCF or URDF: {error}") from None
+    if path.suffix.lower() == ".urdf":
+        # URDF's links fixed to their parent would be fused away; the mount body must stay.
+        spec.compiler.fusestatic = False
+    return spec
+
+
+def _compile(spec):
+    try:
+        return spec.compile()
+    except ValueError as error:
+        raise ModelError(f"MuJoCo cannot compile it: {error}") from None
+
+
+def joint_roles(
+    names: list[str], disturbing: str, compensating: tuple[str, ...], fixed: tuple[str, ...]
+) -> list[tuple[str, str]]:
+    """(name, role) of every joint, in order: ``compensating`` or ``fixed``.
+
+    The disturbing joint is given the role ``compensating`` here (the layer never changes
+    it; :class:`srl_jax.setup.config.Config` knows it by ``disturbance.limb``).
+
+    Raises:
+        ModelError: a pattern that names no joint, or a joint that no pattern names.
+    """
+    for kind, patterns in (("compensating", compensating), ("fixed", fixed)):
+        for p in patterns:
+            if not fnmatch.filter(names, p):
+                raise ModelError(
+                    f"joints.{kind}: pattern {p!r} names no joint; the model's joints: "
+                    f"{', '.join(names)}"
+                )
+    roles, orphans = [], []
+    for name in names:
+        if name == disturbing or any(fnmatch.fnmatchcase(name, p) for p in compensating):
+            roles.append((name, "compensating"))
+        elif any(fnmatch.fnmatchcase(name, p) for p in fixed):
+            roles.append((name, "fixed"))
+        else:
+            orphans.append(name)
+    if orphans:
+        raise ModelError(
+            f"joints: {', '.join(orphans)} match no pattern; allowed: name every joint by a "
+            "pattern of joints.compensating or joints.fixed (fixed: ['*'] fixes the rest)"
+        )
+    return roles
+
+
+def _mount_bodies(spec, mount_body: str | None):
+    if mount_body is None:
+        bodies = list(spec.worldbody.bodies)
+        if not bodies:
+            raise ModelError("the model has no bodies below the world")
+    else:
+        body = spec.body(mount_body)
+        if body is None:
+            names = [b.name for b in spec.worldbody.find_all("body")]
+            raise ModelError(
+                f"model.mount_body: {mount_body!r} is not a body of the model; its bodies: "
+                f"{', '.join(names)}"
+            )
+        bodies = [body]
+    for body in bodies:
+        chain = body
+        while chain is not None and chain.name != "world":
+            if chain.joints:
+                raise ModelError(
+                    f"body {chain.name!r} moves on joint {chain.joints[0].name!r}; the body "
+                    "the limbs are mounted on must be welded to the world (the wearer's trunk)"
+                    + ("" if mount_body else ": give model.mount_body")
+                )
+            chain = chain.parent
+    return bodies
+
+
+def device_spec(path: str | Path, mount_body: str | None, t10_m) -> tuple:
+    """The model with its T10 sites and sensors added, and the sensors' names.
+
+    Args:
+        path: the MJCF or URDF file.
+        mount_body: the body the limbs hang from (None: the world is the trunk).
+        t10_m: T10 in the mount body's frame (in the world's, without one), m.
+
+    Returns:
+        The ``mujoco.MjSpec`` and the (force, torque) sensor names of each site.
+    """
+    import mujoco
+
+    spec = load_spec(path)
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    bodies = _mount_bodies(spec, mount_body)
+    # Where each mount body sits in the world at qpos0 (welded: it never moves).
+    model = _compile(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    t10 = np.asarray(t10_m, float)
+    if mount_body is not None:
+        b = model.body(mount_body).id
+        t10_world = data.xpos[b] + data.xmat[b].reshape(3, 3) @ t10
+    else:
+        t10_world = t10
+    sensors = []
+    for k, body in enumerate(bodies):
+        b = model.body(body.name).id
+        rot = data.xmat[b].reshape(3, 3)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, rot.T.ravel())  # site axes = the world's (H's)
+        name = f"srl_t10_{k}"
+        body.add_site(name=name, pos=rot.T @ (t10_world - data.xpos[b]), quat=quat)
+        force = spec.add_sensor(
+            name=f"{name}_force",
+            type=mujoco.mjtSensor.mjSENS_FORCE,
+            objname=name,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+        )
+        torque = spec.add_sensor(
+            name=f"{name}_torque",
+            type=mujoco.mjtSensor.mjSENS_TORQUE,
+            objname=name,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+        )
+        sensors.append((force.name, torque.name))
+    return spec, sensors
+
+
+@functools.lru_cache(maxsize=16)
+def _device_model(path: str, mtime: float, mount_body, t10_m: tuple):
+    spec, sensors = device_spec(path, mount_body, t10_m)
+    return _compile(spec), tuple(sensors)
+
+
+def device_model(path: str | Path, mount_body: str | None, t10_m) -> tuple:
+    """The compiled ``mujoco.MjModel`` of :func:`device_spec` and its sensors (cached)."""
+    path = Path(path)
+    return _device_model(str(path.resolve()), _mtime(path), mount_body, tuple(map(float, t10_m)))
+
+
+def inertia_warnings(model) -> list[str]:
+    """One line per body below the world whose mass or inertia looks wrong.
+
+    A moving body (one with a joint, or below one) with zero mass; or a radius of gyration
+    sqrt(I_max / m) above :data:`PLACEHOLDER_GYRATION_M`.
+    """
+    out = []
+    moving = np.zeros(model.nbody, bool)
+    for b in range(1, model.nbody):
+        moving[b] = model.body_jntnum[b] > 0 or moving[model.body_parentid[b]]
+    for b in range(1, model.nbody):
+        name, mass = model.body(b).name, float(model.body_mass[b])
+        inertia = float(np.max(model.body_inertia[b]))
+        if mass <= 0.0:
+            if moving[b]:
+                out.append(f"body {name!r}: mass 0 on a moving body (a missing inertial?)")
+        elif math.sqrt(inertia / mass) > PLACEHOLDER_GYRATION_M:
+            out.append(
+                f"body {name!r}: inertia {inertia:g} kg m^2 on {mass:g} kg (radius of gyration "
+                f"{math.sqrt(inertia / mass):.2f} m): a placeholder?"
+            )
+    return out
+
+
+def model_path(config) -> Path:
+    """The path of a config's model file (relative to the config file's folder)."""
+    path = Path(config.model.file or config.model.mjcf)
+    if not path.is_absolute() and config.source != "<string>":
+        path = Path(config.source).parent / path
+    return path
+
+
+def compiled_model(config) -> tuple:
+    """A config's compiled ``mujoco.MjModel`` and its T10 sensors' names.
+
+    ``model.file``: the file with the sites and sensors added (:func:`device_model`);
+    ``model.mjcf``: the file as it is, sensors ``t10_force``/``t10_torque``.
+    """
+    path = model_path(config)
+    if config.model.file is not None:
+        return device_model(path, config.model.mount_body, config.model.t10_m)
+    return _mjcf_model(str(path.resolve()), _mtime(path)), (("t10_force", "t10_torque"),)
+
+
+def _mtime(path: Path) -> float:
+    try:
+        return path.stat().st_mtime
+    except OSError as error:
+        raise ModelError(f"{path} cannot be read: {error.strerror}") from None
+
+
+@functools.lru_cache(maxsize=16)
+def _mjcf_model(path: str, mtime: float):
+    import mujoco
+
+    try:
+        return mujoco.MjModel.from_xml_path(path)
+    except ValueError as error:
+        raise ModelError(str(error)) from None
+
+
+def resolve_joints(config) -> list[tuple[str, str]]:
+    """(name, role) of every joint of a config's model, its ``joints`` patterns applied."""
+    model, _ = compiled_model(config)
+    patterns = config.joints
+    return joint_roles(
+        joint_names(model), config.disturbance.limb, patterns.compensating, patterns.fixed
+    )
+
+
+def joint_forces(system, result):
+    """(T, n) each joint's inverse-dynamics force over an episode (N m or N).
+
+    What each actuator gives (gravity, inertia and the motion), at the states and
+    accelerations of the :class:`~srl_jax.Result`.
+    """
+    import jax.numpy as jnp
+
+    return _joint_forces(
+        system, *(jnp.asarray(x) for x in (result.theta, result.omega, result.alpha))
+    )
+
+
+@functools.cache
+def _forces_fn():
+    import jax
+
+    return jax.jit(lambda system, q, v, a: mjx_outputs(system, q, v, a)[..., 6:])
+
+
+def _joint_forces(system, q, v, a):
+    return _forces_fn()(system, q, v, a)
+
+
+def torque_report(system, result) -> list[dict]:
+    """Per joint with an actuator limit: the episode's largest |force| against the limit.
+
+    Rows ``{"joint", "max", "limit", "share"}`` (share = max / limit), largest share first.
+    """
+    forces = np.abs(np.asarray(joint_forces(system, result))).max(axis=0)
+    rows = [
+        {"joint": name, "max": float(f), "limit": float(lim), "share": float(f / lim)}
+        for name, f, lim in zip(system.joint_names, forces, system.torque_limit, strict=True)
+        if math.isfinite(lim)
+    ]
+    return sorted(rows, key=lambda r: -r["share"])

@@ -1,0 +1,184 @@
+r"""What the layer minimises: |M| about T10 (the paper), or a weighted sum of terms.
+
+Every term but the jerk is the norm of a linear function of the wrench (M, F) the limbs
+apply to the wearer at T10 (:func:`srl_jax.physics.dynamics.system_wrench`):
+
+* ``t10_moment``: |A M|, the moment about T10 (N m);
+* ``l5s1_moment``, ``moment``: |A (M - P x F)|, the moment about the point P (L5/S1, or
+  any point of H; N m);
+* ``cop_shift``: |A s| with s = (M_O,y, -M_O,x, 0) / W, the shift of the centre of
+  pressure under the feet (m). M_O = M - O x F is the moment about O, the point of the floor
+  below T10 (the ankles' vertical), and W the weight the feet carry statically, the
+  wearer's and the limbs' (a rigid wearer standing still on flat ground, his own centre of
+  mass over O; see docs/model.md);
+* ``jerk``: |alpha_k - alpha_{k-1}| / dt over the compensating limbs (rad/s^3), the
+  acceleration before the episode being 0 (the nominal's).
+
+A = diag(axis weights). The objective of a state is sum_t w_t term_t: each term is
+K_t (M, F) with K_t a (3, 6) matrix (:func:`term_maps`), so on the analytic backend every
+term is a :class:`~srl_jax.physics.dynamics.MomentBasis` of its own and the candidates of a step
+cost one such evaluation per term. Without an ``objective`` in the config the layer
+computes |M| about T10 by the paper's code path, to the bit.
+
+The static side (the kinds, in config order) is :attr:`srl_jax.PlannerConfig.objective`;
+the numbers (weights, points, the wearer's weight) are an :class:`Objective` in
+:attr:`srl_jax.PlannerParams.objective`, traced, so a population sweep gives each wearer
+his own.
+"""
+
+from __future__ import annotations
+
+import functools
+import operator
+from typing import NamedTuple
+
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.core.types import is_analytic
+from srl_jax.physics.dynamics import MomentBasis, system_wrench
+from srl_jax.physics.mjx_backend import device_mass
+
+__all__ = [
+    "KINDS",
+    "Objective",
+    "jerk_term",
+    "objective_series",
+    "objective_terms",
+    "safe_norm",
+    "term_bases",
+    "term_maps",
+    "term_vectors",
+    "wrench_kinds",
+]
+
+KINDS = ("t10_moment", "l5s1_moment", "moment", "cop_shift", "jerk")
+"""The objective's term kinds."""
+
+UNITS = {
+    "t10_moment": "N m",
+    "l5s1_moment": "N m",
+    "moment": "N m",
+    "cop_shift": "m",
+    "jerk": "rad/s^3",
+}
+
+
+class Objective(NamedTuple):
+    """The numbers of an objective (SI units; a pytree, traced).
+
+    Attributes:
+        weight: (T,) the weights of the wrench terms (every kind but ``jerk``).
+        axis_weights: (T, 3) their axis weights.
+        point: (T, 3) the point each term's moment is taken about, in H (m): the origin
+            for ``t10_moment``, L5/S1, the given point, the floor below T10.
+        body_weight: () the wearer's weight BM |g| (N).
+        jerk_weight: () the jerk term's weight (0 without one).
+    """
+
+    weight: Array
+    axis_weights: Array
+    point: Array
+    body_weight: Array
+    jerk_weight: Array
+
+
+def wrench_kinds(kinds: tuple[str, ...]) -> tuple[str, ...]:
+    """The kinds of the wrench terms (all but ``jerk``), in order."""
+    return tuple(k for k in kinds if k != "jerk")
+
+
+def _skew(p: Array) -> Array:
+    """[p]x, so that [p]x f = p x f."""
+    z = jnp.zeros_like(p[0])
+    return jnp.stack(
+        [
+            jnp.stack([z, -p[2], p[1]]),
+            jnp.stack([p[2], z, -p[0]]),
+            jnp.stack([-p[1], p[0], z]),
+        ]
+    )
+
+
+def support_weight(objective: Objective, system) -> Array:
+    """The weight the feet carry statically (N): the wearer's and the limbs'."""
+    if is_analytic(system):
+        mass, g = jnp.sum(system.mass), system.gravity
+    else:
+        mass, g = device_mass(system), system.model.opt.gravity
+    return objective.body_weight + mass * jnp.linalg.norm(g).astype(objective.body_weight.dtype)
+
+
+def term_maps(kinds: tuple[str, ...], objective: Objective, system) -> Array:
+    """(T, 3, 6) K_t, each wrench term's linear map of (M, F), weights included."""
+    rows = []
+    dtype = objective.weight.dtype
+    eye = jnp.eye(3, dtype=dtype)
+    to_shift = jnp.asarray([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], dtype)
+    for t, kind in enumerate(wrench_kinds(kinds)):
+        about = jnp.concatenate([eye, -_skew(objective.point[t])], axis=1)  # M - P x F
+        if kind == "cop_shift":
+            about = to_shift @ about / support_weight(objective, system)
+        scale = objective.weight[t] * objective.axis_weights[t]
+        rows.append(scale[:, None] * about)
+    return jnp.stack(rows)
+
+
+def term_vectors(kinds: tuple[str, ...], objective: Objective, system, wrench: Array) -> Array:
+    """(..., T, 3) each wrench term's vector K_t (M, F) of wrenches (..., 6), weighted.
+
+    The term's value is its norm.
+    """
+    return jnp.einsum("tij,...j->...ti", term_maps(kinds, objective, system), wrench)
+
+
+def term_bases(maps: Array, basis: MomentBasis) -> list[MomentBasis]:
+    """Each term's :class:`MomentBasis` (3 columns) from a wrench basis (6 columns)."""
+    return [MomentBasis(constant=k @ basis.constant, basis=basis.basis @ k.T) for k in maps]
+
+
+def safe_norm(x: Array, axis: int = -1) -> Array:
+    """|x| with a zero gradient where x = 0 (a subgradient; ``jnp.linalg.norm`` gives NaN)."""
+    square = jnp.sum(x**2, axis=axis)
+    positive = square > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, square, 1.0)), 0.0)
+
+
+def jerk_term(objective: Objective, alpha: Array, previous: Array, dt: Array) -> Array:
+    """The weighted jerk term (...): w |alpha - previous| / dt over the last axis."""
+    return objective.jerk_weight * safe_norm(alpha - previous) / dt
+
+
+def objective_terms(config, system, params, result) -> dict[str, Array]:
+    """Each weighted term's series (T,) over an episode's :class:`~srl_jax.Result`.
+
+    Keys are the kinds (``t10_moment``, ...; a second term of a kind is ``kind_2``), so
+    the objective of step k is their sum. Without an objective: ``{"t10_moment": |M|}``.
+    """
+    if not config.objective:
+        return {"t10_moment": result.moment_norm}
+    obj = params.objective
+    wrench = system_wrench(system, result.theta, result.omega, result.alpha)
+    values = safe_norm(term_vectors(config.objective, obj, system, wrench))
+    out, wrench_index = {}, 0
+    for kind in config.objective:
+        name = kind
+        n = 2
+        while name in out:
+            name, n = f"{kind}_{n}", n + 1
+        if kind == "jerk":
+            comp = jnp.asarray(config.compensating)
+            alpha = result.alpha[..., comp]
+            previous = jnp.concatenate([jnp.zeros_like(alpha[..., :1, :]), alpha[..., :-1, :]], -2)
+            out[name] = jerk_term(obj, alpha, previous, params.dt)
+        else:
+            out[name] = values[..., wrench_index]
+            wrench_index += 1
+    return out
+
+
+def objective_series(config, system, params, result) -> Array:
+    """The objective of every step (T,) of an episode: |M| without an ``objective``."""
+    if not config.objective:
+        return result.moment_norm
+    return functools.reduce(operator.add, objective_terms(config, system, params, result).values())

@@ -1,0 +1,370 @@
+r"""The task: what a plan of the compensating limbs is scored by over a window.
+
+Kept apart from the planners (as hydrax keeps ``Task`` apart from its controllers): a
+planner proposes relative accelerations r (P, c) for the P control periods of the window,
+one per period (the limbs' accelerations minus the nominal's); the task makes them feasible
+(:func:`srl_jax.physics.feasibility.filter_plan`: the box, the band at every instant, the braking
+condition at every period's end) and scores the feasible plan by
+
+    J(r) = sum_j w_j |M(x_j, alpha_j)| / sum_j w_j,    j = 0..P-1,
+
+the moment at each period's start with the acceleration applied from it, exactly as an
+episode reports it (SPEC section 7). w_j = 1 for the periods inside the episode and 0
+beyond its end, so a window that reaches the end scores the rest of the episode exactly.
+The other limbs (the disturbance among them) follow their nominal motion over the window.
+
+With an objective (:mod:`srl_jax.task.objective`) |M| is the sum of its wrench terms, and its
+jerk term adds w |alpha_j - alpha_{j-1}| / dt to period j, alpha_{-1} being the previous
+step's acceleration.
+
+On an MJX model with joint ranges and actuator limits the task keeps them too: a
+compensating joint's range is a second band of the filter (about the range's fixed middle),
+and a plan whose inverse-dynamics force exceeds a joint's actuator limit at a period's
+start inside the episode is infeasible (cost +inf), as a held planner's candidate is.
+"""
+
+from __future__ import annotations
+
+import functools
+import operator
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.core.types import is_analytic
+from srl_jax.physics.dynamics import moment_basis
+from srl_jax.physics.feasibility import filter_plan, period_interval, predict, stopping_point
+from srl_jax.physics.mjx_backend import mjx_outputs
+from srl_jax.physics.mjx_scoring import (
+    actuator_limits,
+    has_ranges,
+    range_band,
+    select_outputs,
+    torque_excess,
+    window_outputs,
+    wrench_size,
+)
+from srl_jax.task.objective import jerk_term, term_vectors
+from srl_jax.task.step import fixed_moment, select_limbs, term_models
+
+__all__ = [
+    "SMOOTHING_NM",
+    "PlanEvaluation",
+    "WindowTask",
+    "window_norm",
+    "window_task",
+    "window_terms",
+]
+
+SMOOTHING_NM = 0.01
+"""The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
+defined where the load vanishes. Kept small: where the offline optimum's mean |M| is below
+1 N m, a larger s (0.5 N m) moves the smoothed optimum away from the exact one (measured:
+the worst ratio to the optimum over 40 random states rose from 1.19 to 1.21). Plans are
+compared by the exact cost."""
+
+
+class PlanEvaluation(NamedTuple):
+    """A plan made feasible and scored.
+
+    Attributes:
+        cost: () J (N m), +inf where the plan could not be made feasible or is not finite.
+        r: (P, c) the feasible relative accelerations.
+        ok: () whether every period had a feasible acceleration (and, on a model with
+            actuator limits, the plan keeps within them).
+        excess: () the largest joint force over its actuator limit, minus 1, over the
+            window's periods inside the episode (<= 0: within the limits; -1 without).
+    """
+
+    cost: Array
+    r: Array
+    ok: Array
+    excess: Array
+
+
+class WindowTask(NamedTuple):
+    """One step's task over a window of P periods.
+
+    Attributes:
+        evaluate: r (P, c) -> :class:`PlanEvaluation` (filtered, then scored).
+        smooth_cost: r (P, c) -> () J of r as it is, unfiltered, with |M| smoothed by
+            :data:`SMOOTHING_NM` (for gradients).
+        project: r (P, c) -> the filtered r (P, c).
+        alpha_nom: (P, c) the compensating limbs' nominal accelerations.
+        lo, hi: (c,) the first period's feasible relative accelerations.
+        weight: (P,) the weight of each period (0 past the episode's end).
+        norm_at: the step's moment model (``norm_at(rows, theta, omega, alpha)``).
+        v0: (c,) the compensating limbs' relative rate now (their rate minus the nominal's).
+        limited: (static) whether the model has actuator limits that plans must keep.
+        evaluate_exact: where ``evaluate`` is a model's (a
+            :class:`~srl_jax.physics.mjx_scoring.WindowModel`), the same by inverse dynamics;
+            None where ``evaluate`` is exact.
+    """
+
+    evaluate: Callable[[Array], PlanEvaluation]
+    smooth_cost: Callable[[Array], Array]
+    project: Callable[[Array], Array]
+    alpha_nom: Array
+    lo: Array
+    hi: Array
+    weight: Array
+    norm_at: Callable
+    v0: Array
+    limited: bool = False
+    evaluate_exact: Callable[[Array], PlanEvaluation] | None = None
+
+
+def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Array], Array]:
+    """|M|^2 (P,) at the window's P period starts, from limb-major states (c, P) each.
+
+    Analytic backend: the other limbs' moment once, the compensating limbs' basis per
+    limb (contiguous rows: fast forward and backward). MJX: ``norm_at`` on every row.
+    """
+    periods = config.horizon
+    if is_analytic(system):
+        fixed = fixed_moment(config, system, nominal)[:periods].T
+        basis = moment_basis(select_limbs(system, config.compensating))
+
+        return lambda theta, omega, alpha: _square(fixed, basis, theta, omega, alpha)
+    rows = jnp.arange(periods)
+    return lambda theta, omega, alpha: norm_at(rows, theta.T, omega.T, alpha.T) ** 2
+
+
+def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tuple[Array, ...]]:
+    """Each wrench term's square (P,) at the window's period starts (limb-major states).
+
+    Without an objective: ``(|M|^2,)`` of :func:`window_norm`. Analytic backend: the
+    terms' bases (:func:`srl_jax.task.step.term_models`) limb by limb; MJX: the whole model.
+    """
+    if not config.objective:
+        norm = window_norm(config, system, nominal, norm_at)
+        return lambda theta, omega, alpha: (norm(theta, omega, alpha),)
+
+    periods = config.horizon
+    if not is_analytic(system):
+        outputs = _mjx_window(config, system, params, nominal)
+        comp = jnp.asarray(config.compensating)
+        nom = [x[:periods, comp] for x in nominal]
+        return lambda *state: outputs(*(y.T - n for y, n in zip(state, nom, strict=True)))[0]
+    terms = [
+        (fixed[:periods].T, basis) for fixed, basis in term_models(config, system, params, nominal)
+    ]
+
+    return lambda theta, omega, alpha: tuple(
+        _square(fixed, basis, theta, omega, alpha) for fixed, basis in terms
+    )
+
+
+def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tuple]:
+    """Each wrench term's square (P,) and the limited joints' forces (P (+ 2), m), MJX model.
+
+    From the compensating joints' deviation, relative rate and relative acceleration
+    (P, c) each at the window's period starts, and optionally ``extra`` = (rows (E,),
+    deviation, rate, acceleration (E, c) each): more states, the other limbs at those
+    nominal rows (0..P), for the forces only. By inverse dynamics, one call per row, or
+    from a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's P + 1 rows.
+    """
+    periods = config.horizon
+    comp = jnp.asarray(config.compensating)
+    n_wrench = wrench_size(config)
+
+    def outputs(dev, v, r, extra=None):
+        rows = jnp.arange(periods)
+        if extra is not None:
+            rows = jnp.concatenate([rows, extra[0]])
+            dev, v, r = (
+                jnp.concatenate([x, y]) for x, y in zip((dev, v, r), extra[1:], strict=True)
+            )
+        if model is None:
+            state = [x[rows].at[:, comp].add(y) for x, y in zip(nominal, (dev, v, r), strict=True)]
+            out = select_outputs(config, system, mjx_outputs(system, *state))
+        else:
+            out = window_outputs(jax.tree.map(lambda x: x[rows], model), dev, v, r)
+        wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
+        if not config.objective:
+            return (jnp.sum(wrench**2, axis=-1),), forces
+        vectors = term_vectors(config.objective, params.objective, system, wrench)
+        return tuple(jnp.sum(vectors**2, axis=-1).T), forces  # (P, T) -> T arrays (P,)
+
+    return outputs
+
+
+def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
+    """Relative states (2, c) of braking at alpha_max to relative rest: half-way, stopped.
+
+    Half-way the limb is at half its stopping time, braking; stopped, it holds relative
+    rest (the acceleration of the tail's second row is the nominal's).
+    """
+    brake = -alpha_max * jnp.sign(v)
+    half_t = 0.5 * jnp.abs(v) / alpha_max
+    mid = dev + v * half_t + 0.5 * brake * half_t**2
+    theta = jnp.stack([mid, stopping_point(dev, v, alpha_max)])
+    omega = jnp.stack([0.5 * v, jnp.zeros_like(v)])
+    return theta, omega, jnp.stack([brake, jnp.zeros_like(v)])
+
+
+def _window_ranges(config, system, nominal, dtype) -> tuple[Array, ...] | None:
+    """The compensating joints' ranges, as ``feasibility.filter_plan`` takes them.
+
+    None where no compensating joint has a range.
+    """
+    if is_analytic(system) or not has_ranges(system, config):
+        return None
+    comp = jnp.asarray(config.compensating)
+    mid, half = range_band(system, config, dtype)
+    rows = config.horizon + 1
+    return (
+        nominal.theta[:rows, comp] - mid,
+        nominal.omega[:rows, comp],
+        nominal.alpha[: rows - 1, comp],
+        half,
+    )
+
+
+def _square(fixed, basis, theta, omega, alpha) -> Array:
+    """|fixed + basis(state)|^2 (P,) from limb-major states (c, P) each.
+
+    The terms of :func:`srl_jax.physics.dynamics.moment_components`, limb by limb (contiguous rows:
+    fast forward and backward).
+    """
+    parts = [fixed[k] + basis.constant[k] for k in range(3)]
+    for i in range(theta.shape[0]):
+        th, om, al = theta[i], omega[i], alpha[i]
+        c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
+        features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
+        for k in range(3):
+            parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+    return sum(part**2 for part in parts)
+
+
+def window_task(
+    config, system, params, theta, omega, nominal, remaining, norm_at, previous=None, model=None
+) -> WindowTask:
+    """The moment task of one step.
+
+    Args:
+        config: static sizes (``horizon`` = P periods, ``compensating``).
+        system: the limbs.
+        params: limits and period.
+        theta: (c,) measured angles of the compensating limbs (rad).
+        omega: (c,) their measured rates (rad/s).
+        nominal: every limb's nominal motion at t_k + j dt, j = 0..P.
+        remaining: () periods left in the episode, this one included.
+        norm_at: |M| at nominal rows with the compensating limbs at given states.
+        previous: (c,) the previous step's acceleration, for an objective's jerk term
+            (default: 0).
+        model: MJX only, a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's
+            P + 1 rows: ``evaluate`` and ``smooth_cost`` use it, ``evaluate_exact`` runs
+            inverse dynamics (default None: ``evaluate`` does).
+    """
+    comp = jnp.asarray(config.compensating)
+    periods = config.horizon
+    theta_nom = nominal.theta[:periods, comp]
+    omega_nom = nominal.omega[:periods, comp]
+    alpha_nom = nominal.alpha[:periods, comp]
+    a_max, delta, dt = params.alpha_max, params.delta_max, params.dt
+    dev0, v0 = theta - theta_nom[0], omega - omega_nom[0]
+    box_lo, box_hi = -a_max - alpha_nom, a_max - alpha_nom
+    rows = jnp.arange(periods)
+    weight = (rows < remaining).astype(theta.dtype)
+    ranges = _window_ranges(config, system, nominal, theta.dtype)
+    exact = fast = limit = None
+    if is_analytic(system):
+        squares = window_terms(config, system, params, nominal, norm_at)
+    else:
+        exact = _mjx_window(config, system, params, nominal)
+        fast = exact if model is None else _mjx_window(config, system, params, nominal, model)
+        limit = actuator_limits(system, theta.dtype)
+        limit = limit if limit.size else None
+    jerk = "jerk" in config.objective
+    last = jnp.zeros_like(theta) if previous is None else previous
+
+    def jerk_cost(r: Array) -> Array:  # (P,) from the plan's accelerations (P, c)
+
+        alpha = alpha_nom + r
+        before = jnp.concatenate([last[None], alpha[:-1]])
+        return jerk_term(params.objective, alpha, before, dt)
+
+    nom_t = (theta_nom.T, omega_nom.T, alpha_nom.T)
+    lo, hi = period_interval(dev0, v0, dt, box_lo[0], box_hi[0], a_max, delta)
+    if ranges is not None:  # and the range's, about its middle (filter_plan's first period)
+        (offset, rate, accel), half = (x[0] for x in ranges[:3]), ranges[3]
+        r_lo, r_hi = period_interval(
+            dev0 + offset, v0 + rate, dt, box_lo[0] + accel, box_hi[0] + accel, a_max, half
+        )
+        lo, hi = jnp.maximum(lo, r_lo - accel), jnp.minimum(hi, r_hi - accel)
+
+    def evaluator(outputs) -> Callable[[Array], PlanEvaluation]:
+        def evaluate(r: Array) -> PlanEvaluation:
+            r, dev, v, ok = filter_plan(
+                dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges
+            )
+            excess = jnp.asarray(-1.0, theta.dtype)
+            if outputs is None:
+                parts = squares(nom_t[0] + dev.T, nom_t[1] + v.T, nom_t[2] + r.T)
+            elif limit is None:
+                parts = outputs(dev, v, r)[0]
+            else:
+                # The forces at every period's start inside the episode, at the first
+                # period's end (at its acceleration: the period the step applies), and,
+                # where the window ends inside the episode, on braking to relative rest
+                # after it (so the plan does not end where gravity alone asks more than a
+                # limit).
+                first_end = predict(dev[0], v[0], r[0], dt)
+                tail = _braking_tail(*predict(dev[-1], v[-1], r[-1], dt), a_max)
+                extra = (
+                    jnp.asarray([1, periods, periods]),
+                    *(
+                        jnp.concatenate([x[None], y])
+                        for x, y in zip((*first_end, r[0]), tail, strict=True)
+                    ),
+                )
+                parts, forces = outputs(dev, v, r, extra)
+                later = jnp.full(2, remaining > periods, weight.dtype)
+                inside = jnp.concatenate([weight, jnp.ones(1, weight.dtype), later])
+                excess = torque_excess(jnp.where(inside[:, None] > 0, forces, 0.0), limit)
+                ok &= excess <= 0.0
+            norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
+            if jerk:
+                norm = norm + jerk_cost(r)
+            cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
+            cost = jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
+            return PlanEvaluation(cost, r, ok, excess)
+
+        return evaluate
+
+    def smooth_cost(r: Array) -> Array:
+        # States in closed form: v_j = v0 + dt sum_{i<j} r_i, dev_{j+1} = dev_j + v_j dt +
+        # r_j dt^2 / 2 (exclusive cumulative sums; no sequential filter to differentiate).
+        r = r.T  # limb-major (c, P)
+        v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
+        step = v * dt + 0.5 * r * dt**2
+        dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
+        if fast is None:
+            parts = squares(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r)
+        else:
+            parts = fast(dev.T, v.T, r.T)[0]
+        norm = functools.reduce(operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts])
+        if jerk:
+            norm = norm + jerk_cost(r.T)
+        return jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
+
+    def project(r: Array) -> Array:
+        return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)[0]
+
+    return WindowTask(
+        evaluator(fast),
+        smooth_cost,
+        project,
+        alpha_nom,
+        lo,
+        hi,
+        weight,
+        norm_at,
+        v0,
+        limit is not None,
+        evaluator(exact) if model is not None else None,
+    )
