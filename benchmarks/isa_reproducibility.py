@@ -11,6 +11,8 @@ sets, per config and dtype.
 
     python benchmarks/isa_reproducibility.py            # writes results/isa_reproducibility.json
 
+On the device machine's CPU (AVX-512, another JAX): ``--jobs 8 --out $OUT/isa.json``.
+
 The README's tables and the tests that pin them (``tests/test_reproducibility.py``) use the
 tolerances this run supports.
 """
@@ -18,6 +20,7 @@ tolerances this run supports.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
 import os
 import subprocess
@@ -57,7 +60,7 @@ def supported_isas() -> list[str]:
 
 def run(config: str, dtype: str, isa: str) -> dict[str, list[float]]:
     """One study in a fresh process under one max instruction set."""
-    env = dict(os.environ, XLA_FLAGS=f"--xla_cpu_max_isa={isa}")
+    env = dict(os.environ, XLA_FLAGS=f"--xla_cpu_max_isa={isa}", JAX_PLATFORMS="cpu")
     path = ROOT / "configs" / f"{config}.yaml"
     done = subprocess.run(
         [sys.executable, "-c", CHILD, str(path), dtype],
@@ -83,15 +86,21 @@ def spread(runs: dict[str, dict[str, list[float]]]) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configs", nargs="+", default=list(CONFIGS))
+    parser.add_argument("--dtypes", nargs="+", default=["float32", "float64"])
+    parser.add_argument("--isas", nargs="+", default=None, help="default: all this CPU has")
+    parser.add_argument("--jobs", type=int, default=1, help="studies run at once")
     parser.add_argument("--out", default=str(ROOT / "benchmarks/results/isa_reproducibility.json"))
     args = parser.parse_args()
-    isas = supported_isas()
+    isas = args.isas or supported_isas()
     results: dict = {"isas": isas, "cpu": _cpu_name(), "runs": {}, "spread": {}}
     print(f"CPU: {results['cpu']}; instruction sets: {', '.join(isas)}")
     print(f"{'config':<12} {'dtype':<8} {'max |M| spread':>15} {'mean |M| spread':>16}")
+    jobs = [(c, d, i) for c in args.configs for d in args.dtypes for i in isas]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        done = dict(zip(jobs, pool.map(lambda job: run(*job), jobs), strict=True))
     for config in args.configs:
-        for dtype in ("float32", "float64"):
-            runs = {isa: run(config, dtype, isa) for isa in isas}
+        for dtype in args.dtypes:
+            runs = {isa: done[(config, dtype, isa)] for isa in isas}
             worst = spread(runs)
             results["runs"][f"{config}/{dtype}"] = runs
             results["spread"][f"{config}/{dtype}"] = worst

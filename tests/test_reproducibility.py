@@ -79,14 +79,18 @@ def test_readme_table_is_what_this_machine_computes(name):
 def test_readme_tolerances_are_the_measured_ones():
     # Each stated tolerance covers what benchmarks/isa_reproducibility.py measured at the
     # table's mass, and is no looser than ten times that (and 1e-9): a guard, not a blanket.
-    measured = json.loads((ROOT / "benchmarks/results/isa_reproducibility.json").read_text())
+    # Every committed measurement counts, across machines too (this project's AMD EPYC with
+    # jax 0.10.2; the device machine's Intel Xeon with AVX-512 and jax 0.11.2).
+    files = sorted((ROOT / "benchmarks/results").glob("isa_reproducibility*.json"))
+    assert len(files) >= 2
+    measured = [json.loads(path.read_text()) for path in files]
     for name in TABLES:
         printed, dtype, tolerance = readme_table(name)
-        runs = measured["runs"][f"{name}/{dtype}"]
+        runs = [run for m in measured for run in m["runs"][f"{name}/{dtype}"].values()]
         worst = 0.0
         for case in printed:
             for i in (0, 1):
-                values = [run[f"10/{case}"][i] for run in runs.values()]
+                values = [run[f"10/{case}"][i] for run in runs]
                 worst = max(worst, (max(values) - min(values)) / min(values))
         assert worst <= tolerance <= max(10 * worst, 1e-9), (name, worst, tolerance)
 
