@@ -82,7 +82,7 @@ def cause(static, system, params, scenario) -> None:
     """Step by step: the shifted plan from the measured and from the predicted state."""
     from srl_jax.control.layer import init_layer, layer_step
     from srl_jax.control.rollout import paper_nominal, start_deviation
-    from srl_jax.physics.dynamics import system_moment
+    from srl_jax.physics.backend import system_moment
     from srl_jax.physics.feasibility import filter_plan
     from srl_jax.planners.plans import interpolation_tables, n_knots, shift
     from srl_jax.task.step import norm_model

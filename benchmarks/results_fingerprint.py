@@ -1,6 +1,7 @@
 """The float64 results a restructuring must keep, saved and compared (issue 26).
 
-Saves, for configs/paper.yaml, recommended.yaml and balance.yaml, cases 1-1 and 2-1 (seed 0,
+Saves, for configs/paper.yaml, recommended.yaml, balance.yaml and the MJX configs
+paper_mjx.yaml and two_joint.yaml, cases 1-1 and 2-1 (seed 0,
 float64), every limb's angles and accelerations, |M| with and without compensation and the
 layer's cost, and ``srl_jax.plan_offline`` of a minimum-jerk reach of limb 2 (paper config,
 float64), as one .npz; ``--compare`` prints the largest relative difference of each array
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-CONFIGS = ("paper", "recommended", "balance")
+CONFIGS = ("paper", "recommended", "balance", "paper_mjx", "two_joint")
 CASES = ("1-1", "2-1")
 FIELDS = ("theta", "alpha", "moment_norm", "moment_norm_off", "cost")
 ROOT = Path(__file__).resolve().parents[1]

@@ -24,7 +24,8 @@ from srl_jax.core.types import (
 from srl_jax.io.figures import plot, plot_sweep
 from srl_jax.io.report import objective_report
 from srl_jax.io.results import open_results, population_summary, result_dataset, study_dataset
-from srl_jax.physics.dynamics import force, force_at_t10, moment, moment_about_t10, moment_norm
+from srl_jax.physics.backend import force, moment, moment_norm
+from srl_jax.physics.dynamics import force_at_t10, moment_about_t10
 from srl_jax.physics.kinematics import com_acceleration, com_position, com_velocity
 from srl_jax.physics.mjcf import to_mjcf
 from srl_jax.setup.build import Built, build, build_planner, build_system

@@ -24,7 +24,8 @@ from srl_jax.control.offline import (
 )
 from srl_jax.control.rollout import BAND_TOLERANCE, episode, rollout, summarize, uncompensated
 from srl_jax.core.checks import InputError, InputTypeError, check_dtype, check_quantity, prng_key
-from srl_jax.core.types import PlannerConfig, Result, Scenario, is_analytic
+from srl_jax.core.types import PlannerConfig, Result, Scenario
+from srl_jax.physics.backend import backend_of
 from srl_jax.physics.feasibility import stopping_point
 from srl_jax.physics.mjx_backend import mjx_system
 from srl_jax.setup.build import body_of, build_analytic_system, build_valid
@@ -314,7 +315,7 @@ def with_limb_mass(config: Config, system, percent_bm: float):
     For the MJX backend the model is rebuilt from the analytic system with that mass.
     """
     mass = percent_bm / 100.0 * body_of(config).body_mass
-    if is_analytic(system):
+    if backend_of(system).closed_form:
         return system._replace(mass=jnp.full_like(system.mass, mass))
 
     analytic = build_analytic_system(config)

@@ -12,6 +12,7 @@ import numpy as np
 from srl_jax.app.sweep_spec import SweepSpec
 from srl_jax.core.checks import check_dtype
 from srl_jax.core.types import Scenario, System
+from srl_jax.physics.backend import backend_of
 from srl_jax.setup.anthropometry import body_from_table, body_of_subject, n_subjects, subject_table
 from srl_jax.setup.build import (
     build_analytic_system,
@@ -94,7 +95,7 @@ def episode_inputs(
     base_case = config.cases[spec.base_case] if spec.base_case else None
     comp = config.moving_limbs
     static, base_params, system = build_valid(config, dtype=check_dtype(None))
-    if config.backend != "analytic":  # one model, shared by every episode
+    if backend_of(system).shared_model:  # one model, shared by every episode
         return (
             static,
             system,

@@ -51,9 +51,10 @@ from srl_jax.app.sweep_inputs import episode_columns, episode_inputs, episode_ke
 from srl_jax.app.sweep_spec import SweepSpec, check_axes
 from srl_jax.control.rollout import evaluate_plan, rollout, summarize
 from srl_jax.core.checks import InputError, check_dtype
-from srl_jax.core.types import PlannerConfig, is_analytic
+from srl_jax.core.types import PlannerConfig
 from srl_jax.io import files
 from srl_jax.io.results import describe_sweep
+from srl_jax.physics.backend import backend_of
 from srl_jax.setup.config import (
     Config,
     ConfigError,
@@ -106,7 +107,7 @@ def sweep_chunk(
     episode is computed by the same compiled code whatever the chunk's size: results do not
     change with the chunk size, to the bit.
     """
-    if not is_analytic(system):  # one MJX model for every episode: closed over, not mapped
+    if backend_of(system).shared_model:  # one model for every episode: closed over, not mapped
         summary = functools.partial(_summary, config, with_series, system)
         return jax.lax.map(lambda xs: summary(*xs), (params, scenario, keys), batch_size=batch)
     summary = functools.partial(_summary, config, with_series)
@@ -163,7 +164,7 @@ def _run_episodes(spec, config, columns, index, devices, dtype) -> dict[str, np.
         spec, config, columns, len(index), dtype
     )
     keys = episode_keys(spec.seed, np.asarray(seeds, np.uint32), np.asarray(index, np.uint32))
-    shared = not is_analytic(system)  # one MJX model for every episode: replicated
+    shared = backend_of(system).shared_model  # one model for every episode: replicated
     run, mesh = _per_batch(static, spec.time_series, spec.batch, tuple(devices), shared)
     group = spec.batch * len(devices)
     padded = -(-len(index) // group) * group

@@ -27,7 +27,7 @@ from jax import Array
 from srl_jax.control.rollout import layer_scan
 from srl_jax.core.checks import InputError, InputTypeError
 from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, StepInfo
-from srl_jax.physics.dynamics import system_moment
+from srl_jax.physics.backend import system_moment
 
 __all__ = ["OfflinePlan", "nominal_from_samples", "nominal_window", "plan_offline"]
 

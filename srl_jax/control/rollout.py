@@ -27,10 +27,9 @@ from srl_jax.core.types import (
     Scenario,
     System,
     compensating_in_moving,
-    is_analytic,
     moving,
 )
-from srl_jax.physics.dynamics import system_moment
+from srl_jax.physics.backend import backend_of, system_moment
 from srl_jax.physics.mjx_scoring import window_model
 from srl_jax.physics.motion import constant_velocity, disturbance_motion
 
@@ -83,7 +82,7 @@ def uses_window_model(config: PlannerConfig, system) -> bool:
     """
     return (
         config.kind.startswith("rh_")
-        and not is_analytic(system)
+        and not backend_of(system).closed_form
         and config.mjx_scoring == "quadratic"
     )
 

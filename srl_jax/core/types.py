@@ -299,5 +299,9 @@ class Result(NamedTuple):
 
 
 def is_analytic(system) -> bool:
-    """Whether ``system`` is the closed-form :class:`System` (else an MJX backend's)."""
+    """Whether ``system`` is the closed-form :class:`System` (else an MJX backend's).
+
+    The package itself asks ``srl_jax.physics.backend.backend_of(system)``; this stays for
+    callers that only need the type.
+    """
     return isinstance(system, System)

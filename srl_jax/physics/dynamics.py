@@ -6,36 +6,29 @@ M is the moment and F the force that the limbs apply to the human about T10: wha
 force/torque sensor between the trunk and a massless harness carrying the limbs measures
 (a MuJoCo ``torque`` sensor at T10 reads -M). The paper's a_h,i is the d'Alembert
 acceleration -a_i.
+
+This is the analytic backend, in closed form; :mod:`srl_jax.physics.backend` puts it and
+MuJoCo XLA's behind one interface (``srl_jax.moment`` takes either system).
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.core.checks import InputError, InputTypeError
-from srl_jax.core.types import System, is_analytic
+from srl_jax.core.types import System
 from srl_jax.physics.kinematics import com_acceleration, com_position, swing_frame
-from srl_jax.physics.mjx_backend import mjx_force, mjx_moment, mjx_wrench
 
 __all__ = [
     "MomentBasis",
-    "check_state",
-    "force",
     "force_at_t10",
-    "is_analytic",
-    "moment",
     "moment_about_t10",
     "moment_basis",
     "moment_components",
     "moment_from_basis",
-    "moment_norm",
-    "system_force",
-    "system_moment",
-    "system_wrench",
+    "wrench_at_t10",
     "wrench_basis",
 ]
 
@@ -61,15 +54,16 @@ def moment_about_t10(system: System, theta: Array, omega: Array, alpha: Array) -
     return jnp.sum(jnp.cross(r, f), axis=-2)
 
 
+def wrench_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+    """(M, F) (..., 6) at T10: :func:`moment_about_t10`, then :func:`force_at_t10`."""
+    r, f = _loads(system, theta, omega, alpha)
+    return jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
+
+
 def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
     """The force F (..., 3) the limbs apply to the human at T10, in N."""
     _, f = _loads(system, theta, omega, alpha)
     return jnp.sum(f, axis=-2)
-
-
-def moment_norm(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
-    """|M| (...), the Euclidean norm of the moment (N m), either backend."""
-    return jnp.linalg.norm(system_moment(system, theta, omega, alpha), axis=-1)
 
 
 class MomentBasis(NamedTuple):
@@ -156,109 +150,3 @@ def moment_components(
 def moment_from_basis(basis: MomentBasis, theta: Array, omega: Array, alpha: Array) -> Array:
     """M (..., 3) from a :class:`MomentBasis`; equal to :func:`moment_about_t10`."""
     return jnp.stack(moment_components(basis, theta, omega, alpha), axis=-1)
-
-
-def check_state(system, theta, omega, alpha) -> None:
-    """Trace-time checks of a state's shapes and dtypes against the system (clear errors).
-
-    Raises:
-        ValueError: a last axis that is not the number of limbs, or batch shapes that do
-            not broadcast.
-        TypeError: a non-floating dtype.
-    """
-    n = system.n_limbs
-    shapes = {}
-    for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
-        shape, dtype = jnp.shape(x), jnp.result_type(x)
-        if not jnp.issubdtype(dtype, jnp.floating):
-            raise InputTypeError(
-                f"{name}: dtype {dtype} is not allowed; allowed: a floating dtype "
-                "(rad, rad/s, rad/s^2)"
-            )
-        if len(shape) == 0 or shape[-1] != n:
-            raise InputError(
-                f"{name}: shape {shape} is not allowed; allowed: (..., {n}), one value per limb"
-            )
-        shapes[name] = shape
-    try:
-        jnp.broadcast_shapes(*shapes.values())
-    except ValueError:
-        raise InputError(
-            f"theta, omega, alpha: shapes {tuple(shapes.values())} do not broadcast"
-        ) from None
-
-
-def system_moment(system, theta: Array, omega: Array, alpha: Array) -> Array:
-    """M (..., 3) of either backend: the closed form, or MJX's torque sensor."""
-    check_state(system, theta, omega, alpha)
-    if is_analytic(system):
-        return moment_about_t10(system, theta, omega, alpha)
-
-    return mjx_moment(system, theta, omega, alpha)
-
-
-def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
-    """F (..., 3) of either backend."""
-    check_state(system, theta, omega, alpha)
-    if is_analytic(system):
-        return force_at_t10(system, theta, omega, alpha)
-
-    return mjx_force(system, theta, omega, alpha)
-
-
-def system_wrench(system, theta: Array, omega: Array, alpha: Array) -> Array:
-    """(M, F) (..., 6) of either backend: the moment about T10 (N m), then the force (N)."""
-    check_state(system, theta, omega, alpha)
-    if is_analytic(system):
-        r, f = _loads(system, theta, omega, alpha)
-        return jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
-
-    return mjx_wrench(system, theta, omega, alpha)
-
-
-_moment_jit = jax.jit(system_moment)
-_force_jit = jax.jit(system_force)
-
-
-def _state_arrays(system, theta, omega, alpha):
-    """Sequences to arrays (outside jit: a Python list would be traced number by number)."""
-    if not hasattr(system, "n_limbs"):
-        raise InputTypeError(
-            f"system: {type(system).__name__} is not allowed; allowed: a srl_jax.System or an "
-            "MJX system (srl_jax.build_system)"
-        )
-    out = []
-    for name, x in (("theta", theta), ("omega", omega), ("alpha", alpha)):
-        if isinstance(x, list | tuple):
-            try:
-                x = jnp.asarray(x, dtype=jnp.result_type(float))
-            except (TypeError, ValueError):
-                raise InputTypeError(
-                    f"{name}: {x!r} is not allowed; allowed: an array of numbers (..., n)"
-                ) from None
-        out.append(x)
-    return out
-
-
-def moment(system, theta, omega, alpha) -> Array:
-    """M (..., 3) about T10 (N m) of either backend, jit-compiled.
-
-    Args:
-        system: the limbs (:func:`srl_jax.build_system`).
-        theta: (..., n) angles (rad); arrays or nested lists.
-        omega: (..., n) rates (rad/s).
-        alpha: (..., n) accelerations (rad/s^2).
-    """
-    return _moment_jit(system, *_state_arrays(system, theta, omega, alpha))
-
-
-def force(system, theta, omega, alpha) -> Array:
-    """F (..., 3) at T10 (N) of either backend, jit-compiled (arguments as :func:`moment`).
-
-    Args:
-        system: the limbs (:func:`srl_jax.build_system`).
-        theta: (..., n) angles (rad).
-        omega: (..., n) rates (rad/s).
-        alpha: (..., n) accelerations (rad/s^2).
-    """
-    return _force_jit(system, *_state_arrays(system, theta, omega, alpha))

@@ -35,9 +35,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.core.types import is_analytic
-from srl_jax.physics.dynamics import MomentBasis, system_wrench
-from srl_jax.physics.mjx_backend import device_mass
+from srl_jax.physics.backend import backend_of, system_wrench
+from srl_jax.physics.dynamics import MomentBasis
 
 __all__ = [
     "KINDS",
@@ -102,10 +101,8 @@ def _skew(p: Array) -> Array:
 
 def support_weight(objective: Objective, system) -> Array:
     """The weight the feet carry statically (N): the wearer's and the limbs'."""
-    if is_analytic(system):
-        mass, g = jnp.sum(system.mass), system.gravity
-    else:
-        mass, g = device_mass(system), system.model.opt.gravity
+    backend = backend_of(system)
+    mass, g = backend.total_mass(system), backend.gravity(system)
     return objective.body_weight + mass * jnp.linalg.norm(g).astype(objective.body_weight.dtype)
 
 

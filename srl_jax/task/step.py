@@ -28,7 +28,8 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, System, is_analytic
+from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, System
+from srl_jax.physics.backend import backend_of
 from srl_jax.physics.dynamics import (
     force_at_t10,
     moment_about_t10,
@@ -189,7 +190,7 @@ def step_problem(
         last = jnp.zeros_like(alpha) if previous is None else previous
         return jerk_term(params.objective, alpha, last, params.dt)
 
-    if not is_analytic(system):
+    if not backend_of(system).closed_form:
         free = (theta_free, omega_free)
         return _mjx_step_problem(
             config, system, params, theta, omega, nominal, tau, free, lo, hi, norm_at, jerk
@@ -296,7 +297,7 @@ def norm_model(config: PlannerConfig, system, nominal: Nominal, params=None):
     MJX backend: inverse dynamics of the whole model per evaluation.
     """
     comp_idx = jnp.asarray(config.compensating)
-    if is_analytic(system):
+    if backend_of(system).closed_form:
         terms = term_models(config, system, params, nominal)
 
         def analytic(rows, theta_c, omega_c, alpha_c):

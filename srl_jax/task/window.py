@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.core.types import is_analytic
+from srl_jax.physics.backend import backend_of
 from srl_jax.physics.dynamics import moment_basis
 from srl_jax.physics.feasibility import filter_plan, period_interval, predict, stopping_point
 from srl_jax.physics.mjx_backend import mjx_outputs
@@ -124,7 +124,7 @@ def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Arr
     limb (contiguous rows: fast forward and backward). MJX: ``norm_at`` on every row.
     """
     periods = config.horizon
-    if is_analytic(system):
+    if backend_of(system).closed_form:
         fixed = fixed_moment(config, system, nominal)[:periods].T
         basis = moment_basis(select_limbs(system, config.compensating))
 
@@ -144,7 +144,7 @@ def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tupl
         return lambda theta, omega, alpha: (norm(theta, omega, alpha),)
 
     periods = config.horizon
-    if not is_analytic(system):
+    if not backend_of(system).closed_form:
         outputs = _mjx_window(config, system, params, nominal)
         comp = jnp.asarray(config.compensating)
         nom = [x[:periods, comp] for x in nominal]
@@ -211,7 +211,7 @@ def _window_ranges(config, system, nominal, dtype) -> tuple[Array, ...] | None:
 
     None where no compensating joint has a range.
     """
-    if is_analytic(system) or not has_ranges(system, config):
+    if backend_of(system).closed_form or not has_ranges(system, config):
         return None
     comp = jnp.asarray(config.compensating)
     mid, half = range_band(system, config, dtype)
@@ -272,7 +272,7 @@ def window_task(
     weight = (rows < remaining).astype(theta.dtype)
     ranges = _window_ranges(config, system, nominal, theta.dtype)
     exact = fast = limit = None
-    if is_analytic(system):
+    if backend_of(system).closed_form:
         squares = window_terms(config, system, params, nominal, norm_at)
     else:
         exact = _mjx_window(config, system, params, nominal)
