@@ -85,7 +85,7 @@ def cause(static, system, params, scenario) -> None:
     from srl_jax.physics.backend import system_moment
     from srl_jax.physics.feasibility import filter_plan
     from srl_jax.planners.plans import interpolation_tables, n_knots, shift
-    from srl_jax.task.step import norm_model
+    from srl_jax.task.task import make_task
     from srl_jax.task.window import window_task
 
     comp, periods, dt = jnp.asarray(static.compensating), static.horizon, params.dt
@@ -123,16 +123,11 @@ def cause(static, system, params, scenario) -> None:
         and the deviation the planner measures."""
         nominal = at(step)
         theta, omega = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + rate
-        norm_at = norm_model(static, system, nominal, params)
         task = window_task(
-            static,
-            system,
-            params,
+            make_task(static, system, params, nominal),
             theta,
             omega,
-            nominal,
             static.n_steps - step,
-            norm_at,
             layer.previous,
         )
         raw = b_table[phase] @ knots

@@ -4,7 +4,8 @@ Saves, for configs/paper.yaml, recommended.yaml, balance.yaml and the MJX config
 paper_mjx.yaml and two_joint.yaml, cases 1-1 and 2-1 (seed 0,
 float64), every limb's angles and accelerations, |M| with and without compensation and the
 layer's cost, and ``srl_jax.plan_offline`` of a minimum-jerk reach of limb 2 (paper config,
-float64), as one .npz; ``--compare`` prints the largest relative difference of each array
+float64), and the offline optimum (``srl_jax.optimum``) of paper 1-1 and balance 2-1, as
+one .npz; ``--compare`` prints the largest relative difference of each array
 between two such files.
 
     python benchmarks/results_fingerprint.py --out /tmp/new.npz
@@ -55,6 +56,11 @@ def fingerprint(out: str) -> None:
     plan = srl_jax.plan_offline(static, system, params, nominal, jax.random.key(0))
     for field in ("theta", "alpha", "moment_norm", "nominal_moment_norm"):
         arrays[f"plan_offline/{field}"] = np.asarray(getattr(plan, field))
+    for name, case in (("paper", "1-1"), ("balance", "2-1")):
+        config = srl_jax.load_config(ROOT / "configs" / f"{name}.yaml")
+        best = srl_jax.optimum(config, case)
+        for field in ("theta", "alpha", "moment_norm"):
+            arrays[f"optimum/{name}/{case}/{field}"] = np.asarray(getattr(best, field))
     np.savez(out, **arrays)
     print(f"wrote {len(arrays)} arrays to {out} (srl_jax from {srl_jax.__file__})")
 
@@ -64,13 +70,22 @@ def compare(old: str, new: str) -> None:
     a, b = np.load(old), np.load(new)
     identical = 0
     for key in a.files:
-        x, y = a[key], b[key]
-        if np.array_equal(x, y, equal_nan=True):
+        x, y = a[key], b.get(key)
+        if y is not None and np.array_equal(x, y, equal_nan=True):
             identical += 1
             continue
+        if key not in b.files:
+            print(f"{key}: missing in {new}")
+            continue
+        x, y = a[key], b[key]
         finite = np.isfinite(x) & np.isfinite(y)
-        rel = np.abs(x[finite] - y[finite]) / np.maximum(np.abs(x[finite]), 1e-300)
-        print(f"{key}: max relative difference {rel.max():.3e}")
+        diff = np.abs(x[finite] - y[finite])
+        rel = diff / np.maximum(np.abs(x[finite]), 1e-300)
+        scale = max(np.max(np.abs(x[finite]), initial=0.0), 1e-300)
+        print(
+            f"{key}: max relative difference {rel.max():.3e} "
+            f"(of the array's largest value: {diff.max() / scale:.3e})"
+        )
     print(f"{identical} of {len(a.files)} arrays bit-identical")
 
 

@@ -32,6 +32,7 @@ from srl_jax.setup.build import Built, build, build_planner, build_system
 from srl_jax.setup.config import Config, ConfigError, load_config, parse_config, replace
 from srl_jax.task.objective import Objective, objective_series, objective_terms
 from srl_jax.task.step import StepProblem, score_candidates, step_problem
+from srl_jax.task.task import Task, make_task
 
 __version__ = "0.1.0"
 
@@ -55,6 +56,7 @@ __all__ = [
     "SuspiciousValueWarning",
     "SweepSpec",
     "System",
+    "Task",
     "build",
     "build_planner",
     "build_system",
@@ -69,6 +71,7 @@ __all__ = [
     "layer_step",
     "load_config",
     "load_sweep",
+    "make_task",
     "moment",
     "moment_about_t10",
     "moment_norm",

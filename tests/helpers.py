@@ -64,3 +64,27 @@ report.write_atomic = write_atomic
 from srl_jax.cli import main
 sys.exit(main(argv))
 """
+
+
+def record_episodes(folder, body: str | None = None) -> str:
+    """Python code for ``python -c CODE arguments...``: it records which episodes this
+    process computes (``folder/p{process-id}.txt``, one index per line, from the sweep's
+    chunk runner), then runs ``body`` (default: the CLI on the arguments). The process id
+    is the last argument, as :func:`kill_at_chunk`'s."""
+    body = body or "from srl_jax.cli import main\nsys.exit(main(argv))"
+    return f"""
+import sys
+from pathlib import Path
+import srl_jax.app.sweeps as sweeps
+argv = sys.argv[1:]
+real = sweeps._chunk_results
+log = Path({str(folder)!r}) / f"p{{argv[-1]}}.txt"
+
+def _chunk_results(spec, config, index, *rest):
+    with log.open("a") as f:
+        f.write("".join(f"{{i}}\\n" for i in index))
+    return real(spec, config, index, *rest)
+
+sweeps._chunk_results = _chunk_results
+{body}
+"""

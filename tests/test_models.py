@@ -139,6 +139,28 @@ def test_a_urdf_by_hand(tmp_path):
     assert any("'tool'" in w and "placeholder" in w for w in inertia_warnings(model))
 
 
+def test_joint_forces_against_mj_inverse(tmp_path):
+    # Each joint's force (the outputs after the wrench) against MuJoCo's own inverse
+    # dynamics on the CPU, at random states where every torque is far from zero (hanging
+    # still, above, they all vanish, and a swapped column would pass).
+    path = tmp_path / "one_arm.urdf"
+    path.write_text(URDF)
+    model, sensors = device_model(path, "base", (0.05, 0.0, 0.0))
+    system = mjx_system_from_model(model, sensors)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(7)
+    q, v, a = (rng.uniform(-lim, lim, (20, 2)) for lim in (1.0, 2.0, 5.0))
+    got = np.asarray(outputs(system, jnp.asarray(q), jnp.asarray(v), jnp.asarray(a)))[:, 6:]
+    want = []
+    for x in zip(q, v, a, strict=True):
+        data.qpos[:], data.qvel[:], data.qacc[:] = x
+        mujoco.mj_inverse(model, data)
+        want.append(data.qfrc_inverse.copy())
+    want = np.asarray(want)
+    assert np.abs(want).min() > 1e-3 and np.abs(want[:, 0] - want[:, 1]).min() > 1e-3
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
 def test_inertia_warnings_name_the_body(tmp_path):
     xml = """<mujoco><worldbody><body name="frame">
       <body name="light"><joint axis="0 1 0"/>
@@ -295,6 +317,67 @@ def _limits_hold(config, theta, omega):
     assert [r["joint"] for r in report] == ["limb3_shoulder"]
 
 
+def test_optimum_keeps_ranges_and_actuator_limits(two_joint_file):
+    # The offline optimum's constraints come from the episode's Task (issue 26), as the
+    # planners': limb 1's shoulder range and limb 3's shoulder actuator limit are among
+    # them, each checked against the episode's own angles and MuJoCo's inverse dynamics
+    # (mj_inverse on the published file) on a plan that breaks both.
+    from srl_jax.control.offline import OptimumSettings, episode_problem
+    from srl_jax.control.rollout import evaluate_plan
+
+    steps = 30
+    config = srl_jax.replace(two_joint_file, {"planner.n_steps": steps})
+    analytic = srl_jax.replace(
+        srl_jax.load_config(ROOT / "configs" / "paper.yaml"), {"planner.n_steps": steps}
+    )
+    no_braking = OptimumSettings(terminal_braking=False)
+    with jax.enable_x64(True):
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+        c, comp = len(static.compensating), np.asarray(static.compensating)
+        # Limb 1's shoulder near its range's top, rising; limb 3's shoulder held out at
+        # 0.35 rad, where gravity asks more than LIMIT; the plan: the nominal's.
+        theta0 = np.zeros(c)
+        theta0[[0, 2]] = 0.11, 0.35
+        omega0 = np.zeros(c)
+        omega0[0] = 0.1
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        result = evaluate_plan(static, system, params, scenario)
+        plan = result.alpha[:, comp]
+        problem = jax.jit(
+            lambda s, a: episode_problem(static, no_braking, s, params, scenario).constraints(a)
+        )
+        g = np.asarray(problem(system, plan))
+        a_static, a_params, a_system = srl_jax.build(analytic, dtype=jnp.float64)
+        a_scenario = scenario_of(analytic, "1-1", dtype=jnp.float64)
+        a_plan = evaluate_plan(a_static, a_system, a_params, a_scenario).alpha
+        a_comp = np.asarray(a_static.compensating)
+        a_problem = episode_problem(a_static, OptimumSettings(), a_system, a_params, a_scenario)
+        a_g = a_problem.constraints(a_plan[:, a_comp])
+    # The analytic model: the band, the box and the terminal braking condition, no more.
+    assert a_g.shape == (4 * steps * len(a_comp) + 2 * len(a_comp),)
+
+    band_and_box = 4 * steps * c
+    ranges = g[band_and_box : band_and_box + 2 * steps * c].reshape(2, steps, c)
+    theta = np.asarray(result.theta)[1:, 0]  # limb 1's shoulder at steps 1..T-1
+    np.testing.assert_allclose(ranges[0, :-1, 0], theta - 0.12, atol=1e-12)
+    np.testing.assert_allclose(ranges[1, :-1, 0], -0.1 - theta, atol=1e-12)
+    assert ranges[0, :, 0].max() > 0.0  # the plan leaves the range
+
+    forces = g[band_and_box + 2 * steps * c :]
+    assert forces.shape == (steps,)  # one limited joint
+    model = mujoco.MjModel.from_xml_path(str(Path(config.source).parent / "arms.xml"))
+    data = mujoco.MjData(model)
+    want = []
+    for k in range(steps):
+        data.qpos[:], data.qvel[:], data.qacc[:] = (
+            np.asarray(x[k]) for x in (result.theta, result.omega, result.alpha)
+        )
+        mujoco.mj_inverse(model, data)
+        want.append(abs(data.qfrc_inverse[4]) / LIMIT - 1.0)
+    np.testing.assert_allclose(forces, want, atol=1e-9)
+    assert max(want) > 0.0  # the plan exceeds the limit
+
+
 _starts = dict(
     theta=st.lists(st.floats(-0.08, 0.1), min_size=6, max_size=6),
     omega=st.lists(st.floats(-0.3, 0.3), min_size=6, max_size=6),
@@ -360,6 +443,7 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
     # elbows) on random plans from random states.
     from srl_jax.core.types import Nominal
     from srl_jax.physics.mjx_scoring import window_model
+    from srl_jax.task.task import make_task
     from srl_jax.task.window import window_task
 
     config = srl_jax.replace(
@@ -381,14 +465,10 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
             model = fitted.rows(k, periods + 1)
             nominal = Nominal(*(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode))
             task = window_task(
-                static,
-                system,
-                params,
+                make_task(static, system, params, nominal),
                 theta,
                 omega,
-                nominal,
                 static.n_steps - k,
-                None,
                 model=model,
             )
             return jax.vmap(task.evaluate)(plans), jax.vmap(task.evaluate_exact)(plans)

@@ -6,7 +6,6 @@ cases; the axis weights and the jerk from NumPy; and the planners and the offlin
 are checked to minimise the objective they are given.
 """
 
-import dataclasses
 from types import SimpleNamespace
 
 import jax
@@ -23,7 +22,7 @@ from srl_jax.control.rollout import paper_nominal
 from srl_jax.core.types import Nominal
 from srl_jax.io.report import objective_report
 from srl_jax.task.objective import objective_series, objective_terms
-from srl_jax.task.step import norm_model
+from srl_jax.task.task import make_task
 
 G = 9.81
 BM = 84.6  # the 50th-percentile man (kg)
@@ -103,7 +102,7 @@ def test_wrench_terms_match_mujoco_sensors(terms_config):
     others = np.setdiff1d(np.arange(4), comp)
     nominal = Nominal(*(jnp.asarray(np.repeat(x[:1], 2, 0)) for x in (theta, omega, alpha)))
     rows = jnp.zeros(100, int)
-    model = norm_model(static, system, nominal, params)
+    model = make_task(static, system, params, nominal).norm_at
     held = [x.copy() for x in (theta, omega, alpha)]
     for x in held:
         x[:, others] = x[0, others]
@@ -299,9 +298,8 @@ def test_sweep_rows_report_each_wearers_objective(small_paper):
 
 def test_mjx_backend_scores_the_same_objective(terms_config):
     # The MJX model of the same system (sensors at T10 only): its wrench through the terms'
-    # maps gives the analytic terms, per candidate state and over a receding window.
-    from srl_jax.task.window import window_terms
-
+    # maps gives the analytic terms, per candidate state and limb-major (a receding window's
+    # layout).
     mjx_config = srl_jax.replace(terms_config, {"backend": "mjx"})
     static, params = srl_jax.build_planner(terms_config, dtype=jnp.float64)
     analytic = srl_jax.build_system(terms_config, dtype=jnp.float64)
@@ -313,11 +311,11 @@ def test_mjx_backend_scores_the_same_objective(terms_config):
 
     @jax.jit  # MJX op by op is slow
     def both(system, params, nominal, theta, omega, alpha):
-        window = dataclasses.replace(static, horizon=3)
+        task = make_task(static, system, params, nominal)
         limb_major = [x[:3].T for x in (theta, omega, alpha)]
         return (
-            norm_model(static, system, nominal, params)(rows, theta, omega, alpha),
-            window_terms(window, system, params, nominal, None)(*limb_major),
+            task.norm_at(rows, theta, omega, alpha),
+            task.squares(jnp.arange(3), *limb_major, limb_axis=0),
         )
 
     got_step, got = both(mjx, params, nominal, theta, omega, alpha)

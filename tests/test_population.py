@@ -16,6 +16,7 @@ from srl_jax.setup.anthropometry import (
     percentile_table,
     subject_table,
 )
+from srl_jax.setup.build import build_analytic_system
 
 
 def test_shipped_subjects_give_the_percentile_table():
@@ -34,6 +35,35 @@ def test_shipped_subjects_give_the_percentile_table():
     with pytest.raises(srl_jax.InputError, match="0..4081"):
         body_of_subject(4082)
     assert body_from_table(50).body_mass == 84.6
+
+
+def test_one_subjects_system_by_hand(paper_config):
+    # ANSUR II subject 10032 (row 1 of the shipped table), from the survey's public file
+    # (mm; weight in units of 0.1 kg): weightkg 726, stature 1702, thumbtipreach 822,
+    # acromialheight 1395, iliocristaleheight 1046, biacromialbreadth 394, hipbreadth 312.
+    # His system by hand (SPEC section 4): T10 = 0.70 x 1.702 m rounded to the centimetre,
+    # 1.19 m; the mounts 0.13 m behind T10, the shoulders at the acromial height and half
+    # the biacromial breadth, the hips at the iliocristale height and half the hip breadth;
+    # each limb 10 % of his mass, its COM at half his thumb-tip reach.
+    body = body_of_subject(1)
+    assert subject_table()["subject_id"][1] == 10032
+    assert body == Body(72.6, 1.702, 0.822, 1.395, 1.046, 0.394, 0.312, body.chest_depth)
+    wearer = srl_jax.replace(paper_config, {"human.overrides": body._asdict()})
+    system = srl_jax.build_system(wearer, dtype=np.float64)
+    t10 = 1.19
+    pivots = [
+        (-0.13, -0.197, 1.395 - t10),
+        (-0.13, 0.197, 1.395 - t10),
+        (-0.13, -0.156, 1.046 - t10),
+        (-0.13, 0.156, 1.046 - t10),
+    ]
+    np.testing.assert_allclose(np.asarray(system.pivot), pivots, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(system.mass), [7.26] * 4, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(system.com_distance), [0.411] * 4, rtol=1e-12)
+    # The sweep's subject axis builds his system from the config and his body.
+    swept = build_analytic_system(paper_config, body=body, dtype=np.float64)
+    np.testing.assert_allclose(np.asarray(swept.pivot), pivots, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(swept.mass), [7.26] * 4, rtol=1e-12)
 
 
 def test_subject_rows_are_their_wearers(small_paper):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from helpers import kill_at_chunk
+from helpers import kill_at_chunk, record_episodes
 
 import srl_jax
 from srl_jax.app.processes import join
@@ -88,18 +88,35 @@ def single(spec_path, tmp_path_factory):
 
 def test_processes_give_the_single_process_results(spec_path, single, tmp_path):
     # Two processes here, three in the two tests below: 11 chunks never split evenly.
-    out = tmp_path / "out2"
-    procs = _launch(2, ["sweep", str(spec_path), "--out", str(out), "--quiet"])
+    out, counts = tmp_path / "out2", tmp_path / "counts"
+    counts.mkdir()
+    code = record_episodes(counts)
+    procs = _launch(2, ["sweep", str(spec_path), "--out", str(out), "--quiet"], code=code)
     _wait(procs)
     merged = _results(out)
     assert merged.identical(single)  # every value, coordinate and attribute, to the bit
+    # Each process computed only its chunks (k % 2 == p, 4 episodes each), every episode
+    # once: the merged file holds both shares.
+    _assert_shares(counts, 2, n_episodes=44, chunk_size=4)
     chunks = sorted(p.name for p in (out / "chunks").glob("chunk_*.nc"))
     assert chunks == [f"chunk_{k:06d}.nc" for k in range(11)]
 
 
+def _assert_shares(counts, n, n_episodes, chunk_size):
+    """Process p computed the episodes of the chunks k with k % n == p, each once."""
+    every = []
+    for p in range(n):
+        share = np.loadtxt(counts / f"p{p}.txt", dtype=int, ndmin=1)
+        want = [e for e in range(n_episodes) if (e // chunk_size) % n == p]
+        assert sorted(share) == want, f"process {p}"
+        every.extend(share)
+    assert sorted(every) == list(range(n_episodes))
+
+
 def test_in_memory_sweep_over_processes(spec_path, single, tmp_path):
-    code = textwrap.dedent(f"""
-        import sys
+    counts = tmp_path / "counts"
+    counts.mkdir()
+    body = textwrap.dedent(f"""
         from srl_jax.app.processes import join
         _, address, _, n, _, i = sys.argv[1:]
         join(address, int(n), int(i))
@@ -109,7 +126,10 @@ def test_in_memory_sweep_over_processes(spec_path, single, tmp_path):
         ds = srl_jax.sweep(config, spec)
         ds.to_netcdf({str(tmp_path)!r} + f"/p{{i}}.nc", engine="h5netcdf")
     """)
-    _wait(_launch(3, [], code=code))
+    _wait(_launch(3, [], code=record_episodes(counts, body)))
+    # Each process computed a third (the chunks k % 3 == p) and holds every episode: the
+    # gather brought it the others' shares.
+    _assert_shares(counts, 3, n_episodes=44, chunk_size=4)
     for p in range(3):  # every process holds every episode
         ds = xr.load_dataset(tmp_path / f"p{p}.nc", engine="h5netcdf")
         for name in single.data_vars:

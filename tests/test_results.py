@@ -159,8 +159,28 @@ def test_result_to_xarray(small_paper, tmp_path):
     assert list(ds.limb.values) == ["1", "2", "3", "4"]
     assert list(ds.role.values) == ["compensating", "disturbing", "compensating", "passive"]
     np.testing.assert_allclose(ds.t.values, np.arange(40) * 0.01, atol=1e-6)
-    np.testing.assert_allclose(ds.theta.values, np.degrees(np.asarray(result.theta)), rtol=1e-6)
-    assert ds.theta.attrs["units"] == "deg" and ds.alpha.attrs["units"] == "deg/s^2"
+    # Every variable's values and units, against this table (not the module's own).
+    deg = 180.0 / np.pi
+    expected = {
+        "moment_norm": (1.0, "N m"),
+        "moment_norm_off": (1.0, "N m"),
+        "moment": (1.0, "N m"),
+        "theta": (deg, "deg"),
+        "theta_nominal": (deg, "deg"),
+        "omega": (deg, "deg/s"),
+        "alpha": (deg, "deg/s^2"),
+        "cost": (1.0, "N m"),
+        "n_feasible": (1.0, "1"),
+        "active": (1.0, "1"),
+        "fallback": (1.0, "1"),
+        "compensating": (1.0, "1"),
+    }
+    assert set(ds.data_vars) == set(expected)
+    for name, (factor, units) in expected.items():
+        want = np.asarray(getattr(result, name), dtype=float) * factor
+        np.testing.assert_allclose(ds[name].values.astype(float), want, rtol=1e-6, err_msg=name)
+        assert ds[name].attrs["units"] == units, name
+    assert np.ptp(ds.omega.values) > 0 and np.ptp(ds.alpha.values) > 0  # not constant
     assert ds.moment_norm.attrs == {"units": "N m", "long_name": "|M| about T10"}
     assert all("units" in ds[v].attrs and "long_name" in ds[v].attrs for v in ds.data_vars)
     assert ds.attrs["delta_max_deg"] == 20.0

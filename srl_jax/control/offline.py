@@ -17,11 +17,18 @@ is a smooth objective over a polytope. It is solved by an augmented Lagrangian m
 
 (the box, and by default the braking condition at the episode's end, are constraints too)
 which is minimised by L-BFGS (``optax.lbfgs``); then lambda <- max(0, lambda + rho g) and
-rho grows geometrically. The
-series is evaluated exactly as an online episode's (state at t_k, accelerations applied from
-t_k). ``objective="max"`` minimises the smooth maximum tau log mean exp(|M|/tau) instead.
+rho grows geometrically. The series is the stage cost of the episode's
+:class:`~srl_jax.task.task.Task` (:meth:`~srl_jax.task.task.Task.series`), evaluated
+exactly as an online episode's (state at t_k, accelerations applied from t_k).
+``objective="max"`` minimises the smooth maximum tau log mean exp(|M|/tau) instead.
 With a config's objective (:mod:`srl_jax.task.objective`) |M(t_k)| is replaced by the step's
 objective, the same the online layer minimises: the optimum is its reference.
+
+On an MJX model the task's other constraints are kept too, as the online planners keep
+them: each compensating joint's range (|theta_k - mid| <= half at every step and, with
+``terminal_braking``, able to stop inside it at the end) and each joint's actuator limit
+(|tau_k| / limit <= 1 at every step, from inverse dynamics). Before issue 26 the optimum
+dropped both; on a model without ranges or limits nothing changes.
 
 It is a reference, not a certificate: the problem is not convex (|M| is trigonometric in the
 angles), so it is solved from several starts (no compensation, and the online layer's
@@ -34,6 +41,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
@@ -41,14 +49,23 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
-from srl_jax.control.rollout import deviation_of, evaluate_plan, paper_nominal, start_deviation
+from srl_jax.control.rollout import (
+    deviation_of,
+    evaluate_plan,
+    paper_nominal,
+    plan_states,
+    start_deviation,
+)
 from srl_jax.core.types import PlannerConfig, PlannerParams, Result, Scenario, System
-from srl_jax.task.objective import objective_series
+from srl_jax.physics.feasibility import stopping_point
+from srl_jax.task.task import make_task
 
 __all__ = [
     "VIOLATION_TOLERANCE",
+    "EpisodeProblem",
     "OptimumSettings",
     "deviation_of",
+    "episode_problem",
     "evaluate_plan",
     "optimise_episode",
     "progress_bar",
@@ -114,6 +131,66 @@ def _objective(settings: OptimumSettings, norm: Array) -> Array:
     return jnp.mean(norm)
 
 
+class EpisodeProblem(NamedTuple):
+    """The offline problem of one episode over the plan alpha (T, c).
+
+    Attributes:
+        objective: alpha -> () the episode's objective (the task's stage cost, its mean or
+            smooth max).
+        constraints: alpha -> (G,) every constraint g(alpha) <= 0: the band, the box, the
+            terminal braking condition, and on an MJX model the ranges (rad) and the
+            actuator limits (the force's fraction of its limit, minus 1).
+    """
+
+    objective: Callable[[Array], Array]
+    constraints: Callable[[Array], Array]
+
+
+def episode_problem(
+    config: PlannerConfig,
+    settings: OptimumSettings,
+    system,
+    params: PlannerParams,
+    scenario: Scenario,
+) -> EpisodeProblem:
+    """The objective and the constraints the optimum solves, from the episode's Task."""
+    dtype = scenario.theta0.dtype
+    a_max, delta = params.alpha_max, params.delta_max
+    comp = jnp.asarray(config.compensating)
+    t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
+    nominal = paper_nominal(config, params, scenario, t)
+    alpha_nom = nominal.alpha[:, comp]
+    dev0, v0 = start_deviation(config, scenario)
+    # The task along the episode's T steps and its end (the ranges' last row).
+    t_end = jnp.arange(config.n_steps + 1, dtype=dtype) * params.dt
+    task = make_task(config, system, params, paper_nominal(config, params, scenario, t_end))
+
+    def objective(alpha):
+        states = plan_states(config, params, scenario, nominal, alpha)
+        return _objective(settings, task.series(*states))
+
+    def constraints(alpha):
+        dev, v = deviation_of(alpha - alpha_nom, dev0, v0, params.dt)
+        parts = [dev[1:] - delta, -dev[1:] - delta, alpha - a_max, -alpha - a_max]
+        if settings.terminal_braking:
+            stop = dev[-1] + v[-1] * jnp.abs(v[-1]) / (2.0 * a_max)
+            parts += [stop - delta, -stop - delta]
+        if task.ranged:  # each compensating joint's range, a band about its middle
+            mid, half = task.range_band(dev.dtype)
+            at = task.nominal.theta[:, comp] + dev - mid
+            parts += [at[1:] - half, -at[1:] - half]
+            if settings.terminal_braking:
+                rate = task.nominal.omega[-1, comp] + v[-1]
+                stop = stopping_point(at[-1], rate, a_max)
+                parts += [stop - half, -stop - half]
+        if task.limited:  # every joint force within its actuator limit, at every step
+            forces = task.joint_forces(*plan_states(config, params, scenario, nominal, alpha))
+            parts += [jnp.abs(forces) / task.limits(forces.dtype) - 1.0]
+        return jnp.concatenate([p.ravel() for p in parts])
+
+    return EpisodeProblem(objective, constraints)
+
+
 @functools.partial(jax.jit, static_argnums=(0, 1))
 def solve_optimum(
     config: PlannerConfig,
@@ -125,32 +202,17 @@ def solve_optimum(
 ) -> tuple[Array, Array, Array]:
     """Augmented-Lagrangian solution from ``alpha_init`` (T, c).
 
-    Every constraint (box, band, terminal braking) is an inequality g(alpha) <= 0 in the
+    Every constraint of :func:`episode_problem` (box, band, terminal braking; an MJX model's
+    ranges and actuator limits) is an inequality g(alpha) <= 0 in the
     augmented Lagrangian; each subproblem is minimised by ``optax.lbfgs`` (zoom line
     search), which copes with the poor scaling of accelerations that act through double
     integration.
 
     Returns:
         The plan (T, c), its objective, and its largest constraint violation (>= 0; rad for
-        the band, rad/s^2 for the box).
+        the band and the ranges, rad/s^2 for the box, a fraction for an actuator limit).
     """
-    a_max, delta = params.alpha_max, params.delta_max
-    comp = jnp.asarray(config.compensating)
-    t = jnp.arange(config.n_steps, dtype=alpha_init.dtype) * params.dt
-    alpha_nom = paper_nominal(config, params, scenario, t).alpha[:, comp]
-    dev0, v0 = start_deviation(config, scenario)
-
-    def objective(alpha):
-        result = evaluate_plan(config, system, params, scenario, alpha)
-        return _objective(settings, objective_series(config, system, params, result))
-
-    def constraints(alpha):
-        dev, v = deviation_of(alpha - alpha_nom, dev0, v0, params.dt)
-        parts = [dev[1:] - delta, -dev[1:] - delta, alpha - a_max, -alpha - a_max]
-        if settings.terminal_braking:
-            stop = dev[-1] + v[-1] * jnp.abs(v[-1]) / (2.0 * a_max)
-            parts += [stop - delta, -stop - delta]
-        return jnp.concatenate([p.ravel() for p in parts])
+    objective, constraints = episode_problem(config, settings, system, params, scenario)
 
     def lagrangian(alpha, lam, rho):
         g = constraints(alpha)
@@ -199,7 +261,8 @@ def solve_optimum(
 
 
 VIOLATION_TOLERANCE = 1e-7
-"""Largest constraint violation (rad, rad/s^2) at which a solution counts as feasible."""
+"""Largest constraint violation (rad, rad/s^2; a joint force's fraction of its actuator
+limit) at which a solution counts as feasible."""
 
 
 def optimise_episode(

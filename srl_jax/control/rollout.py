@@ -259,6 +259,23 @@ def deviation_of(alpha_extra: Array, dev0: Array, v0: Array, dt: Array) -> tuple
     return dev, v
 
 
+def plan_states(
+    config: PlannerConfig, params: PlannerParams, scenario: Scenario, nominal: Nominal, alpha_c
+) -> tuple[Array, Array, Array]:
+    """Every limb's (theta, omega, alpha) (T, n) at the control steps under a plan (T, c).
+
+    ``nominal``: the paper's nominal at the T steps (:func:`paper_nominal`); the
+    compensating limbs start at the scenario's deviation and integrate the plan.
+    """
+    comp = jnp.asarray(config.compensating)
+    dev, v = deviation_of(
+        alpha_c - nominal.alpha[:, comp], *start_deviation(config, scenario), params.dt
+    )
+    theta = nominal.theta.at[:, comp].add(dev[:-1])
+    omega = nominal.omega.at[:, comp].add(v[:-1])
+    return theta, omega, nominal.alpha.at[:, comp].set(alpha_c)
+
+
 def evaluate_plan(
     config: PlannerConfig,
     system: System,
@@ -275,13 +292,9 @@ def evaluate_plan(
     t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
     nominal = paper_nominal(config, params, scenario, t)
     planned = alpha_c is not None
-    start = start_deviation(config, scenario)
 
     def series(alpha_c):
-        dev, v = deviation_of(alpha_c - nominal.alpha[:, comp], *start, params.dt)
-        theta = nominal.theta.at[:, comp].add(dev[:-1])
-        omega = nominal.omega.at[:, comp].add(v[:-1])
-        alpha = nominal.alpha.at[:, comp].set(alpha_c)
+        theta, omega, alpha = plan_states(config, params, scenario, nominal, alpha_c)
         return theta, omega, alpha, system_moment(system, theta, omega, alpha)
 
     off = series(nominal.alpha[:, comp])

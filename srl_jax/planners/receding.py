@@ -62,8 +62,8 @@ from srl_jax.core.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
 from srl_jax.planners.plans import interpolation_tables, n_knots, shift
 from srl_jax.planners.refine import make_optimizer
-from srl_jax.planners.samplers import standard_normal
-from srl_jax.task.step import norm_model
+from srl_jax.planners.samplers import elite_fit, mppi_mean, standard_normal
+from srl_jax.task.task import make_task
 from srl_jax.task.window import window_task
 
 __all__ = ["RecedingState", "SEARCHES", "receding_planner"]
@@ -153,16 +153,11 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
     def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
         params, state = inputs.params, inputs.plan
 
-        norm_at = norm_model(inputs.config, inputs.system, inputs.nominal, params)
         task = window_task(
-            inputs.config,
-            inputs.system,
-            params,
+            make_task(inputs.config, inputs.system, params, inputs.nominal),
             inputs.theta,
             inputs.omega,
-            inputs.nominal,
             inputs.remaining,
-            norm_at,
             inputs.previous,
             inputs.window_model,
         )
@@ -214,22 +209,13 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             z_best, e_best = checked[i], jax.tree.map(lambda x: x[i], exact)
             pool = checked, exact
 
+        if search == "mppi":
+            mean = mppi_mean(samples, costs, params.sampler_temperature)
+        elif search == "cem":
+            mean, spread, n_ok = elite_fit(samples, costs, n_elite)
+            std = jnp.where(n_ok >= 2, spread + 0.01 * params.sampler_std * a_max, std)
         if search in ("mppi", "cem"):
-            if search == "mppi":
-                finite = jnp.isfinite(costs)
-                gap = jnp.where(finite, costs - costs[best], 0.0)
-                logits = jnp.where(finite, -gap / params.sampler_temperature, -jnp.inf)
-                w = jnp.where(jnp.any(finite), jax.nn.softmax(logits), 0.0)
-            else:
-                elite = jnp.argsort(costs)[:n_elite]
-                w = jnp.zeros_like(costs).at[elite].set(1.0 / n_elite)
-                w = jnp.where(jnp.isfinite(costs), w, 0.0)
-                w = w / jnp.maximum(jnp.sum(w), 1e-30)
-            mean = jnp.tensordot(w, jnp.where(jnp.isfinite(costs)[:, None, None], samples, 0.0), 1)
             e_mean = evaluate(mean)
-            if search == "cem":
-                var = jnp.tensordot(w, (samples - mean) ** 2, 1)
-                std = jnp.sqrt(var) + 0.01 * params.sampler_std * a_max
             better = _safe(e_mean.cost) <= e_best.cost
             z_best, e_best = pick(better, mean, z_best), pick(better, e_mean, e_best)
 
@@ -256,7 +242,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             fallback=~e_best.ok,
             lo=task.alpha_nom[0] + task.lo,
             hi=task.alpha_nom[0] + task.hi,
-            norm_at=norm_at,
+            norm_at=task.norm_at,
             tau=params.dt * jnp.arange(1, 2, dtype=dtype),
         )
         return choice, RecedingState(z_best, phase, std, opt_state)

@@ -40,6 +40,8 @@ from jax import Array
 from srl_jax.core.checks import InputError
 
 __all__ = [
+    "elite_fit",
+    "mppi_mean",
     "Sampler",
     "cross_entropy",
     "make_sampler",
@@ -127,6 +129,40 @@ def _argmin(samples: Array, costs: Array) -> tuple[Array, Array]:
     return samples[best], costs[best]
 
 
+def _along(mask: Array, like: Array) -> Array:
+    """``mask`` (m,) shaped to broadcast against ``like`` (m, ...)."""
+    return mask.reshape(mask.shape + (1,) * (like.ndim - 1))
+
+
+def mppi_mean(samples: Array, costs: Array, temperature: Array) -> Array:
+    """MPPI's weighted mean of samples (m, ...) by their costs (m,), +inf for infeasible.
+
+    w_i ∝ exp(-(J_i - J_min) / temperature) over the feasible samples, 0 elsewhere (all
+    zero, so the mean is 0, where none is feasible). Shared by the held planner's sampler
+    and the receding planners (:mod:`srl_jax.planners.receding`).
+    """
+    feasible = jnp.isfinite(costs)
+    best_cost = jnp.min(costs)
+    z = jnp.where(feasible, -(costs - best_cost) / temperature, -jnp.inf)
+    weights = jnp.where(jnp.any(feasible), jax.nn.softmax(z), 0.0)
+    return jnp.sum(jnp.where(_along(feasible, samples), _along(weights, samples) * samples, 0.0), 0)
+
+
+def elite_fit(samples: Array, costs: Array, n_elite: int) -> tuple[Array, Array, Array]:
+    """CEM's refit: the mean and standard deviation (...) of the n_elite best samples.
+
+    Over the feasible ones among them (equal weights); also returns how many were
+    feasible (a refit from fewer than 2 should not be used). Shared by the held planner's
+    sampler and the receding planners.
+    """
+    order = jnp.argsort(costs)[:n_elite]
+    elite, elite_ok = samples[order], jnp.isfinite(costs[order])
+    weight = _along(elite_ok / jnp.maximum(jnp.sum(elite_ok), 1), elite)
+    mean = jnp.sum(weight * elite, 0)
+    std = jnp.sqrt(jnp.sum(weight * (elite - mean) ** 2, 0))
+    return mean, std, jnp.sum(elite_ok)
+
+
 def uniform_search(n_candidates: int) -> Sampler:
     """The paper's random search: incumbents plus uniform draws, scored at once."""
     if n_candidates < 2:
@@ -160,9 +196,7 @@ def mppi(n_candidates: int) -> Sampler:
         costs = _safe(score(samples))
         best, best_cost = _argmin(samples, costs)
         feasible = jnp.isfinite(costs)
-        z = jnp.where(feasible, -(costs - best_cost) / params.sampler_temperature, -jnp.inf)
-        weights = jax.nn.softmax(z)
-        weighted = jnp.sum(jnp.where(feasible[:, None], weights[:, None] * samples, 0.0), 0)
+        weighted = mppi_mean(samples, costs, params.sampler_temperature)
         weighted_cost = _safe(score(weighted[None]))[0]
         use_mean = jnp.any(feasible) & (weighted_cost <= best_cost)
         alpha = jnp.where(use_mean, weighted, best)
@@ -194,12 +228,9 @@ def cross_entropy(n_candidates: int, iterations: int = 5, elite_fraction: float 
             mean, std, best, best_cost, n_feasible = carry
             samples = _gaussian(round_key, mean, std, (per_round, c), a_max)
             costs = _safe(score(samples))
-            order = jnp.argsort(costs)[:n_elite]
-            elite, elite_ok = samples[order], jnp.isfinite(costs[order])
-            weight = elite_ok / jnp.maximum(jnp.sum(elite_ok), 1)
-            fit_mean = jnp.sum(weight[:, None] * elite, 0)
-            fit_std = jnp.sqrt(jnp.sum(weight[:, None] * (elite - fit_mean) ** 2, 0)) + 1e-3 * a_max
-            refit = jnp.sum(elite_ok) >= 2
+            fit_mean, fit_std, n_ok = elite_fit(samples, costs, n_elite)
+            fit_std = fit_std + 1e-3 * a_max
+            refit = n_ok >= 2
             mean = jnp.where(refit, fit_mean, mean)
             std = jnp.where(refit, fit_std, std)
             sample_best, sample_cost = _argmin(samples, costs)

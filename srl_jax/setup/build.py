@@ -21,7 +21,7 @@ from srl_jax.physics.mjx_backend import mjx_system, mjx_system_from_model
 from srl_jax.setup.anthropometry import Body, body_from_table
 from srl_jax.setup.config import Config, ConfigError, LimbConfig, validated
 from srl_jax.setup.models import compiled_model, inertia_warnings, model_path
-from srl_jax.task.objective import Objective
+from srl_jax.task.objective import TERMS, Objective
 
 __all__ = [
     "Built",
@@ -234,14 +234,14 @@ def build_objective(config, *, body=None, dtype=None) -> Objective | None:
     t10 = t10_height(config, body)
     weights, axes, points, jerk = [], [], [], 0.0
     for term in config.objective.terms:
-        if term.kind == "jerk":
+        if TERMS[term.kind].to_term is None:  # the jerk
             jerk = term.weight
             continue
         default = {
-            "t10_moment": (0.0, 0.0, 0.0),
-            "l5s1_moment": (0.0, 0.0, l5s1_height(config, body) - t10),
-            "cop_shift": (0.0, 0.0, -t10),
-        }.get(term.kind)
+            "t10": (0.0, 0.0, 0.0),
+            "l5s1": (0.0, 0.0, l5s1_height(config, body) - t10),
+            "floor": (0.0, 0.0, -t10),
+        }.get(TERMS[term.kind].point)
         weights.append(term.weight)
         axes.append(term.axis_weights or (1.0, 1.0, 1.0))
         points.append(term.point_m or default)

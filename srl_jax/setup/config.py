@@ -28,6 +28,7 @@ from srl_jax.core.checks import (
 from srl_jax.planners import PLANNERS
 from srl_jax.setup.models import resolve_joints
 from srl_jax.setup.yaml_file import read_yaml
+from srl_jax.task.objective import KINDS, TERMS
 
 __all__ = [
     "CaseConfig",
@@ -407,8 +408,8 @@ class ModelConfig(StrictModel):
         return self
 
 
-ObjectiveKind = Literal["t10_moment", "l5s1_moment", "moment", "cop_shift", "jerk"]
-_POINT_KINDS = ("l5s1_moment", "moment", "cop_shift")
+ObjectiveKind = Literal[KINDS]
+_POINT_KINDS = tuple(k for k, term in TERMS.items() if term.point in ("l5s1", "floor", "given"))
 
 
 class ObjectiveTerm(StrictModel):
@@ -434,13 +435,13 @@ class ObjectiveTerm(StrictModel):
 
     @model_validator(mode="after")
     def _check(self) -> ObjectiveTerm:
-        if self.kind == "jerk" and self.axis_weights is not None:
+        if TERMS[self.kind].to_term is None and self.axis_weights is not None:
             raise ValueError(
-                f"axis_weights {list(self.axis_weights)} is not allowed for kind 'jerk'; "
+                f"axis_weights {list(self.axis_weights)} is not allowed for kind {self.kind!r}; "
                 "allowed: for the moment and CoP terms"
             )
-        if self.kind == "moment" and self.point_m is None:
-            raise ValueError("point_m: missing: kind 'moment' needs the point (m, in H)")
+        if TERMS[self.kind].point == "given" and self.point_m is None:
+            raise ValueError(f"point_m: missing: kind {self.kind!r} needs the point (m, in H)")
         if self.point_m is not None and self.kind not in _POINT_KINDS:
             raise ValueError(
                 f"point_m {list(self.point_m)} is not allowed for kind {self.kind!r}; "

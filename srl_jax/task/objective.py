@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import operator
+from collections.abc import Callable
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -40,10 +41,13 @@ from srl_jax.physics.dynamics import MomentBasis
 
 __all__ = [
     "KINDS",
+    "TERMS",
     "Objective",
+    "TermKind",
     "jerk_term",
     "objective_series",
     "objective_terms",
+    "objective_terms_at",
     "safe_norm",
     "term_bases",
     "term_maps",
@@ -51,16 +55,52 @@ __all__ = [
     "wrench_kinds",
 ]
 
-KINDS = ("t10_moment", "l5s1_moment", "moment", "cop_shift", "jerk")
+
+class TermKind(NamedTuple):
+    """What one kind of objective term is (an entry of :data:`TERMS`).
+
+    Attributes:
+        unit: the term's unit.
+        point: the point its moment is taken about by default: ``t10`` (the origin of H),
+            ``l5s1`` (L5/S1, from the wearer's body), ``floor`` (the floor below T10) or
+            ``given`` (the config's ``point_m``, required); None for the jerk, which is not
+            a function of the wrench.
+        to_term: ``(about, objective, system) -> (3, 6)``, the term's linear map of the
+            wrench from ``about`` = [I, -[P]x] (the moment about the point P, M - P x F),
+            before the weights; None for the jerk.
+    """
+
+    unit: str
+    point: str | None
+    to_term: Callable[..., Array] | None
+
+
+def _moment_about(about: Array, objective, system) -> Array:
+    """The moment about the term's point itself."""
+    return about
+
+
+def _cop_shift(about: Array, objective, system) -> Array:
+    """S = (M_O,y, -M_O,x, 0) / W: the centre of pressure's shift (m)."""
+    to_shift = jnp.asarray([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], about.dtype)
+    return to_shift @ about / support_weight(objective, system)
+
+
+TERMS: dict[str, TermKind] = {
+    "t10_moment": TermKind("N m", "t10", _moment_about),
+    "l5s1_moment": TermKind("N m", "l5s1", _moment_about),
+    "moment": TermKind("N m", "given", _moment_about),
+    "cop_shift": TermKind("m", "floor", _cop_shift),
+    "jerk": TermKind("rad/s^3", None, None),
+}
+"""The objective's term kinds: a new wrench term is one entry here (and its test against
+MuJoCo's sensors in ``tests/test_objective.py``); the config schema, the default points
+(:func:`srl_jax.setup.build.build_objective`) and the reports read it."""
+
+KINDS = tuple(TERMS)
 """The objective's term kinds."""
 
-UNITS = {
-    "t10_moment": "N m",
-    "l5s1_moment": "N m",
-    "moment": "N m",
-    "cop_shift": "m",
-    "jerk": "rad/s^3",
-}
+UNITS = {kind: term.unit for kind, term in TERMS.items()}
 
 
 class Objective(NamedTuple):
@@ -84,7 +124,7 @@ class Objective(NamedTuple):
 
 def wrench_kinds(kinds: tuple[str, ...]) -> tuple[str, ...]:
     """The kinds of the wrench terms (all but ``jerk``), in order."""
-    return tuple(k for k in kinds if k != "jerk")
+    return tuple(k for k in kinds if TERMS[k].to_term is not None)
 
 
 def _skew(p: Array) -> Array:
@@ -111,11 +151,9 @@ def term_maps(kinds: tuple[str, ...], objective: Objective, system) -> Array:
     rows = []
     dtype = objective.weight.dtype
     eye = jnp.eye(3, dtype=dtype)
-    to_shift = jnp.asarray([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]], dtype)
     for t, kind in enumerate(wrench_kinds(kinds)):
         about = jnp.concatenate([eye, -_skew(objective.point[t])], axis=1)  # M - P x F
-        if kind == "cop_shift":
-            about = to_shift @ about / support_weight(objective, system)
+        about = TERMS[kind].to_term(about, objective, system)
         scale = objective.weight[t] * objective.axis_weights[t]
         rows.append(scale[:, None] * about)
     return jnp.stack(rows)
@@ -154,8 +192,16 @@ def objective_terms(config, system, params, result) -> dict[str, Array]:
     """
     if not config.objective:
         return {"t10_moment": result.moment_norm}
+    return objective_terms_at(config, system, params, result.theta, result.omega, result.alpha)
+
+
+def objective_terms_at(config, system, params, theta, omega, alpha) -> dict[str, Array]:
+    """:func:`objective_terms` of full states (T, n) of consecutive steps (an objective's).
+
+    The jerk term takes the acceleration before the first step as 0 (the nominal's).
+    """
     obj = params.objective
-    wrench = system_wrench(system, result.theta, result.omega, result.alpha)
+    wrench = system_wrench(system, theta, omega, alpha)
     values = safe_norm(term_vectors(config.objective, obj, system, wrench))
     out, wrench_index = {}, 0
     for kind in config.objective:
@@ -165,9 +211,11 @@ def objective_terms(config, system, params, result) -> dict[str, Array]:
             name, n = f"{kind}_{n}", n + 1
         if kind == "jerk":
             comp = jnp.asarray(config.compensating)
-            alpha = result.alpha[..., comp]
-            previous = jnp.concatenate([jnp.zeros_like(alpha[..., :1, :]), alpha[..., :-1, :]], -2)
-            out[name] = jerk_term(obj, alpha, previous, params.dt)
+            alpha_c = alpha[..., comp]
+            previous = jnp.concatenate(
+                [jnp.zeros_like(alpha_c[..., :1, :]), alpha_c[..., :-1, :]], -2
+            )
+            out[name] = jerk_term(obj, alpha_c, previous, params.dt)
         else:
             out[name] = values[..., wrench_index]
             wrench_index += 1

@@ -13,14 +13,15 @@ The constraints are monotone in each limb's acceleration, so the feasible set is
 :func:`step_problem` returns it with the cost and a feasibility-aware score. On an MJX model
 the joint ranges narrow the box and the actuator limits make candidates infeasible.
 
-The moment is a sum over limbs, so the limbs the layer does not change (the disturbance and
-any other) are evaluated once per step (:func:`fixed_moment`), not once per candidate.
+The held acceleration is this planner's decision; what it costs and which are allowed is
+the step's :class:`~srl_jax.task.task.Task` (built along the horizon's H + 1 nominal rows):
+its stage cost at the H predicted states, its box, band, braking condition, joint ranges and
+actuator limits. The limbs the layer does not change (the disturbance and any other) are
+evaluated once per step by the task, not once per candidate.
 """
 
 from __future__ import annotations
 
-import functools
-import operator
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -28,94 +29,12 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, System
-from srl_jax.physics.backend import backend_of
-from srl_jax.physics.dynamics import (
-    force_at_t10,
-    moment_about_t10,
-    moment_basis,
-    moment_components,
-    wrench_basis,
-)
+from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams
 from srl_jax.physics.feasibility import feasible_interval, predict
-from srl_jax.physics.mjx_backend import mjx_wrench
-from srl_jax.physics.mjx_scoring import (
-    actuator_limits,
-    has_ranges,
-    outputs_model,
-    range_interval,
-    torque_excess,
-)
-from srl_jax.task.objective import jerk_term, term_bases, term_maps, term_vectors
+from srl_jax.physics.mjx_scoring import outputs_model, range_interval
+from srl_jax.task.task import Task, make_task
 
-__all__ = [
-    "StepProblem",
-    "fixed_moment",
-    "norm_model",
-    "score_candidates",
-    "select_limbs",
-    "step_problem",
-    "term_models",
-]
-
-
-def select_limbs(system: System, index: tuple[int, ...]) -> System:
-    """The sub-system of the limbs at ``index`` (gravity kept)."""
-    idx = jnp.asarray(index)
-    return system._replace(
-        pivot=system.pivot[idx],
-        axis=system.axis[idx],
-        zero_direction=system.zero_direction[idx],
-        com_distance=system.com_distance[idx],
-        mass=system.mass[idx],
-    )
-
-
-def _others(config: PlannerConfig, n: int) -> tuple[int, ...]:
-    return tuple(i for i in range(n) if i not in config.compensating)
-
-
-def fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
-    """(H + 1, 3) moment of the limbs the layer does not change, at t_k + j dt."""
-    others = _others(config, system.n_limbs)
-    if not others:
-        return jnp.zeros(nominal.theta.shape[:1] + (3,), nominal.theta.dtype)
-    sub = select_limbs(system, others)
-    idx = jnp.asarray(others)
-    return moment_about_t10(
-        sub, nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx]
-    )
-
-
-def _fixed_wrench(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
-    """(H + 1, 6) wrench (M, F) of the limbs the layer does not change, at t_k + j dt."""
-    others = _others(config, system.n_limbs)
-    if not others:
-        return jnp.zeros(nominal.theta.shape[:1] + (6,), nominal.theta.dtype)
-    sub, idx = select_limbs(system, others), jnp.asarray(others)
-    state = (nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx])
-    return jnp.concatenate([moment_about_t10(sub, *state), force_at_t10(sub, *state)], -1)
-
-
-def term_models(config: PlannerConfig, system: System, params: PlannerParams, nominal: Nominal):
-    """Each wrench term of the objective as (fixed (H + 1, 3), :class:`MomentBasis`).
-
-    Analytic backend only: the term's value at a state is |fixed[row] + basis(state)| with
-    the compensating limbs' features in the basis. Without an objective: the moment about
-    T10 (:func:`fixed_moment`, :func:`moment_basis`).
-    """
-    if not config.objective:
-        return [
-            (
-                fixed_moment(config, system, nominal),
-                moment_basis(select_limbs(system, config.compensating)),
-            )
-        ]
-
-    maps = term_maps(config.objective, params.objective, system)
-    fixed = _fixed_wrench(config, system, nominal)
-    bases = term_bases(maps, wrench_basis(select_limbs(system, config.compensating)))
-    return [(fixed @ k.T, basis) for k, basis in zip(maps, bases, strict=True)]
+__all__ = ["StepProblem", "score_candidates", "step_problem"]
 
 
 class StepProblem(NamedTuple):
@@ -128,7 +47,7 @@ class StepProblem(NamedTuple):
         lo: (c,) lower ends of the exact feasible box.
         hi: (c,) upper ends (lo > hi where a limb has no feasible acceleration).
         tau: (H,) prediction times.
-        norm_at: the step's moment model, |M| at given states (see :func:`norm_model`).
+        norm_at: the stage cost at given states (:meth:`srl_jax.task.task.Task.norm_at`).
         torque_excess: alpha -> () the largest joint force over its actuator limit, minus 1
             (<= 0: within the limits); None where the model has no limits (analytic).
         range_box: (lo, hi) (c,) the accelerations that keep the compensating joints in
@@ -171,7 +90,8 @@ def step_problem(
     tau = params.dt * jnp.arange(1, config.horizon + 1, dtype=theta.dtype)
     theta_nom = nominal.theta[1:, comp_idx]
     omega_nom_end = nominal.omega[-1, comp_idx]
-    norm_at = norm_model(config, system, nominal, params)
+    task = make_task(config, system, params, nominal)
+    norm_at = task.norm_at
     rows = jnp.arange(1, config.horizon + 1)
     theta_free, omega_free = predict(theta, omega, jnp.zeros_like(theta), tau)
     lo, hi = feasible_interval(
@@ -184,17 +104,14 @@ def step_problem(
     )
 
     def jerk(alpha: Array) -> Array:
-        if "jerk" not in config.objective:
+        if not task.has_jerk:
             return 0.0
 
-        last = jnp.zeros_like(alpha) if previous is None else previous
-        return jerk_term(params.objective, alpha, last, params.dt)
+        return task.jerk(alpha, jnp.zeros_like(alpha) if previous is None else previous)
 
-    if not backend_of(system).closed_form:
+    if task.terms is None:
         free = (theta_free, omega_free)
-        return _mjx_step_problem(
-            config, system, params, theta, omega, nominal, tau, free, lo, hi, norm_at, jerk
-        )
+        return _mjx_step_problem(task, theta, omega, tau, free, lo, hi, jerk)
 
     def cost(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
@@ -211,9 +128,7 @@ def step_problem(
     return StepProblem(cost, score, lo, hi, tau, norm_at)
 
 
-def _mjx_step_problem(
-    config, system, params, theta, omega, nominal, tau, free, lo, hi, norm_at, jerk
-):
+def _mjx_step_problem(task: Task, theta, omega, tau, free, lo, hi, jerk):
     """The step problem on an MJX model: its joint ranges and actuator limits too.
 
     The candidates' wrench and joint forces come from
@@ -222,9 +137,10 @@ def _mjx_step_problem(
     (:func:`srl_jax.physics.mjx_scoring.range_interval`); a candidate whose inverse-dynamics force
     exceeds a joint's actuator limit at the step's start or a predicted state is infeasible.
     """
+    config, system, params, nominal = task.config, task.system, task.params, task.nominal
     comp_idx = jnp.asarray(config.compensating)
     range_box = None
-    if has_ranges(system, config):
+    if task.ranged:
         theta_free, omega_free = free  # the step's prediction at zero acceleration
         braking = config.feasibility == "braking"
         range_box = range_interval(
@@ -233,13 +149,12 @@ def _mjx_step_problem(
         lo, hi = jnp.maximum(lo, range_box[0]), jnp.minimum(hi, range_box[1])
     alpha_nom = nominal.alpha[0, comp_idx]
     outputs = outputs_model(config, system, nominal, theta, omega, tau, alpha_nom, params.alpha_max)
-    limit = actuator_limits(system, theta.dtype)
-    limited = limit.size > 0
+    limited = task.limited
 
     def evaluate(alpha: Array) -> tuple[Array, Array]:
         wrench, forces = outputs(alpha)
-        value = jnp.mean(_wrench_value(config, params, system, wrench)) + jerk(alpha)
-        excess = torque_excess(forces, limit) if limited else jnp.asarray(-1.0, value.dtype)
+        value = jnp.mean(task.wrench_norm(wrench)) + jerk(alpha)
+        excess = task.excess(forces) if limited else jnp.asarray(-1.0, value.dtype)
         return value, excess
 
     def cost(alpha: Array) -> Array:
@@ -253,16 +168,8 @@ def _mjx_step_problem(
     def excess(alpha: Array) -> Array:
         return evaluate(alpha)[1]
 
+    norm_at = task.norm_at
     return StepProblem(cost, score, lo, hi, tau, norm_at, excess if limited else None, range_box)
-
-
-def _wrench_value(config: PlannerConfig, params, system, wrench: Array) -> Array:
-    """(...) |M| of wrenches (..., 6), or the sum of the objective's wrench terms."""
-    if not config.objective:
-        return jnp.linalg.norm(wrench[..., :3], axis=-1)
-
-    vectors = term_vectors(config.objective, params.objective, system, wrench)
-    return jnp.sum(jnp.linalg.norm(vectors, axis=-1), -1)
 
 
 def score_candidates(
@@ -283,39 +190,3 @@ def score_candidates(
     """
     problem = step_problem(config, system, params, theta, omega, nominal, previous)
     return jax.vmap(problem.score)(candidates)
-
-
-def norm_model(config: PlannerConfig, system, nominal: Nominal, params=None):
-    """The step's moment model, ``norm_at(rows, theta_c, omega_c, alpha_c) -> (K,)``.
-
-    |M| at the nominal rows (K,) with the compensating limbs at the given states (K, c) and
-    the other limbs on their nominal; with an objective, the sum of its wrench terms
-    (:mod:`srl_jax.task.objective`; ``params`` holds their numbers).
-
-    Analytic backend: the other limbs' moment once per step plus the compensating limbs'
-    :class:`~srl_jax.physics.dynamics.MomentBasis`, component by component (one basis per term).
-    MJX backend: inverse dynamics of the whole model per evaluation.
-    """
-    comp_idx = jnp.asarray(config.compensating)
-    if backend_of(system).closed_form:
-        terms = term_models(config, system, params, nominal)
-
-        def analytic(rows, theta_c, omega_c, alpha_c):
-            values = []
-            for fixed_all, basis in terms:
-                parts = moment_components(basis, theta_c, omega_c, alpha_c)
-                fixed = fixed_all[rows]
-                values.append(
-                    jnp.sqrt(sum((fixed[:, k] + part) ** 2 for k, part in enumerate(parts)))
-                )
-            return functools.reduce(operator.add, values)
-
-        return analytic
-
-    def mjx(rows, theta_c, omega_c, alpha_c):
-        theta = nominal.theta[rows].at[:, comp_idx].set(theta_c)
-        omega = nominal.omega[rows].at[:, comp_idx].set(omega_c)
-        alpha = nominal.alpha[rows].at[:, comp_idx].set(alpha_c)
-        return _wrench_value(config, params, system, mjx_wrench(system, theta, omega, alpha))
-
-    return mjx

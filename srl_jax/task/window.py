@@ -1,10 +1,12 @@
-r"""The task: what a plan of the compensating limbs is scored by over a window.
+r"""A receding plan's window: a plan of the compensating limbs, filtered and scored by the task.
 
-Kept apart from the planners (as hydrax keeps ``Task`` apart from its controllers): a
-planner proposes relative accelerations r (P, c) for the P control periods of the window,
-one per period (the limbs' accelerations minus the nominal's); the task makes them feasible
-(:func:`srl_jax.physics.feasibility.filter_plan`: the box, the band at every instant, the braking
-condition at every period's end) and scores the feasible plan by
+Kept apart from the planners (as hydrax keeps ``Task`` apart from its controllers), and
+scored by the step's :class:`~srl_jax.task.task.Task` (the same stage cost and constraints
+as the held step's and the offline optimum's): a planner proposes relative accelerations
+r (P, c) for the P control periods of the window, one per period (the limbs' accelerations
+minus the nominal's); the window makes them feasible
+(:func:`srl_jax.physics.feasibility.filter_plan`: the box, the band at every instant, the
+braking condition at every period's end) and scores the feasible plan by
 
     J(r) = sum_j w_j |M(x_j, alpha_j)| / sum_j w_j,    j = 0..P-1,
 
@@ -34,30 +36,12 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.physics.backend import backend_of
-from srl_jax.physics.dynamics import moment_basis
 from srl_jax.physics.feasibility import filter_plan, period_interval, predict, stopping_point
 from srl_jax.physics.mjx_backend import mjx_outputs
-from srl_jax.physics.mjx_scoring import (
-    actuator_limits,
-    has_ranges,
-    range_band,
-    select_outputs,
-    torque_excess,
-    window_outputs,
-    wrench_size,
-)
-from srl_jax.task.objective import jerk_term, term_vectors
-from srl_jax.task.step import fixed_moment, select_limbs, term_models
+from srl_jax.physics.mjx_scoring import select_outputs, window_outputs, wrench_size
+from srl_jax.task.task import Task
 
-__all__ = [
-    "SMOOTHING_NM",
-    "PlanEvaluation",
-    "WindowTask",
-    "window_norm",
-    "window_task",
-    "window_terms",
-]
+__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "window_task"]
 
 SMOOTHING_NM = 0.01
 """The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
@@ -96,7 +80,7 @@ class WindowTask(NamedTuple):
         alpha_nom: (P, c) the compensating limbs' nominal accelerations.
         lo, hi: (c,) the first period's feasible relative accelerations.
         weight: (P,) the weight of each period (0 past the episode's end).
-        norm_at: the step's moment model (``norm_at(rows, theta, omega, alpha)``).
+        norm_at: the task's stage cost at given states (:meth:`~srl_jax.task.task.Task.norm_at`).
         v0: (c,) the compensating limbs' relative rate now (their rate minus the nominal's).
         limited: (static) whether the model has actuator limits that plans must keep.
         evaluate_exact: where ``evaluate`` is a model's (a
@@ -117,48 +101,7 @@ class WindowTask(NamedTuple):
     evaluate_exact: Callable[[Array], PlanEvaluation] | None = None
 
 
-def window_norm(config, system, nominal, norm_at) -> Callable[[Array, Array, Array], Array]:
-    """|M|^2 (P,) at the window's P period starts, from limb-major states (c, P) each.
-
-    Analytic backend: the other limbs' moment once, the compensating limbs' basis per
-    limb (contiguous rows: fast forward and backward). MJX: ``norm_at`` on every row.
-    """
-    periods = config.horizon
-    if backend_of(system).closed_form:
-        fixed = fixed_moment(config, system, nominal)[:periods].T
-        basis = moment_basis(select_limbs(system, config.compensating))
-
-        return lambda theta, omega, alpha: _square(fixed, basis, theta, omega, alpha)
-    rows = jnp.arange(periods)
-    return lambda theta, omega, alpha: norm_at(rows, theta.T, omega.T, alpha.T) ** 2
-
-
-def window_terms(config, system, params, nominal, norm_at) -> Callable[..., tuple[Array, ...]]:
-    """Each wrench term's square (P,) at the window's period starts (limb-major states).
-
-    Without an objective: ``(|M|^2,)`` of :func:`window_norm`. Analytic backend: the
-    terms' bases (:func:`srl_jax.task.step.term_models`) limb by limb; MJX: the whole model.
-    """
-    if not config.objective:
-        norm = window_norm(config, system, nominal, norm_at)
-        return lambda theta, omega, alpha: (norm(theta, omega, alpha),)
-
-    periods = config.horizon
-    if not backend_of(system).closed_form:
-        outputs = _mjx_window(config, system, params, nominal)
-        comp = jnp.asarray(config.compensating)
-        nom = [x[:periods, comp] for x in nominal]
-        return lambda *state: outputs(*(y.T - n for y, n in zip(state, nom, strict=True)))[0]
-    terms = [
-        (fixed[:periods].T, basis) for fixed, basis in term_models(config, system, params, nominal)
-    ]
-
-    return lambda theta, omega, alpha: tuple(
-        _square(fixed, basis, theta, omega, alpha) for fixed, basis in terms
-    )
-
-
-def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tuple]:
+def _mjx_window(task: Task, model=None) -> Callable[..., tuple]:
     """Each wrench term's square (P,) and the limited joints' forces (P (+ 2), m), MJX model.
 
     From the compensating joints' deviation, relative rate and relative acceleration
@@ -167,6 +110,7 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
     nominal rows (0..P), for the forces only. By inverse dynamics, one call per row, or
     from a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's P + 1 rows.
     """
+    config, system, nominal = task.config, task.system, task.nominal
     periods = config.horizon
     comp = jnp.asarray(config.compensating)
     n_wrench = wrench_size(config)
@@ -184,10 +128,7 @@ def _mjx_window(config, system, params, nominal, model=None) -> Callable[..., tu
         else:
             out = window_outputs(jax.tree.map(lambda x: x[rows], model), dev, v, r)
         wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
-        if not config.objective:
-            return (jnp.sum(wrench**2, axis=-1),), forces
-        vectors = term_vectors(config.objective, params.objective, system, wrench)
-        return tuple(jnp.sum(vectors**2, axis=-1).T), forces  # (P, T) -> T arrays (P,)
+        return task.wrench_squares(wrench), forces
 
     return outputs
 
@@ -206,16 +147,17 @@ def _braking_tail(dev, v, alpha_max) -> tuple[Array, Array, Array]:
     return theta, omega, jnp.stack([brake, jnp.zeros_like(v)])
 
 
-def _window_ranges(config, system, nominal, dtype) -> tuple[Array, ...] | None:
+def _window_ranges(task: Task, dtype) -> tuple[Array, ...] | None:
     """The compensating joints' ranges, as ``feasibility.filter_plan`` takes them.
 
     None where no compensating joint has a range.
     """
-    if backend_of(system).closed_form or not has_ranges(system, config):
+    if not task.ranged:
         return None
-    comp = jnp.asarray(config.compensating)
-    mid, half = range_band(system, config, dtype)
-    rows = config.horizon + 1
+    comp = jnp.asarray(task.config.compensating)
+    mid, half = task.range_band(dtype)
+    rows = task.config.horizon + 1
+    nominal = task.nominal
     return (
         nominal.theta[:rows, comp] - mid,
         nominal.omega[:rows, comp],
@@ -224,42 +166,22 @@ def _window_ranges(config, system, nominal, dtype) -> tuple[Array, ...] | None:
     )
 
 
-def _square(fixed, basis, theta, omega, alpha) -> Array:
-    """|fixed + basis(state)|^2 (P,) from limb-major states (c, P) each.
-
-    The terms of :func:`srl_jax.physics.dynamics.moment_components`, limb by limb (contiguous rows:
-    fast forward and backward).
-    """
-    parts = [fixed[k] + basis.constant[k] for k in range(3)]
-    for i in range(theta.shape[0]):
-        th, om, al = theta[i], omega[i], alpha[i]
-        c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
-        features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
-        for k in range(3):
-            parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
-    return sum(part**2 for part in parts)
-
-
-def window_task(
-    config, system, params, theta, omega, nominal, remaining, norm_at, previous=None, model=None
-) -> WindowTask:
-    """The moment task of one step.
+def window_task(task: Task, theta, omega, remaining, previous=None, model=None) -> WindowTask:
+    """The window's task of one step: a plan r (P, c) filtered and scored by ``task``.
 
     Args:
-        config: static sizes (``horizon`` = P periods, ``compensating``).
-        system: the limbs.
-        params: limits and period.
+        task: the step's :class:`~srl_jax.task.task.Task` along the window's P + 1 nominal
+            rows (t_k + j dt, j = 0..P; P = ``task.config.horizon``).
         theta: (c,) measured angles of the compensating limbs (rad).
         omega: (c,) their measured rates (rad/s).
-        nominal: every limb's nominal motion at t_k + j dt, j = 0..P.
         remaining: () periods left in the episode, this one included.
-        norm_at: |M| at nominal rows with the compensating limbs at given states.
         previous: (c,) the previous step's acceleration, for an objective's jerk term
             (default: 0).
         model: MJX only, a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's
             P + 1 rows: ``evaluate`` and ``smooth_cost`` use it, ``evaluate_exact`` runs
             inverse dynamics (default None: ``evaluate`` does).
     """
+    config, params, nominal = task.config, task.params, task.nominal
     comp = jnp.asarray(config.compensating)
     periods = config.horizon
     theta_nom = nominal.theta[:periods, comp]
@@ -270,23 +192,24 @@ def window_task(
     box_lo, box_hi = -a_max - alpha_nom, a_max - alpha_nom
     rows = jnp.arange(periods)
     weight = (rows < remaining).astype(theta.dtype)
-    ranges = _window_ranges(config, system, nominal, theta.dtype)
+    ranges = _window_ranges(task, theta.dtype)
     exact = fast = limit = None
-    if backend_of(system).closed_form:
-        squares = window_terms(config, system, params, nominal, norm_at)
+    if task.terms is not None:
+
+        def squares(theta_c, omega_c, alpha_c):  # limb-major (c, P) each
+            return task.squares(rows, theta_c, omega_c, alpha_c, limb_axis=0)
+
     else:
-        exact = _mjx_window(config, system, params, nominal)
-        fast = exact if model is None else _mjx_window(config, system, params, nominal, model)
-        limit = actuator_limits(system, theta.dtype)
-        limit = limit if limit.size else None
-    jerk = "jerk" in config.objective
+        exact = _mjx_window(task)
+        fast = exact if model is None else _mjx_window(task, model)
+        limit = task.limits(theta.dtype) if task.limited else None
+    jerk = task.has_jerk
     last = jnp.zeros_like(theta) if previous is None else previous
 
     def jerk_cost(r: Array) -> Array:  # (P,) from the plan's accelerations (P, c)
-
         alpha = alpha_nom + r
         before = jnp.concatenate([last[None], alpha[:-1]])
-        return jerk_term(params.objective, alpha, before, dt)
+        return task.jerk(alpha, before)
 
     nom_t = (theta_nom.T, omega_nom.T, alpha_nom.T)
     lo, hi = period_interval(dev0, v0, dt, box_lo[0], box_hi[0], a_max, delta)
@@ -325,7 +248,7 @@ def window_task(
                 parts, forces = outputs(dev, v, r, extra)
                 later = jnp.full(2, remaining > periods, weight.dtype)
                 inside = jnp.concatenate([weight, jnp.ones(1, weight.dtype), later])
-                excess = torque_excess(jnp.where(inside[:, None] > 0, forces, 0.0), limit)
+                excess = task.excess(jnp.where(inside[:, None] > 0, forces, 0.0))
                 ok &= excess <= 0.0
             norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
             if jerk:
@@ -363,7 +286,7 @@ def window_task(
         lo,
         hi,
         weight,
-        norm_at,
+        task.norm_at,
         v0,
         limit is not None,
         evaluator(exact) if model is not None else None,

@@ -1,0 +1,290 @@
+r"""The task: the cost and the constraints of the compensating limbs' motion (hydrax's ``Task``).
+
+One :class:`Task` serves every consumer: the held planner's step (:mod:`srl_jax.task.step`),
+a receding plan's window (:mod:`srl_jax.task.window`) and the offline optimum
+(:mod:`srl_jax.control.offline`). A planner maps its decision (one held acceleration, a
+plan's knots, the whole sequence) to the compensating limbs' states and asks the task what
+they cost and whether they are allowed. The task is built over R rows of the nominal motion
+of every limb (the window of a step, or the whole episode) by :func:`make_task`.
+
+**The stage cost** of a state x_k (every limb's angle, rate and acceleration at t_k) is
+
+    l(x_k) = sum_t |K_t (M, F)(x_k)|          (the objective's wrench terms), or |M(x_k)|,
+
+plus, with a ``jerk`` term, w |alpha_k - alpha_{k-1}| / dt (:mod:`srl_jax.task.objective`).
+:meth:`Task.series` evaluates it at full states, as an episode reports it. The planners
+evaluate it many times a step with only the compensating limbs' state changing:
+:meth:`Task.squares` does that with the other limbs' part computed once (on the analytic
+backend the compensating limbs' :class:`~srl_jax.physics.dynamics.MomentBasis` per term;
+on an MJX model inverse dynamics of the whole model).
+
+**The constraints**, the same for every consumer:
+
+* the box |alpha| <= alpha_max and the band |theta - theta_nom| <= delta_max, with the
+  braking condition (:mod:`srl_jax.physics.feasibility`);
+* on an MJX model, each compensating joint's range (a second band about the range's fixed
+  middle, :meth:`Task.range_band`) and each joint's actuator limit on its inverse-dynamics
+  force (:meth:`Task.excess`).
+
+Each consumer states them in the form its search needs: the held step as the exact box of
+one held acceleration, the window as a safety filter of a plan, the optimum as inequalities
+of an augmented Lagrangian.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import operator
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+from jax import Array
+
+from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, System
+from srl_jax.physics.backend import backend_of, system_moment
+from srl_jax.physics.dynamics import (
+    MomentBasis,
+    force_at_t10,
+    moment_about_t10,
+    moment_basis,
+    moment_components,
+    wrench_basis,
+)
+from srl_jax.physics.mjx_backend import mjx_outputs, mjx_wrench
+from srl_jax.physics.mjx_scoring import (
+    actuator_limits,
+    has_ranges,
+    range_band,
+    select_outputs,
+    torque_excess,
+    wrench_size,
+)
+from srl_jax.task.objective import (
+    jerk_term,
+    objective_terms_at,
+    term_bases,
+    term_maps,
+    term_vectors,
+)
+
+__all__ = ["Task", "fixed_moment", "make_task", "select_limbs", "term_models"]
+
+
+def select_limbs(system: System, index: tuple[int, ...]) -> System:
+    """The sub-system of the limbs at ``index`` (gravity kept)."""
+    idx = jnp.asarray(index)
+    return system._replace(
+        pivot=system.pivot[idx],
+        axis=system.axis[idx],
+        zero_direction=system.zero_direction[idx],
+        com_distance=system.com_distance[idx],
+        mass=system.mass[idx],
+    )
+
+
+def _others(config: PlannerConfig, n: int) -> tuple[int, ...]:
+    return tuple(i for i in range(n) if i not in config.compensating)
+
+
+def fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
+    """(R, 3) moment of the limbs the layer does not change, at the nominal's rows."""
+    others = _others(config, system.n_limbs)
+    if not others:
+        return jnp.zeros(nominal.theta.shape[:1] + (3,), nominal.theta.dtype)
+    sub = select_limbs(system, others)
+    idx = jnp.asarray(others)
+    return moment_about_t10(
+        sub, nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx]
+    )
+
+
+def _fixed_wrench(config: PlannerConfig, system: System, nominal: Nominal) -> Array:
+    """(R, 6) wrench (M, F) of the limbs the layer does not change, at the nominal's rows."""
+    others = _others(config, system.n_limbs)
+    if not others:
+        return jnp.zeros(nominal.theta.shape[:1] + (6,), nominal.theta.dtype)
+    sub, idx = select_limbs(system, others), jnp.asarray(others)
+    state = (nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx])
+    return jnp.concatenate([moment_about_t10(sub, *state), force_at_t10(sub, *state)], -1)
+
+
+def term_models(
+    config: PlannerConfig, system: System, params: PlannerParams, nominal: Nominal
+) -> list[tuple[Array, MomentBasis]]:
+    """Each wrench term of the objective as (fixed (R, 3), :class:`MomentBasis`).
+
+    Analytic backend only: the term's value at a state is |fixed[row] + basis(state)| with
+    the compensating limbs' features in the basis. Without an objective: the moment about
+    T10 (:func:`fixed_moment`, :func:`~srl_jax.physics.dynamics.moment_basis`).
+    """
+    if not config.objective:
+        return [
+            (
+                fixed_moment(config, system, nominal),
+                moment_basis(select_limbs(system, config.compensating)),
+            )
+        ]
+
+    maps = term_maps(config.objective, params.objective, system)
+    fixed = _fixed_wrench(config, system, nominal)
+    bases = term_bases(maps, wrench_basis(select_limbs(system, config.compensating)))
+    return [(fixed @ k.T, basis) for k, basis in zip(maps, bases, strict=True)]
+
+
+def _limb_major_square(fixed, basis, theta, omega, alpha) -> Array:
+    """|fixed + basis(state)|^2 (K,) from limb-major states (c, K) each; ``fixed`` (K, 3).
+
+    The terms of :func:`~srl_jax.physics.dynamics.moment_components`, summed limb by limb
+    (contiguous rows: fast forward and backward, the receding window's gradient steps). The
+    same sum as the row-major form in another order: the two agree to round-off
+    (``tests/test_objective.py``), and each consumer keeps its order so that its results
+    stay as they were to the bit (a receding planner's Adam steps amplify round-off).
+    """
+    parts = [fixed[:, k] + basis.constant[k] for k in range(3)]
+    for i in range(theta.shape[0]):
+        th, om, al = theta[i], omega[i], alpha[i]
+        c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
+        features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
+        for k in range(3):
+            parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+    return sum(part**2 for part in parts)
+
+
+class Task(NamedTuple):
+    """The cost and the constraints along R rows of the nominal (build with :func:`make_task`).
+
+    Attributes:
+        config: the static sizes and modes (``compensating``, ``objective``, ...).
+        system: the limbs (either backend).
+        params: limits, period and the objective's numbers.
+        nominal: every limb's nominal motion at the task's R rows.
+        terms: analytic backend: each wrench term's (fixed (R, 3), basis), the limbs the
+            layer does not change evaluated once; None on an MJX model.
+    """
+
+    config: Any
+    system: Any
+    params: Any
+    nominal: Nominal
+    terms: tuple | None = None
+
+    @property
+    def has_jerk(self) -> bool:
+        """Whether the objective has a jerk term (static)."""
+        return "jerk" in self.config.objective
+
+    @property
+    def limited(self) -> bool:
+        """Whether a joint of the model has an actuator limit (static; never analytic)."""
+        return self.terms is None and any(math.isfinite(x) for x in self.system.torque_limit)
+
+    @property
+    def ranged(self) -> bool:
+        """Whether a compensating joint has a range (static; never analytic)."""
+        return self.terms is None and has_ranges(self.system, self.config)
+
+    def squares(self, rows, theta, omega, alpha, limb_axis: int = -1) -> tuple[Array, ...]:
+        """Each wrench term's square |K_t (M, F)|^2 (K,) at the nominal rows (K,).
+
+        The compensating limbs are at the given states, (K, c) each (``limb_axis=-1``) or
+        limb-major (c, K) (``limb_axis=0``: contiguous rows, fast forward and backward);
+        the other limbs are on their nominal. Without an objective: ``(|M|^2,)``.
+        """
+        if self.terms is not None:
+            if limb_axis == 0:
+                return tuple(
+                    _limb_major_square(fixed[rows], basis, theta, omega, alpha)
+                    for fixed, basis in self.terms
+                )
+            out = []
+            for fixed_all, basis in self.terms:
+                parts = moment_components(basis, theta, omega, alpha)
+                fixed = fixed_all[rows]
+                out.append(sum((fixed[:, k] + part) ** 2 for k, part in enumerate(parts)))
+            return tuple(out)
+        if limb_axis == 0:
+            theta, omega, alpha = theta.T, omega.T, alpha.T
+        wrench = mjx_wrench(self.system, *self._full(rows, theta, omega, alpha))
+        return self.wrench_squares(wrench)
+
+    def norm_at(self, rows, theta, omega, alpha) -> Array:
+        """The stage cost's wrench part (K,) at the nominal rows, compensating states (K, c).
+
+        sum_t |K_t (M, F)|, or |M| about T10 without an objective.
+        """
+        if self.terms is not None:
+            values = [jnp.sqrt(x) for x in self.squares(rows, theta, omega, alpha)]
+            return functools.reduce(operator.add, values)
+        wrench = mjx_wrench(self.system, *self._full(rows, theta, omega, alpha))
+        return self.wrench_norm(wrench)
+
+    def _full(self, rows, theta, omega, alpha) -> tuple[Array, Array, Array]:
+        """Every limb's state at the rows, the compensating limbs' replaced."""
+        comp = jnp.asarray(self.config.compensating)
+        return tuple(
+            x[rows].at[:, comp].set(y)
+            for x, y in zip(self.nominal, (theta, omega, alpha), strict=True)
+        )
+
+    def wrench_norm(self, wrench: Array) -> Array:
+        """(...) the stage cost's wrench part of wrenches (..., 3 or 6)."""
+        if not self.config.objective:
+            return jnp.linalg.norm(wrench[..., :3], axis=-1)
+        vectors = term_vectors(self.config.objective, self.params.objective, self.system, wrench)
+        return jnp.sum(jnp.linalg.norm(vectors, axis=-1), -1)
+
+    def wrench_squares(self, wrench: Array) -> tuple[Array, ...]:
+        """Each wrench term's square (...) of wrenches (..., 3 or 6)."""
+        if not self.config.objective:
+            return (jnp.sum(wrench[..., :3] ** 2, axis=-1),)
+        vectors = term_vectors(self.config.objective, self.params.objective, self.system, wrench)
+        squares = jnp.sum(vectors**2, axis=-1)
+        return tuple(jnp.moveaxis(squares, -1, 0))
+
+    def jerk(self, alpha: Array, previous: Array) -> Array:
+        """The jerk term (...) of accelerations (..., c) after ``previous`` (..., c)."""
+        return jerk_term(self.params.objective, alpha, previous, self.params.dt)
+
+    def series(self, theta: Array, omega: Array, alpha: Array) -> Array:
+        """The stage cost (T,) along full states (T, n) of consecutive control steps.
+
+        The jerk term (if any) takes the acceleration before the first step as 0 (the
+        nominal's), as an episode reports it.
+        """
+        if not self.config.objective:
+            return jnp.linalg.norm(system_moment(self.system, theta, omega, alpha), axis=-1)
+        terms = objective_terms_at(self.config, self.system, self.params, theta, omega, alpha)
+        return functools.reduce(operator.add, terms.values())
+
+    def limits(self, dtype) -> Array:
+        """(m,) the actuator force limits of the joints with one, in order (m = 0: none)."""
+        if self.terms is not None:
+            return jnp.zeros((0,), dtype)
+        return actuator_limits(self.system, dtype)
+
+    def excess(self, forces: Array) -> Array:
+        """() the largest |force| / limit - 1 of the limited joints' forces (..., m)."""
+        return torque_excess(forces, self.limits(forces.dtype))
+
+    def joint_forces(self, theta: Array, omega: Array, alpha: Array) -> Array:
+        """(..., m) the inverse-dynamics forces of the joints with a limit, full states."""
+        outputs = mjx_outputs(self.system, theta, omega, alpha)
+        out = select_outputs(self.config, self.system, outputs)
+        return out[..., wrench_size(self.config) :]
+
+    def range_band(self, dtype) -> tuple[Array, Array]:
+        """(middle, half-width) (c,) of each compensating joint's range (MJX models)."""
+        return range_band(self.system, self.config, dtype)
+
+
+def make_task(config: PlannerConfig, system, params: PlannerParams, nominal: Nominal) -> Task:
+    """The :class:`Task` along ``nominal``'s rows (every limb's motion, R rows).
+
+    The backend is the system's (:func:`~srl_jax.physics.backend.backend_of`): in closed
+    form the limbs the layer does not change are evaluated here, once.
+    """
+    terms = None
+    if backend_of(system).closed_form:
+        terms = tuple(term_models(config, system, params, nominal))
+    return Task(config, system, params, nominal, terms)
