@@ -1,0 +1,226 @@
+"""Planted bugs, and whether the tests named for them catch them (issue 30).
+
+    python benchmarks/planted_mutations.py [--only NAME ...] [--out FILE]
+
+Each entry of :data:`MUTANTS` is a small, plausible change to the package (a swapped
+column, a unit left out, a constraint dropped, an incumbent lost) and the tests that should
+fail on it. For each, the repository's tracked files are copied to a temporary folder, the
+change is made there (never in this checkout), and those tests run against the copy
+(``PYTHONPATH``); the mutant is *caught* when they fail. Printed as one table; the rows go
+to ``--out`` (JSON). A benchmark, not a CI check: the whole run takes tens of minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Mutant(NamedTuple):
+    name: str
+    file: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+    what: str
+
+
+MUTANTS = (
+    Mutant(
+        "joint forces reversed",
+        "srl_jax/physics/mjx_backend.py",
+        "jnp.concatenate([data.sensordata, data.qfrc_inverse])",
+        "jnp.concatenate([data.sensordata, data.qfrc_inverse[::-1]])",
+        ("tests/test_models.py::test_joint_forces_against_mj_inverse",),
+        "the joints' inverse-dynamics forces in reverse column order",
+    ),
+    Mutant(
+        "joint forces reversed (hanging arm)",
+        "srl_jax/physics/mjx_backend.py",
+        "jnp.concatenate([data.sensordata, data.qfrc_inverse])",
+        "jnp.concatenate([data.sensordata, data.qfrc_inverse[::-1]])",
+        ("tests/test_models.py::test_a_urdf_by_hand",),
+        "the same, against the old hand check of an arm hanging still (all torques 0)",
+    ),
+    Mutant(
+        "to_xarray omega in rad/s",
+        "srl_jax/io/results.py",
+        '"omega": (("step", "limb"), math.degrees(1.0), "deg/s", "limb rate")',
+        '"omega": (("step", "limb"), 1.0, "deg/s", "limb rate")',
+        ("tests/test_results.py::test_result_to_xarray",),
+        "omega left in rad/s while labelled deg/s",
+    ),
+    Mutant(
+        "shoulder mounts at hip breadth",
+        "srl_jax/setup/build.py",
+        "height, breadth = body.acromial_height, body.biacromial_breadth",
+        "height, breadth = body.acromial_height, body.hip_breadth",
+        ("tests/test_population.py::test_one_subjects_system_by_hand",),
+        "a wrong mapping from the body to the mounts",
+    ),
+    Mutant(
+        "shoulder mounts at hip breadth (same builder)",
+        "srl_jax/setup/build.py",
+        "height, breadth = body.acromial_height, body.biacromial_breadth",
+        "height, breadth = body.acromial_height, body.hip_breadth",
+        ("tests/test_population.py::test_subject_rows_are_their_wearers",),
+        "the same, against the old test comparing the builder with itself",
+    ),
+    Mutant(
+        "every process runs every chunk",
+        "srl_jax/app/sweeps.py",
+        "mine = [k for k in range(n_chunks) if k % p_count == p_index]",
+        "mine = list(range(n_chunks))",
+        ("tests/test_processes.py::test_processes_give_the_single_process_results",),
+        "no split of the work between processes",
+    ),
+    Mutant(
+        "optimum drops the ranges",
+        "srl_jax/control/offline.py",
+        "if task.ranged:  # each compensating joint's range",
+        "if False:  # each compensating joint's range",
+        ("tests/test_models.py::test_optimum_keeps_ranges_and_actuator_limits",),
+        "the offline optimum without an MJX model's joint ranges",
+    ),
+    Mutant(
+        "band 10 % wider in the filter",
+        "srl_jax/physics/feasibility.py",
+        "at_end = 2.0 * (gap - v * duration) / duration**2",
+        "at_end = 2.2 * (gap - v * duration) / duration**2",
+        ("tests/test_receding.py", "tests/test_layer.py"),
+        "a receding plan's period may end outside the band",
+    ),
+    Mutant(
+        "braking at twice alpha_max",
+        "srl_jax/physics/feasibility.py",
+        "return dev + v * jnp.abs(v) / (2.0 * alpha_max)",
+        "return dev + v * jnp.abs(v) / (4.0 * alpha_max)",
+        ("tests/test_layer.py", "tests/test_receding.py"),
+        "the stopping point as if the limb could brake twice as hard",
+    ),
+    Mutant(
+        "held box not checked",
+        "srl_jax/task/step.py",
+        "        ok = jnp.all((lo <= alpha) & (alpha <= hi))\n        value = cost(alpha)",
+        "        ok = True\n        value = cost(alpha)",
+        ("tests/test_layer.py",),
+        "the held planner's candidates scored without the feasible box",
+    ),
+    Mutant(
+        "held actuator limits not checked",
+        "srl_jax/task/step.py",
+        "ok = jnp.all((lo <= alpha) & (alpha <= hi)) & (excess <= 0.0)",
+        "ok = jnp.all((lo <= alpha) & (alpha <= hi))",
+        ("tests/test_models.py",),
+        "an MJX candidate over an actuator limit counted feasible",
+    ),
+    Mutant(
+        "receding descent kept when worse",
+        "srl_jax/planners/receding.py",
+        "better = _safe(e_desc.cost) <= e_best.cost",
+        "better = jnp.isfinite(e_desc.cost)",
+        ("tests/test_receding.py",),
+        "the gradient steps' plan applied even where it scores worse (never-worse broken)",
+    ),
+    Mutant(
+        "receding loses the nominal continuation",
+        "srl_jax/planners/receding.py",
+        "incumbents = jnp.stack([z, jnp.zeros_like(z)])",
+        "incumbents = jnp.stack([z, z])",
+        ("tests/test_receding.py",),
+        "no longer scores the nominal continuation (never worse than no compensation)",
+    ),
+    Mutant(
+        "CoP shift sign",
+        "srl_jax/task/objective.py",
+        "to_shift = jnp.asarray([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]",
+        "to_shift = jnp.asarray([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]",
+        ("tests/test_objective.py",),
+        "the centre of pressure shifted the wrong way",
+    ),
+)
+
+
+def _copy() -> Path:
+    """The tracked files of this checkout (as they are on disk), in a temporary folder."""
+    out = Path(tempfile.mkdtemp(prefix="srl_jax_mutant_"))
+    names = subprocess.run(
+        ["git", "ls-files", "-co", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    for name in names:
+        if (ROOT / name).is_file():
+            (out / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, out / name)
+    return out
+
+
+def run(mutant: Mutant) -> dict:
+    """Plant one mutant in a copy and run its tests there."""
+    folder = _copy()
+    try:
+        path = folder / mutant.file
+        text = path.read_text()
+        if text.count(mutant.old) != 1:
+            raise SystemExit(f"{mutant.name}: the text to change is not in {mutant.file} once")
+        path.write_text(text.replace(mutant.old, mutant.new))
+        env = {**os.environ, "PYTHONPATH": str(folder), "JAX_PLATFORMS": "cpu"}
+        start = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-n", "2",
+             *mutant.tests],
+            cwd=folder,
+            env=env,
+            capture_output=True,
+            text=True,
+            check=False,
+        )  # fmt: skip
+        seconds = time.perf_counter() - start
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    last = (proc.stdout.strip().splitlines() or [""])[-1]
+    return dict(
+        name=mutant.name,
+        what=mutant.what,
+        tests=list(mutant.tests),
+        caught=proc.returncode == 1,
+        returncode=proc.returncode,
+        summary=last,
+        seconds=round(seconds, 1),
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="*", help="run only these mutants (by name)")
+    parser.add_argument("--out", help="write the rows here (JSON)")
+    args = parser.parse_args()
+    chosen = [m for m in MUTANTS if not args.only or m.name in args.only]
+    rows = []
+    for mutant in chosen:
+        row = run(mutant)
+        rows.append(row)
+        verdict = "caught" if row["caught"] else "MISSED"
+        print(f"{verdict:7s} {row['name']:48s} {row['seconds']:7.1f} s  {row['summary']}")
+        sys.stdout.flush()
+    caught = sum(r["caught"] for r in rows)
+    print(f"{caught} of {len(rows)} planted mutants caught by the tests named for them")
+    if args.out:
+        Path(args.out).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()

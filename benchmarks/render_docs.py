@@ -1,0 +1,188 @@
+"""Render the docs' benchmark figures from the committed results files (issue 30).
+
+    python benchmarks/render_docs.py            # rewrite README.md and docs/*.md in place
+    python benchmarks/render_docs.py --check    # exit 1, listing each figure that disagrees
+
+A figure in a Markdown file is written between two markers that name it,
+
+    <!-- fig perf.step_ms -->0.115 ms<!-- /fig -->
+
+and :data:`FIGURES` says how it is made from which file under ``benchmarks/results/``. A
+block of a committed log is copied verbatim, fenced:
+
+    <!-- log benchmarks/results/planners.log 28-46 -->
+    ```
+    ...lines 28 to 46 of the log...
+    ```
+    <!-- /log -->
+
+``tests/test_docs.py`` runs the check: a doc's figure and its results file cannot disagree.
+A number with no results file behind it does not belong in the docs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Callable
+from functools import cache
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+DOCS = ("README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md")))
+
+_FIG = re.compile(r"<!-- fig (?P<name>[\w.\-]+) -->(?P<text>.*?)<!-- /fig -->", re.S)
+_LOG = re.compile(
+    r"<!-- log (?P<file>\S+) (?P<first>\d+)-(?P<last>\d+) -->\n(?P<text>.*?)<!-- /log -->", re.S
+)
+
+
+@cache
+def _json(name: str) -> dict:
+    return json.loads((RESULTS / name).read_text())
+
+
+def _row(name: str, key: str, value: str, rows: str = "rows") -> dict:
+    """The row of a results file's ``rows`` whose ``key`` is ``value``."""
+    (row,) = [r for r in _json(name)[rows] if r[key] == value]
+    return row
+
+
+def _perf(impl: str, what: str = "control step") -> float:
+    return next(
+        r["seconds"]
+        for r in _json("performance_cpu_1core.json")["rows"]
+        if r["what"] == what and r["impl"] == impl
+    )
+
+
+def _planner(name: str) -> dict:
+    return _row("planners.json", "planner", name)
+
+
+def _two_joint(case: str, planner: str) -> dict:
+    (row,) = [
+        r
+        for r in _json("planners_two_joint.json")["two_joint"]
+        if r["case"] == f"two_joint {case}" and r["planner"] == planner
+    ]
+    return row
+
+
+def _percent_above_one(ratio: float) -> str:
+    return f"{100 * (ratio - 1):.1f} %"
+
+
+RECOMMENDED = "rh_hybrid (recommended)"
+PAPER = "paper (held, random)"
+ANALYTIC = "srl_jax (analytic, jit)"
+
+FIGURES: dict[str, Callable[[], str]] = {
+    # benchmarks/performance.py, one CPU core (performance_cpu_1core.json)
+    "perf.step_ms": lambda: f"{1e3 * _perf(ANALYTIC):.3f} ms",
+    "perf.mjx_step_ms": lambda: f"{1e3 * _perf('srl_jax (mjx, jit)'):.3f} ms",
+    "perf.mjx_over_analytic": lambda: f"{_perf('srl_jax (mjx, jit)') / _perf(ANALYTIC):.1f}x",
+    "perf.mjx_exact_over_analytic": lambda: (
+        f"{_perf('srl_jax (mjx exact, jit)') / _perf(ANALYTIC):.0f}x"
+    ),
+    "perf.numpy_x": lambda: f"{_perf('NumPy vectorised') / _perf(ANALYTIC):.1f}x",
+    "perf.python_x": lambda: f"{_perf('Python loop') / _perf(ANALYTIC):.0f}x",
+    # benchmarks/planners.py (planners.json)
+    "planners.rec_median": lambda: _percent_above_one(_planner(RECOMMENDED)["ratio_median"]),
+    "planners.rec_p95": lambda: _percent_above_one(_planner(RECOMMENDED)["ratio_p95"]),
+    "planners.rec_worst": lambda: _percent_above_one(_planner(RECOMMENDED)["ratio_worst"]),
+    "planners.rec_ms_median": lambda: f"{_planner(RECOMMENDED)['latency_median_ms']:.3f} ms",
+    "planners.rec_ms_p99": lambda: f"{_planner(RECOMMENDED)['latency_p99_ms']:.3f} ms",
+    "planners.paper_above_off": lambda: f"{100 * _planner(PAPER)['above_off_mean']:.1f} %",
+    "planners.paper_worst": lambda: f"{_planner(PAPER)['ratio_worst']:.1f} times",
+    # benchmarks/planners.py --two-joint (planners_two_joint.json)
+    **{
+        f"two_joint.{case}.{short}.{field}": (
+            lambda case=case, who=who, field=field: f"{_two_joint(case, who)[field]:.3f}"
+        )
+        for case in ("1-1", "2-1")
+        for short, who in (("paper", PAPER), ("recommended", RECOMMENDED))
+        for field in ("mean", "max", "mean_off", "max_off")
+    },
+    **{
+        f"two_joint.{case}.{short}.fallback": (
+            lambda case=case, who=who: f"{_two_joint(case, who)['fallback']}"
+        )
+        for case in ("1-1", "2-1")
+        for short, who in (("paper", PAPER), ("recommended", RECOMMENDED))
+    },
+    **{
+        f"two_joint.{case}.lower": lambda case=case: (
+            f"{100 * (1 - _two_joint(case, RECOMMENDED)['mean'] / _two_joint(case, PAPER)['mean']):.1f} %"  # noqa: E501
+        )
+        for case in ("1-1", "2-1")
+    },
+    # benchmarks/scaling.py (scaling_cpu.json)
+    "scaling.episodes": lambda: f"{_json('scaling_cpu.json')['episodes']:,}",
+}
+
+
+def _log_block(file: str, first: int, last: int) -> str:
+    lines = (ROOT / file).read_text().splitlines()[first - 1 : last]
+    return "```\n" + "\n".join(lines) + "\n```\n"
+
+
+def render(text: str, where: str = "") -> tuple[str, list[str]]:
+    """``text`` with every figure and log block rendered; and a line per one that changed."""
+    changed = []
+
+    def figure(match: re.Match) -> str:
+        name = match["name"]
+        if name not in FIGURES:
+            raise KeyError(f"{where}: figure {name!r} is not in benchmarks/render_docs.py")
+        value = FIGURES[name]()
+        if value != match["text"]:
+            changed.append(f"{where}: {name}: the doc says {match['text']!r}, results {value!r}")
+        return f"<!-- fig {name} -->{value}<!-- /fig -->"
+
+    def log(match: re.Match) -> str:
+        block = _log_block(match["file"], int(match["first"]), int(match["last"]))
+        if block != match["text"]:
+            changed.append(f"{where}: the block of {match['file']} differs from the log")
+        head = f"<!-- log {match['file']} {match['first']}-{match['last']} -->\n"
+        return head + block + "<!-- /log -->"
+
+    text = _FIG.sub(figure, text)
+    return _LOG.sub(log, text), changed
+
+
+def count(text: str) -> int:
+    """How many figures and log blocks ``text`` holds."""
+    return len(_FIG.findall(text)) + len(_LOG.findall(text))
+
+
+def check() -> list[str]:
+    """Every figure of the docs that disagrees with its results file (empty: none)."""
+    out = []
+    for doc in DOCS:
+        out += render((ROOT / doc).read_text(), doc)[1]
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="only report disagreements")
+    args = parser.parse_args()
+    if args.check:
+        problems = check()
+        print("\n".join(problems) or "every figure agrees with its results file")
+        return 1 if problems else 0
+    for doc in DOCS:
+        path = ROOT / doc
+        text, changed = render(path.read_text(), doc)
+        if changed:
+            path.write_text(text)
+            print("\n".join(changed))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
