@@ -336,6 +336,36 @@ def test_balance_config_runs_from_the_cli(capsys, tmp_path):
         assert old in text
         text = text.replace(old, new)
     (tmp_path / "balance.yaml").write_text(text)
-    assert cli.main(["simulate", "--config", str(tmp_path / "balance.yaml"), "--case", "2-1"]) == 0
+    path = tmp_path / "balance.yaml"
+    assert cli.main(["simulate", "--config", str(path), "--case", "2-1"]) == 0
     out = capsys.readouterr().out
-    assert "objective (mean)" in out and "cop_shift" in out and "l5s1_moment" in out
+    line = next(x for x in out.splitlines() if "objective (mean)" in x)
+    printed = float(line.split("objective (mean)")[1].split("N m")[0])
+    terms = dict(item.rsplit(" ", 1) for item in line.split("N m: ")[1].split(", "))
+    assert list(terms) == ["t10_moment", "l5s1_moment", "cop_shift", "jerk"]
+    # The same episode (the CLI computes in float64), its objective by hand from the
+    # physics' M and F: |M|; the moment about L5/S1 with the axial part halved; 500 x the
+    # CoP shift (M about the floor below T10 over the weight the feet carry); 0.02 x the
+    # compensating limbs' jerk. The config's weights, axis weights and points, not the
+    # objective module's.
+    config = srl_jax.load_config(path)
+    result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    state = (result.theta, result.omega, result.alpha)
+    m, f = (np.asarray(fn(system, *state)) for fn in (srl_jax.moment, srl_jax.force))
+    l5 = np.array([0.0, 0.0, L5 - T10])
+    about_l5 = (m - np.cross(l5, f)) * [1.0, 1.0, 0.5]
+    about_floor = m - np.cross([0.0, 0.0, -T10], f)
+    weight = (BM + float(np.sum(system.mass))) * G
+    shift = np.stack([about_floor[:, 1], -about_floor[:, 0]], -1) / weight
+    alpha = np.asarray(result.alpha)[:, list(result.compensating.nonzero()[0])]
+    jerk = np.linalg.norm(np.diff(alpha, axis=0, prepend=0.0), axis=-1) / 0.01
+    want = {
+        "t10_moment": np.linalg.norm(m, axis=-1).mean(),
+        "l5s1_moment": np.linalg.norm(about_l5, axis=-1).mean(),
+        "cop_shift": 500.0 * np.linalg.norm(shift, axis=-1).mean(),
+        "jerk": 0.02 * jerk.mean(),
+    }
+    for kind, value in want.items():
+        np.testing.assert_allclose(float(terms[kind]), value, rtol=1e-3, err_msg=kind)
+    np.testing.assert_allclose(printed, sum(want.values()), rtol=1e-4)

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import ROOT
-from hypothesis import event, example, given
+from hypothesis import event, example, given, settings
 from hypothesis import strategies as st
 
 import srl_jax
@@ -184,45 +184,65 @@ def test_every_receding_planner_stays_in_the_band(recommended, kind):
 
 
 start_states = st.tuples(
-    st.floats(-60, 60),
-    st.floats(-90, 30),
-    st.floats(-60, 60),
-    st.floats(-20, 20),
-    st.floats(-20, 20),
-    st.floats(-20, 20),
+    st.floats(-180, 180),
+    st.floats(-180, 180),
+    st.floats(-180, 180),
+    st.floats(-90, 90),
+    st.floats(-90, 90),
+    st.floats(-90, 90),
 )
+"""Start states (deg, deg/s) of the compensating limbs: any angle, rates up to 90 deg/s."""
+
+
+def _never_worse(config, static, params, system, state, dtype=jnp.float64, rise=1e-3):
+    """With the window reaching the episode's end, the cost-to-go of the chosen plans can
+    only fall (the shifted previous plan is always a candidate), so the closed loop's mean
+    objective (|M|, or the config's) is at most the first plan's, at most the uncompensated
+    episode's."""
+    theta0, omega0 = np.radians(state[:3]), np.radians(state[3:])
+    with jax.enable_x64(dtype == jnp.float64):
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=dtype)
+        result = srl_jax.episode(static, system, params, scenario, jax.random.key(0))
+        off = uncompensated(static, system, params, scenario)
+        norm = np.asarray(srl_jax.objective_series(static, system, params, result), float)
+        norm_off = np.asarray(srl_jax.objective_series(static, system, params, off), float)
+    on_mean, off_mean = norm.mean(), norm_off.mean()
+    event(f"reduction {'> 10' if on_mean < 0.9 * off_mean else '<= 10'} %")
+    assert on_mean <= off_mean * (1 + (1e-9 if dtype == jnp.float64 else 1e-5))
+    # The chain itself: each step's chosen cost-to-go (a mean over the periods left) times
+    # the periods left falls by at least the period's own cost, up to round-off amplified by
+    # the safety filter, checked to ``rise`` relative. The filter is not Lipschitz where a
+    # limb rides the braking curve near the band's edge (its bounds are square roots of the
+    # distance left), and the planner measures the deviation through the angles (theta =
+    # nominal + deviation, then theta - nominal), 1e-16 rad off the one its plan predicted.
+    # The @examples below were found by CI runs with new examples; they rise by 2.0e-6 and
+    # 3.0e-5, and from the predicted deviation itself the shifted plan costs the prediction
+    # to 12 digits in both (benchmarks/cost_to_go.py, which also gives 60 random states'
+    # largest rise).
+    left = static.n_steps - np.arange(static.n_steps)
+    to_go = np.asarray(result.cost, float) * left
+    assert np.all(to_go[1:] <= to_go[:-1] - norm[:-1] + rise * to_go[:-1])
 
 
 @given(start_states)
 @example((-33.0, -52.0, 21.0, -4.0, 7.5, 3.0))  # found by CI: the cost-to-go rose 2.0e-6
 @example((-29.864301673556916, 0.0, -9.669347323052605, 0.0, -17.45671823802322, 4.53863551460509))
 def test_recommended_planner_is_never_worse_than_no_compensation(recommended, state):
-    """With the window reaching the episode's end, the cost-to-go of the chosen plans can
-    only fall (the shifted previous plan is always a candidate), so the closed loop's mean
-    |M| is at most the first plan's, at most the uncompensated episode's."""
-    config, static, params, system = recommended
-    theta0, omega0 = np.radians(state[:3]), np.radians(state[3:])
+    _never_worse(*recommended, state)
+
+
+@settings(max_examples=5, deadline=None)
+@given(start_states)
+def test_never_worse_with_an_objective(state):
+    # configs/balance.yaml's objective (|M|, the moment about L5/S1, the CoP shift, the
+    # jerk) and planner, its window to the end of a shorter episode.
+    config = srl_jax.replace(
+        srl_jax.load_config(ROOT / "configs" / "balance.yaml"),
+        {"planner.n_steps": 60, "planner.plan.horizon_s": 0.6},
+    )
     with jax.enable_x64(True):
-        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
-        result = srl_jax.episode(static, system, params, scenario, jax.random.key(0))
-        off = uncompensated(static, system, params, scenario)
-    on_mean, off_mean = float(np.mean(result.moment_norm)), float(np.mean(off.moment_norm))
-    event(f"reduction {'> 10' if on_mean < 0.9 * off_mean else '<= 10'} %")
-    assert on_mean <= off_mean * (1 + 1e-9)
-    # The chain itself: each step's chosen cost-to-go (a mean over the periods left) times
-    # the periods left falls by at least the period's own |M|, up to round-off amplified by
-    # the safety filter, checked to 1e-3 relative. The filter is not Lipschitz where a limb
-    # rides the braking curve near the band's edge (its bounds are square roots of the
-    # distance left), and the planner measures the deviation through the angles (theta =
-    # nominal + deviation, then theta - nominal), 1e-16 rad off the one its plan predicted.
-    # Both @examples were found by CI runs with new examples; they rise by 2.0e-6 and
-    # 3.0e-5, and from the predicted deviation itself the shifted plan costs the prediction
-    # to 12 digits in both (benchmarks/cost_to_go.py, which also gives 60 random states'
-    # largest rise).
-    left = static.n_steps - np.arange(static.n_steps)
-    to_go = np.asarray(result.cost) * left
-    norm = np.asarray(result.moment_norm)
-    assert np.all(to_go[1:] <= to_go[:-1] - norm[:-1] + 1e-3 * to_go[:-1])
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    _never_worse(config, static, params, system, state)
 
 
 def test_same_seed_same_result_and_no_recompilation(recommended):

@@ -257,7 +257,33 @@ def test_plot_sweep_random_and_grid(small_paper, tmp_path):
             "seed": {"values": [0]},
         },
     )
-    figures = srl_jax.plot_sweep(sweep(small_paper, spec), tmp_path / "random")
+    import srl_jax.io.figures as figures_module
+
+    drawn, real = {}, figures_module._written
+
+    def keep(fig, path, plt):  # the figures as drawn, before they are closed
+        drawn[path.name] = [
+            (ax.get_title(), [p.get_height() for p in ax.patches], ax.get_lines())
+            for ax in fig.axes
+        ]
+        return real(fig, path, plt)
+
+    ds = sweep(small_paper, spec)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(figures_module, "_written", keep)
+        figures = srl_jax.plot_sweep(ds, tmp_path / "random")
+    # The distribution's data: each panel's histogram holds every episode, its dashed line
+    # is the median reduction and its title the share helped, from the dataset itself.
+    for (title, heights, lines), var in zip(
+        drawn["reduction_distribution.png"],
+        ("reduction_max_percent", "reduction_mean_percent"),
+        strict=True,
+    ):
+        values = ds[var].values
+        assert sum(heights) == len(values) == 48
+        median = [line.get_xdata()[0] for line in lines if line.get_linestyle() == "--"]
+        np.testing.assert_allclose(median, [np.median(values)])
+        assert f"helped in {100 * np.mean(values > 0):.1f} % of 48 episodes" in title
     names = sorted(p.name for p in figures.written)
     assert names == sorted(
         [
