@@ -93,12 +93,12 @@ MUTANTS = (
         "the offline optimum without an MJX model's joint ranges",
     ),
     Mutant(
-        "band 10 % wider in the filter",
+        "band's in-period peak 10 % laxer",
         "srl_jax/physics/feasibility.py",
-        "at_end = 2.0 * (gap - v * duration) / duration**2",
-        "at_end = 2.2 * (gap - v * duration) / duration**2",
+        "at_peak = jnp.where(gap > 0, -(v**2) / (2.0 * safe_gap), -jnp.inf)",
+        "at_peak = jnp.where(gap > 0, -(v**2) / (2.2 * safe_gap), -jnp.inf)",
         ("tests/test_receding.py", "tests/test_layer.py"),
-        "a receding plan's period may end outside the band",
+        "a receding plan's limb may turn back 10 % of its gap outside the band mid-period",
     ),
     Mutant(
         "braking at twice alpha_max",
@@ -220,7 +220,9 @@ def run(mutant: Mutant) -> dict:
         name=mutant.name,
         what=mutant.what,
         tests=list(mutant.tests),
-        caught=proc.returncode == 1,
+        # A failing test (with -x under xdist pytest exits 2, "interrupted"), not an
+        # error collecting the tests.
+        caught=" failed" in last and proc.returncode in (1, 2),
         returncode=proc.returncode,
         summary=last,
         seconds=round(seconds, 1),
@@ -233,17 +235,30 @@ def main() -> None:
     parser.add_argument("--out", help="write the rows here (JSON)")
     args = parser.parse_args()
     chosen = [m for m in MUTANTS if not args.only or m.name in args.only]
-    rows = []
+    unknown = set(args.only or ()) - {m.name for m in MUTANTS}
+    if unknown:
+        parser.error(f"no such mutant: {sorted(unknown)}")
+    rows = {}
+    if args.only and args.out and Path(args.out).exists():  # rerun some, keep the others
+        rows = {r["name"]: r for r in json.loads(Path(args.out).read_text())}
     for mutant in chosen:
-        row = run(mutant)
-        rows.append(row)
-        verdict = "caught" if row["caught"] else "MISSED"
-        print(f"{verdict:7s} {row['name']:48s} {row['seconds']:7.1f} s  {row['summary']}")
-        sys.stdout.flush()
-    caught = sum(r["caught"] for r in rows)
-    print(f"{caught} of {len(rows)} planted mutants caught by the tests named for them")
+        rows[mutant.name] = run(mutant)
+        _print(rows[mutant.name])
+    ordered = [rows[m.name] for m in MUTANTS if m.name in rows]
+    if args.only:
+        print("all mutants:")
+        for row in ordered:
+            _print(row)
+    caught = sum(r["caught"] for r in ordered)
+    print(f"{caught} of {len(ordered)} planted mutants caught by the tests named for them")
     if args.out:
-        Path(args.out).write_text(json.dumps(rows, indent=1))
+        Path(args.out).write_text(json.dumps(ordered, indent=1))
+
+
+def _print(row: dict) -> None:
+    verdict = "caught" if row["caught"] else "MISSED"
+    print(f"{verdict:7s} {row['name']:48s} {row['seconds']:7.1f} s  {row['summary']}")
+    sys.stdout.flush()
 
 
 if __name__ == "__main__":

@@ -72,6 +72,15 @@ def _two_joint(case: str, planner: str) -> dict:
     return row
 
 
+def _peak(i: int) -> dict:
+    """The i-th (1-based) binding start of benchmarks/peak_guard.py."""
+    return [r for r in _json("peak_guard.json")["rows"] if r["kind"] == "binding"][i - 1]
+
+
+def _peak_random() -> list[dict]:
+    return [r for r in _json("peak_guard.json")["rows"] if r["kind"] == "random"]
+
+
 def _percent_above_one(ratio: float) -> str:
     return f"{100 * (ratio - 1):.1f} %"
 
@@ -120,6 +129,32 @@ FIGURES: dict[str, Callable[[], str]] = {
         )
         for case in ("1-1", "2-1")
     },
+    "planners.rec_above_off_max": lambda: f"{100 * _planner(RECOMMENDED)['above_off_max']:.1f} %",
+    # benchmarks/peak_guard.py (peak_guard.json)
+    **{
+        f"peak.{i}.{field}": lambda i=i, field=field: f"{_peak(i)[field]:.3f}"
+        for i in (1, 2)
+        for field in ("max_off", "max_free", "max_guard", "mean_free", "mean_guard")
+    },
+    **{
+        f"peak.{i}.cost": lambda i=i: (
+            f"{100 * (_peak(i)['mean_guard'] / _peak(i)['mean_free'] - 1):.1f} %"
+        )  # noqa: E501
+        for i in (1, 2)
+    },
+    "peak.random": lambda: f"{_json('peak_guard.json')['summary']['random']}",
+    "peak.random_change_mean": lambda: (
+        f"{100 * _json('peak_guard.json')['summary']['random_mean_change_mean']:.3f} %"
+    ),
+    "peak.random_change_max": lambda: (
+        f"{100 * _json('peak_guard.json')['summary']['random_mean_change_max']:.2f} %"
+    ),
+    "peak.random_above_free": lambda: (
+        f"{sum(r['max_free'] > r['max_off'] * (1 + 1e-9) for r in _peak_random())}"
+    ),
+    "peak.random_above_guard": lambda: (
+        f"{sum(r['max_guard'] > r['max_off'] * (1 + 1e-9) for r in _peak_random())}"
+    ),
     # benchmarks/scaling.py (scaling_cpu.json)
     "scaling.episodes": lambda: f"{_json('scaling_cpu.json')['episodes']:,}",
 }

@@ -366,6 +366,8 @@ def test_balance_config_runs_from_the_cli(capsys, tmp_path):
         "cop_shift": 500.0 * np.linalg.norm(shift, axis=-1).mean(),
         "jerk": 0.02 * jerk.mean(),
     }
+    report = srl_jax.objective_report(config, result)
     for kind, value in want.items():
+        np.testing.assert_allclose(report[kind], value, rtol=1e-9, err_msg=kind)
         np.testing.assert_allclose(float(terms[kind]), value, rtol=1e-3, err_msg=kind)
     np.testing.assert_allclose(printed, sum(want.values()), rtol=1e-4)

@@ -283,3 +283,34 @@ def test_recommended_float32_agrees_with_float64_on_every_shipped_case():
         norm32, norm64 = (np.asarray(r.moment_norm, float) for r in runs)
         assert norm32.mean() == pytest.approx(norm64.mean(), rel=1e-3), case
         assert norm32.max() == pytest.approx(norm64.max(), rel=3e-2 if spec.compensate else 1e-6)
+
+
+# Two random starts (deg, deg/s) where the recommended planner's max |M| ends above the
+# uncompensated episode's (found by drawing 250 starts as benchmarks/planners.py does).
+PEAK_STARTS = [
+    ((-36.79007424644317, -51.13855420160544, -48.86649976585882),
+     (17.41497170688885, -5.394640076333772, -12.966493074246412)),
+    ((-59.99983678491097, -82.74869898615859, -34.24182501561996),
+     (-3.293853898340231, 4.062809249584699, 19.241224695641776)),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("start", PEAK_STARTS)
+def test_peak_guard_keeps_max_below_uncompensated(recommended, start):
+    # plan.peak_guard: every applied period's |M| at or below the uncompensated episode's
+    # peak, by construction (the nominal continuation is the uncompensated episode at step
+    # 0, the shifted plan keeps the bound after it); without the guard these starts end
+    # above it.
+    config, static, params, system = recommended
+    guarded = dataclasses.replace(static, peak_guard=True)
+    theta0, omega0 = (np.radians(x) for x in start)
+    with jax.enable_x64(True):
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        off = np.asarray(uncompensated(static, system, params, scenario).moment_norm)
+        free, kept = (
+            np.asarray(srl_jax.episode(s, system, params, scenario, jax.random.key(0)).moment_norm)
+            for s in (static, guarded)
+        )
+    assert free.max() > off.max() * (1 + 1e-6)  # the case for the guard
+    assert kept.max() <= off.max() * (1 + 1e-9)
+    assert kept.mean() <= off.mean()

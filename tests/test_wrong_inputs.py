@@ -8,6 +8,7 @@ written. The config-file cases are in tests/bad_inputs/ (test_bad_inputs.py).
 import json
 import re
 import warnings
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -324,3 +325,12 @@ def test_exit_codes_input_2_failure_1(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(experiments, "simulate", fail)
     assert cli.main(["simulate", "--config", str(PAPER)]) == 1
     _one_line(capsys, r"^srl-jax: error: RuntimeError: the device ran out of memory")
+
+
+def test_peak_guard_needs_a_receding_planner_and_no_objective(paper_config):
+    held = "peak_guard: value True is not allowed with planner.kind 'held'; allowed: a receding"
+    with pytest.raises(srl_jax.ConfigError, match=held):
+        srl_jax.replace(paper_config, {"planner.plan.peak_guard": True})
+    balance = srl_jax.load_config(Path(__file__).parents[1] / "configs" / "balance.yaml")
+    with pytest.raises(srl_jax.ConfigError, match="peak_guard: value True .* with an objective"):
+        srl_jax.replace(balance, {"planner.plan.peak_guard": True})

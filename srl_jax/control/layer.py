@@ -73,6 +73,7 @@ def layer_step(
     compensate: Array = True,
     remaining: Array | None = None,
     window_model=None,
+    peak: Array | None = None,
 ) -> tuple[Array, LayerState, StepInfo]:
     """One control step of the layer, with the planner the config names (``config.kind``).
 
@@ -91,6 +92,9 @@ def layer_step(
             :class:`~srl_jax.physics.mjx_scoring.WindowModel` of this window's P + 1 rows
             (:func:`srl_jax.physics.mjx_scoring.window_model`), to search on; default None: every
             plan by inverse dynamics.
+        peak: () the uncompensated episode's max |M| (N m), for a receding planner with
+            ``peak_guard``: every plan it applies keeps its predicted |M| at or below it
+            (default None: no guard; :func:`srl_jax.rollout` passes it).
 
     Returns:
         alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.
@@ -111,6 +115,7 @@ def layer_step(
         nominal,
         jnp.asarray(remaining),
         window_model,
+        peak,
     )
     choice, plan = make_planner(config).step(inputs)
     lo, hi, tau = choice.lo, choice.hi, choice.tau

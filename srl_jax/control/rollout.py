@@ -100,6 +100,7 @@ def layer_scan(
     outputs: Callable,
     compensate: Array = True,
     model=None,
+    peak: Array | None = None,
 ):
     """The layer over ``n_steps`` control periods: the one episode scan (``lax.scan``).
 
@@ -127,6 +128,7 @@ def layer_scan(
         compensate: () False turns the layer off.
         model: a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of every window's rows
             (MJX receding planners), or None.
+        peak: () the uncompensated episode's max |M|, for ``peak_guard`` (or None).
 
     Returns:
         ``outputs``' series, stacked over the steps.
@@ -148,6 +150,7 @@ def layer_scan(
             compensate,
             n_steps - k,
             None if model is None else model.rows(k, config.horizon + 1),
+            peak,
         )
         theta = nominal.theta[0].at[comp].set(theta_c)
         omega = nominal.omega[0].at[comp].set(omega_c)
@@ -187,6 +190,15 @@ def rollout(
     def window_at(k):
         return paper_nominal(config, params, scenario, k.astype(dtype) * params.dt + j * params.dt)
 
+    peak = None
+    if config.peak_guard:  # the uncompensated twin's max |M|, known at the first step
+        t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
+        nominal = paper_nominal(config, params, scenario, t)
+        theta_off = nominal.theta.at[:, comp].add(dev0 + rate0 * t[:, None])
+        omega_off = nominal.omega.at[:, comp].add(rate0)
+        m_off = system_moment(system, theta_off, omega_off, nominal.alpha)
+        peak = jnp.max(jnp.linalg.norm(m_off, axis=-1))
+
     def measure(state, nominal):
         dev, dev_rate = state
         return nominal.theta[0, comp] + dev, nominal.omega[0, comp] + dev_rate
@@ -220,6 +232,7 @@ def rollout(
         outputs,
         scenario.compensate,
         model,
+        peak,
     )
     return Result(*series, compensating=compensating_mask(config))
 

@@ -118,6 +118,8 @@ class PlannerConfig:
         interpolation: how a receding plan's knots are interpolated (``zoh``, ``linear``,
             ``cubic``).
         probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
+        peak_guard: a receding planner keeps every plan's predicted |M| at or below the
+            uncompensated episode's peak (:mod:`srl_jax.task.window`).
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.task.objective`); empty: |M| about T10, the paper's.
         mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.physics.mjx_scoring`):
@@ -144,6 +146,7 @@ class PlannerConfig:
     knot_periods: int = 10
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: float = 0.0
+    peak_guard: bool = False
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
 

@@ -40,6 +40,8 @@ class StepInputs(NamedTuple):
         window_model: MJX and receding planners only, a
             :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's rows (the episode's
             rollout fits one per episode); None: plans are scored by inverse dynamics.
+        peak: () the uncompensated episode's max |M| (N m), which a receding planner's plans
+            keep below with ``peak_guard``; None: no such guard.
     """
 
     config: Any
@@ -53,6 +55,7 @@ class StepInputs(NamedTuple):
     nominal: Any
     remaining: Array
     window_model: Any = None
+    peak: Any = None
 
 
 class Choice(NamedTuple):

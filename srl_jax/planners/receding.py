@@ -14,6 +14,15 @@ exact feasible interval (:mod:`srl_jax.task.window`). Only the first period is a
 is shifted by one period (:func:`srl_jax.planners.plans.shift`: the same trajectory, one period
 spent) and warm-starts the next step.
 
+With ``plan.peak_guard`` a plan is feasible only if its |M| stays at or below the
+uncompensated episode's peak at every period's start inside the episode (the rollout
+computes that peak before the first step: the nominal is known to the end). The nominal
+continuation is the uncompensated episode at step 0, and the shifted previous plan keeps
+the bound after it, so with the window at the episode's end every applied period keeps it:
+max |M| is never above the uncompensated episode's (up to round-off, 1000 machine epsilons
+relative). With a shorter window only the periods inside it are guarded, and a step with no
+plan within the bound applies the one that exceeds it least.
+
 On an MJX model with joint ranges and actuator limits the task keeps them
 (:mod:`srl_jax.task.window`); where no plan keeps within the actuators' limits, the one that
 asks least of them (the lowest largest force over limit) is applied. Given a window's
@@ -160,6 +169,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             inputs.remaining,
             inputs.previous,
             inputs.window_model,
+            inputs.peak if config.peak_guard else None,
         )
         dtype = inputs.theta.dtype
         z, phase = shift(state.knots, state.phase, spacing)

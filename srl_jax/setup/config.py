@@ -149,6 +149,16 @@ class Config(StrictModel):
                     f"one or more distinct limb names of {moving} (the disturbing limb "
                     f"{self.disturbance.limb!r} and fixed joints cannot compensate)"
                 )
+        if self.planner.plan.peak_guard and (self.planner.kind == "held" or self.objective):
+            raise ValueError(
+                "planner.plan.peak_guard: value True is not allowed "
+                + (
+                    "with planner.kind 'held'"
+                    if self.planner.kind == "held"
+                    else "with an objective"
+                )
+                + "; allowed: a receding planner (rh_*) minimising |M| about T10"
+            )
         n_comp = len(self.moving_limbs)
         for case_name, case in self.cases.items():
             for field in ("theta0_deg", "omega0_deg_s"):

@@ -181,12 +181,16 @@ class PlanConfig(StrictModel):
         interpolation: ``zoh`` (zero-order hold), ``linear`` or ``cubic`` (Catmull-Rom).
         probe_fraction: also score, every step, the 2^c plans in which every compensating
             limb holds +-this fraction of alpha_max (for up to 4 limbs; 0: none).
+        peak_guard: a plan is feasible only if its predicted |M| stays at or below the
+            uncompensated episode's peak over the window (issue 27): with the window at the
+            episode's end, max |M| is never above the uncompensated episode's.
     """
 
     horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
     knot_period_s: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.1
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.0
+    peak_guard: bool = False
 
 
 MAX_STEP_STATES = 10**9

@@ -60,7 +60,8 @@ class PlanEvaluation(NamedTuple):
         ok: () whether every period had a feasible acceleration (and, on a model with
             actuator limits, the plan keeps within them).
         excess: () the largest joint force over its actuator limit, minus 1, over the
-            window's periods inside the episode (<= 0: within the limits; -1 without).
+            window's periods inside the episode (<= 0: within the limits; -1 without);
+            with a peak bound, the larger of that and |M|'s excess over the bound.
     """
 
     cost: Array
@@ -82,7 +83,8 @@ class WindowTask(NamedTuple):
         weight: (P,) the weight of each period (0 past the episode's end).
         norm_at: the task's stage cost at given states (:meth:`~srl_jax.task.task.Task.norm_at`).
         v0: (c,) the compensating limbs' relative rate now (their rate minus the nominal's).
-        limited: (static) whether the model has actuator limits that plans must keep.
+        limited: (static) whether plans must keep a bound that may leave none feasible: a
+            model's actuator limits, or the peak guard's bound on |M|.
         evaluate_exact: where ``evaluate`` is a model's (a
             :class:`~srl_jax.physics.mjx_scoring.WindowModel`), the same by inverse dynamics;
             None where ``evaluate`` is exact.
@@ -166,7 +168,9 @@ def _window_ranges(task: Task, dtype) -> tuple[Array, ...] | None:
     )
 
 
-def window_task(task: Task, theta, omega, remaining, previous=None, model=None) -> WindowTask:
+def window_task(
+    task: Task, theta, omega, remaining, previous=None, model=None, peak=None
+) -> WindowTask:
     """The window's task of one step: a plan r (P, c) filtered and scored by ``task``.
 
     Args:
@@ -180,6 +184,10 @@ def window_task(task: Task, theta, omega, remaining, previous=None, model=None) 
         model: MJX only, a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of the window's
             P + 1 rows: ``evaluate`` and ``smooth_cost`` use it, ``evaluate_exact`` runs
             inverse dynamics (default None: ``evaluate`` does).
+        peak: () a bound on |M| (N m): a plan whose |M| exceeds it at a period's start
+            inside the episode is infeasible (``excess`` then includes its excess over it,
+            relative), the uncompensated episode's peak with ``peak_guard``; None: no bound.
+            For a config without an objective (|M| is the cost's only term).
     """
     config, params, nominal = task.config, task.params, task.nominal
     comp = jnp.asarray(config.compensating)
@@ -205,6 +213,9 @@ def window_task(task: Task, theta, omega, remaining, previous=None, model=None) 
         limit = task.limits(theta.dtype) if task.limited else None
     jerk = task.has_jerk
     last = jnp.zeros_like(theta) if previous is None else previous
+    # Round-off between the plan's |M| and the uncompensated twin's: the nominal
+    # continuation at the first step is the twin, computed another way.
+    peak_tolerance = 1000 * jnp.finfo(theta.dtype).eps
 
     def jerk_cost(r: Array) -> Array:  # (P,) from the plan's accelerations (P, c)
         alpha = alpha_nom + r
@@ -251,6 +262,11 @@ def window_task(task: Task, theta, omega, remaining, previous=None, model=None) 
                 excess = task.excess(jnp.where(inside[:, None] > 0, forces, 0.0))
                 ok &= excess <= 0.0
             norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
+            if peak is not None:  # |M| (no objective: the only part) within the peak
+                over = jnp.where(weight > 0, norm / peak - 1.0, -1.0)
+                over = jnp.max(over) - peak_tolerance
+                excess = over if limit is None else jnp.maximum(excess, over)
+                ok &= over <= 0.0
             if jerk:
                 norm = norm + jerk_cost(r)
             cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
@@ -288,6 +304,6 @@ def window_task(task: Task, theta, omega, remaining, previous=None, model=None) 
         weight,
         task.norm_at,
         v0,
-        limit is not None,
+        limit is not None or peak is not None,
         evaluator(exact) if model is not None else None,
     )
