@@ -8,6 +8,13 @@ fail on it. For each, the repository's tracked files are copied to a temporary f
 change is made there (never in this checkout), and those tests run against the copy
 (``PYTHONPATH``); the mutant is *caught* when they fail. Printed as one table; the rows go
 to ``--out`` (JSON). A benchmark, not a CI check: the whole run takes tens of minutes.
+
+Changes found to be equivalent (no test can see them, and none should) are left out, with
+why: the band's bound at a period's end (``at_end`` in ``physics.feasibility``: where it
+would bind, the braking condition at the period's end binds first), the receding planner's
+nominal continuation as an incumbent (the plan starts at zero knots, which is that
+continuation, and the shifted plan carries the guarantee after it), and the centre of
+pressure's sign (its terms are norms).
 """
 
 from __future__ import annotations
@@ -133,12 +140,12 @@ MUTANTS = (
         "the gradient steps' plan applied even where it scores worse (never-worse broken)",
     ),
     Mutant(
-        "receding loses the nominal continuation",
+        "receding loses the shifted previous plan",
         "srl_jax/planners/receding.py",
         "incumbents = jnp.stack([z, jnp.zeros_like(z)])",
-        "incumbents = jnp.stack([z, z])",
+        "incumbents = jnp.stack([jnp.zeros_like(z), jnp.zeros_like(z)])",
         ("tests/test_receding.py",),
-        "no longer scores the nominal continuation (never worse than no compensation)",
+        "no longer scores the shifted previous plan (the cost-to-go may rise)",
     ),
     Mutant(
         "objective's axis weights dropped",
@@ -165,12 +172,12 @@ MUTANTS = (
         "a receding window's MJX model right to first order only",
     ),
     Mutant(
-        "CoP shift sign",
+        "CoP weight without the limbs",
         "srl_jax/task/objective.py",
-        "to_shift = jnp.asarray([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]",
-        "to_shift = jnp.asarray([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]",
+        "return objective.body_weight + mass * jnp.linalg.norm(g)",
+        "return objective.body_weight + 0.0 * mass * jnp.linalg.norm(g)",
         ("tests/test_objective.py",),
-        "the centre of pressure shifted the wrong way",
+        "the weight on the feet without the robot's limbs",
     ),
 )
 
