@@ -51,6 +51,14 @@ def _row(name: str, key: str, value: str, rows: str = "rows") -> dict:
     return row
 
 
+def _log(name: str, pattern: str) -> float:
+    """The number the regular expression's first group finds in a committed log."""
+    match = re.search(pattern, (RESULTS / name).read_text())
+    if match is None:
+        raise KeyError(f"{pattern!r} not in benchmarks/results/{name}")
+    return float(match.group(1))
+
+
 def _perf(impl: str, what: str = "control step") -> float:
     return next(
         r["seconds"]
@@ -85,6 +93,8 @@ def _percent_above_one(ratio: float) -> str:
     return f"{100 * (ratio - 1):.1f} %"
 
 
+KILLED = r"SIGKILL after ([\d.]+) s"
+RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
 RECOMMENDED = "rh_hybrid (recommended)"
 PAPER = "paper (held, random)"
 ANALYTIC = "srl_jax (analytic, jit)"
@@ -154,6 +164,14 @@ FIGURES: dict[str, Callable[[], str]] = {
     ),
     "peak.random_above_guard": lambda: (
         f"{sum(r['max_guard'] > r['max_off'] * (1 + 1e-9) for r in _peak_random())}"
+    ),
+    # benchmarks/sweep_kill_resume.py (sweep_100k_*.log) and performance.py on the H100
+    "sweep100k.cpu_killed": lambda: f"{_log('sweep_100k_cpu.log', KILLED):.0f} s",
+    "sweep100k.cpu_resumed": lambda: f"{_log('sweep_100k_cpu.log', RESUMED) / 60:.0f} min",
+    "sweep100k.h100_killed": lambda: f"{_log('sweep_100k_h100.log', KILLED):.0f} s",
+    "sweep100k.h100_resumed": lambda: f"{_log('sweep_100k_h100.log', RESUMED):.0f} s",
+    "perf.h100_best_eps": lambda: (
+        f"{_json('performance_h100.json')['meta']['best_episodes_per_s']:,.0f}"
     ),
     # benchmarks/scaling.py (scaling_cpu.json)
     "scaling.episodes": lambda: f"{_json('scaling_cpu.json')['episodes']:,}",
