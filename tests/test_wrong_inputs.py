@@ -334,3 +334,11 @@ def test_peak_guard_needs_a_receding_planner_and_no_objective(paper_config):
     balance = srl_jax.load_config(Path(__file__).parents[1] / "configs" / "balance.yaml")
     with pytest.raises(srl_jax.ConfigError, match="peak_guard: value True .* with an objective"):
         srl_jax.replace(balance, {"planner.plan.peak_guard": True})
+
+
+def test_a_bad_objective_term_is_one_error(paper_config):
+    # The bad item's own error, not also "too short after validation" for the list.
+    with pytest.raises(srl_jax.ConfigError) as caught:
+        srl_jax.replace(paper_config, {"objective": {"terms": [{"kind": "nope"}]}})
+    assert "objective.terms[0].kind: value 'nope' is not allowed" in str(caught.value)
+    assert "after validation" not in str(caught.value)

@@ -104,7 +104,16 @@ def _location(loc: tuple) -> str:
 def format_validation_error(source: str, error: pydantic.ValidationError) -> str:
     """One line: ``FILE: FIELD: value V is not allowed: WHAT IS ALLOWED`` per bad field."""
     by_field: dict[str, list[dict]] = {}
-    for item in error.errors(include_url=False):
+    items = error.errors(include_url=False)
+    for item in items:
+        # A list whose bad items were dropped is then also too short "after validation":
+        # the items' own errors say what is wrong.
+        inner = any(
+            len(i["loc"]) > len(item["loc"]) and i["loc"][: len(item["loc"])] == item["loc"]
+            for i in items
+        )
+        if item["type"] == "too_short" and inner:
+            continue
         by_field.setdefault(_location(item["loc"]), []).append(item)
     lines = []
     for where, items in by_field.items():
