@@ -91,23 +91,45 @@ def median_time(fn, repeats):
     return float(np.median(times))
 
 
+HELD_7DOF = {
+    "planner.kind": "held",
+    "planner.n_candidates": 3000,
+    "planner.refine.steps": 0,
+    "planner.plan.peak_guard": False,
+}
+"""configs/backpack_7dof.yaml's model with the paper's planner (its own planner is receding)."""
+
+
 def _seven_joint_steps(repeats: int) -> tuple[float, float]:
-    """One control step of configs/backpack_7dof.yaml (7 compensating joints of a Kinova
-    Gen3, 3,000 candidates) at step 100 of case 2-1: the quadratic and the exact scoring."""
-    config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof.yaml")
+    """The held planner's step on configs/backpack_7dof.yaml's model (7 compensating joints
+    of a Kinova Gen3, 3,000 candidates, every candidate's joint forces checked against the
+    actuator limits) at step 100 of case 2-1 uncompensated: the quadratic and the exact
+    scoring. The planner's own step (``srl_jax.layer_step`` refuses the held planner on a
+    model with actuator limits: it cannot keep them over an episode, benchmarks/limits.py;
+    the step's work is the same)."""
+    from srl_jax.planners import StepInputs, make_planner
+
+    config = srl_jax.replace(
+        srl_jax.load_config(ROOT / "configs" / "backpack_7dof.yaml"), HELD_7DOF
+    )
     static, params = srl_jax.build_planner(config)
     msys = srl_jax.build_system(config)
-    scenario = scenario_of(config, "2-1")
-    online = srl_jax.episode(static, msys, params, scenario, jax.random.key(0))
+    scenario = scenario_of(config, "2-2")
     comp, k = list(static.compensating), 100
     nominal = paper_nominal(static, params, scenario, (k + jnp.arange(2.0)) * params.dt)
-    state = srl_jax.LayerState(key=jax.random.key(1), previous=online.alpha[k - 1, comp])
+    theta, omega = nominal.theta[0, comp], nominal.omega[0, comp]
+    previous = nominal.alpha[0, comp]
     times = []
     for cfg in (static, dataclasses.replace(static, mjx_scoring="exact")):
-        step = jax.jit(
-            lambda s, th, om, cfg=cfg: srl_jax.layer_step(cfg, msys, params, s, th, om, nominal)
-        )
-        args = (state, online.theta[k, comp], online.omega[k, comp])
+
+        def run(key, th, om, cfg=cfg):
+            inputs = StepInputs(
+                cfg, msys, params, key, previous, (), th, om, nominal, jnp.asarray(1), None, None
+            )
+            return make_planner(cfg).step(inputs)[0].alpha
+
+        step = jax.jit(run)
+        args = (jax.random.key(1), theta, omega)
         reps = repeats if cfg is static else 5
         times.append(
             median_time(lambda step=step, args=args: jax.block_until_ready(step(*args)), reps)

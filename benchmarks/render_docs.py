@@ -93,6 +93,44 @@ def _percent_above_one(ratio: float) -> str:
     return f"{100 * (ratio - 1):.1f} %"
 
 
+def _limits_model(model: str) -> dict:
+    (m,) = [x for x in _json("limits_cpu.json")["models"] if x["model"] == model]
+    return m
+
+
+def _limits_row(model: str, planner: str) -> dict:
+    (row,) = [r for r in _limits_model(model)["rows"] if r["planner"] == planner]
+    return row
+
+
+def _limits_split(model: str, planner: str, off_kept: bool) -> str:
+    """How many of the starts whose uncompensated episode keeps (or breaks) the limits the
+    planner keeps, as "k of n"."""
+    off = _limits_row(model, "uncompensated")["kept"]
+    kept = _limits_row(model, planner)["kept"]
+    pairs = [k for k, o in zip(kept, off, strict=True) if o == off_kept]
+    return f"{sum(pairs)} of {len(pairs)}"
+
+
+def limits_table(data: dict, model: str) -> str:
+    """benchmarks/limits.py's table of one model, as Markdown (its results' ``models``)."""
+    (m,) = [x for x in data["models"] if x["model"] == model]
+    lines = [
+        "| planner | starts within the limits at every step | worst force / limit "
+        "| steps over a limit | fallback steps | mean \\|M\\| reduction "
+        "| starts above uncompensated (mean / max) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in m["rows"]:
+        lines.append(
+            f"| {r['planner']} | {r['starts_kept']} of {m['starts']} | "
+            f"{r['worst_force_share']:.3f} | {r['steps_over']} | {r['fallback_steps']} | "
+            f"{100 * r['mean_reduction']:.1f} % | "
+            f"{r['above_uncompensated_mean']} / {r['above_uncompensated_max']} |"
+        )
+    return "\n".join(lines)
+
+
 KILLED = r"SIGKILL after ([\d.]+) s"
 RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
 RECOMMENDED = "rh_hybrid (recommended)"
@@ -172,6 +210,33 @@ FIGURES: dict[str, Callable[[], str]] = {
     "sweep100k.h100_resumed": lambda: f"{_log('sweep_100k_h100.log', RESUMED):.0f} s",
     "perf.h100_best_eps": lambda: (
         f"{_json('performance_h100.json')['meta']['best_episodes_per_s']:,.0f}"
+    ),
+    # benchmarks/limits.py (limits_cpu.json)
+    **{
+        f"limits.{model}": lambda model=model: limits_table(_json("limits_cpu.json"), model)
+        for model in ("two_joint", "backpack", "backpack_tool")
+    },
+    **{
+        f"limits.{model}.{field}": lambda model=model, field=field: str(_limits_model(model)[field])
+        for model in ("two_joint", "backpack", "backpack_tool")
+        for field in ("starts", "possible")
+    },
+    **{
+        f"limits.{model}.{planner}.{'off_kept' if ok else 'off_over'}": (
+            lambda model=model, planner=planner, ok=ok: _limits_split(model, planner, ok)
+        )
+        for model, planners in (
+            ("two_joint", ("recommended",)),
+            ("backpack_tool", ("recommended", "held")),
+        )
+        for planner in planners
+        for ok in (True, False)
+    },
+    "limits.two_joint.held_over": lambda: str(
+        _limits_model("two_joint")["starts"] - _limits_row("two_joint", "held")["starts_kept"]
+    ),
+    "limits.two_joint.held_worst": lambda: (
+        f"{_limits_row('two_joint', 'held')['worst_force_share']:.1f}x"
     ),
     # benchmarks/scaling.py (scaling_cpu.json)
     "scaling.episodes": lambda: f"{_json('scaling_cpu.json')['episodes']:,}",

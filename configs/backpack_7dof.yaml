@@ -18,9 +18,17 @@ joints:                        # roles by name pattern (fnmatch), in this order 
 
 disturbance: {limb: left_Actuator2, target_deg: 90.0, duration_s: 2.5}
 
-planner:
-  n_candidates: 3000
-  horizon: 1
+planner:                       # configs/recommended.yaml's, with the peak guard
+  kind: rh_hybrid              # receding horizon over the rest of the episode: it keeps the
+  plan:                        # actuator limits (docs/planners.md, "Actuator limits")
+    horizon_s: 2.5
+    knot_period_s: 0.1
+    interpolation: cubic
+    probe_fraction: 0.5
+    peak_guard: true           # max |M| never above the uncompensated episode's
+  n_candidates: 8
+  sampler: {std_fraction: 0.3}
+  refine: {steps: 3, optimizer: adam, learning_rate: 0.05}
   control_period_s: 0.01
   n_steps: 250
   alpha_max_deg_s2: 20.0

@@ -10,7 +10,7 @@ from srl_jax.app.sweeps import run_sweep, sweep
 from srl_jax.control.api import OfflinePlan, nominal_from_samples, nominal_window, plan_offline
 from srl_jax.control.layer import init_layer, layer_step
 from srl_jax.control.rollout import Summary, episode, rollout, summarize
-from srl_jax.core.checks import InputError, InputTypeError, SuspiciousValueWarning
+from srl_jax.core.checks import InputError, InputTypeError, LimitsWarning, SuspiciousValueWarning
 from srl_jax.core.types import (
     LayerState,
     Nominal,
@@ -53,6 +53,7 @@ __all__ = [
     "Summary",
     "StepInfo",
     "StepProblem",
+    "LimitsWarning",
     "SuspiciousValueWarning",
     "SweepSpec",
     "System",

@@ -88,3 +88,21 @@ def _chunk_results(spec, config, index, *rest):
 sweeps._chunk_results = _chunk_results
 {body}
 """
+
+
+def planner_section(path) -> dict:
+    """A config file's planner section as ``srl_jax.replace`` overrides (``planner.a.b``)."""
+    import yaml
+
+    out = {}
+
+    def flat(prefix, tree):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                flat(f"{prefix}{key}.", value)
+            else:
+                out[f"{prefix}{key}"] = value
+
+    with open(path) as file:
+        flat("planner.", yaml.safe_load(file)["planner"])
+    return out

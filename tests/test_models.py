@@ -17,13 +17,14 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+from helpers import planner_section
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import srl_jax
 from srl_jax.app.experiments import scenario_of
 from srl_jax.control.rollout import paper_nominal
-from srl_jax.core.checks import ModelError
+from srl_jax.core.checks import LimitsWarning, ModelError
 from srl_jax.physics.mjx_backend import mjx_outputs, mjx_system_from_model
 from srl_jax.setup.models import (
     device_model,
@@ -39,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 TWO_JOINT = ROOT / "configs" / "two_joint.xml"
 LIMIT = 8.0  # N m, limb 3's shoulder in the property test
+RECOMMENDED_PLANNER = planner_section(ROOT / "configs" / "recommended.yaml")
 
 
 def _hand_made(path):
@@ -216,21 +218,20 @@ def test_model_problems_are_config_errors(tmp_path):
         device_model(free, "b", (0.0, 0.0, 0.0))
 
 
-@pytest.fixture(scope="module")
-def two_joint_file(tmp_path_factory):
+def _two_joint_model(folder, limited=True):
     """configs/two_joint.yaml's model given as a published file: patterns, limits added."""
-    folder = tmp_path_factory.mktemp("two_joint")
     xml = TWO_JOINT.read_text()
     # A range on limb 1's shoulder and an actuator limit on limb 3's shoulder.
     xml = xml.replace(
         '<joint name="limb1_shoulder" type="hinge" axis="0 1 0"/>',
         '<joint name="limb1_shoulder" type="hinge" axis="0 1 0" range="-0.1 0.12"/>',
     )
-    xml = xml.replace(
-        '<joint name="limb3_shoulder" type="hinge" axis="0 1 0"/>',
-        '<joint name="limb3_shoulder" type="hinge" axis="0 1 0" '
-        f'actuatorfrcrange="-{LIMIT} {LIMIT}"/>',
-    )
+    if limited:
+        xml = xml.replace(
+            '<joint name="limb3_shoulder" type="hinge" axis="0 1 0"/>',
+            '<joint name="limb3_shoulder" type="hinge" axis="0 1 0" '
+            f'actuatorfrcrange="-{LIMIT} {LIMIT}"/>',
+        )
     (folder / "arms.xml").write_text(xml)
     text = (ROOT / "configs" / "two_joint.yaml").read_text()
     start, end = text.index("model:"), text.index("disturbance:")
@@ -245,6 +246,18 @@ def two_joint_file(tmp_path_factory):
     (folder / "arms.yaml").write_text(text)
     config = srl_jax.load_config(folder / "arms.yaml")
     return srl_jax.replace(config, {"planner.n_candidates": 200, "planner.n_steps": 250})
+
+
+@pytest.fixture(scope="module")
+def two_joint_file(tmp_path_factory):
+    """The two-joint model with a range on limb 1's shoulder and LIMIT on limb 3's."""
+    return _two_joint_model(tmp_path_factory.mktemp("two_joint"))
+
+
+@pytest.fixture(scope="module")
+def two_joint_ranged(tmp_path_factory):
+    """The same with the range only (no actuator limit: the held planner may plan it)."""
+    return _two_joint_model(tmp_path_factory.mktemp("two_joint_ranged"), limited=False)
 
 
 def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
@@ -283,26 +296,38 @@ def test_fast_scoring_equals_inverse_dynamics_per_candidate(two_joint_file):
         np.testing.assert_allclose(fast[ok], ref[ok], rtol=1e-4)
 
 
-def _limits_hold(config, theta, omega):
+def _limits_hold(config, theta, omega, *, every_step=False, limited=True):
     """One episode from a random start: the range, the band and the actuator limit hold.
 
     Limb 1's shoulder never leaves [-0.1, 0.12] rad (the band alone would allow more).
     Limb 3's shoulder's actuator limit (LIMIT, gravity's torque at about 14 deg of hold,
-    inside the 20 deg band) holds, at the period's start and end, at every step that found
-    a feasible candidate. Steps with none are counted, not hidden: a limb that deviates
-    towards where gravity alone nears the limit can be left with no acceleration in the box
-    that keeps within it (``benchmarks/limits.py`` measures how often).
+    inside the 20 deg band) holds at every step's start (the forces the episode reports)
+    and its period's end:
+
+    * ``every_step``: at every step, fallback steps included (a window to the episode's
+      end, from a start whose uncompensated episode keeps the limit: the guarantee's
+      premise, checked too);
+    * else at every step that found a plan within the limit, the others counted (a short
+      window can be left with none: ``benchmarks/limits.py`` measures how often).
     """
     theta = np.asarray(theta)
     theta[2] = 0.0  # limb 3's shoulder starts hanging, where LIMIT can hold it
-    result = srl_jax.simulate(config, theta0=theta, omega0=np.asarray(omega) * 0.1)
+    start = dict(theta0=theta, omega0=np.asarray(omega) * 0.1)
+    result = srl_jax.simulate(config, **start)
     shoulder = np.asarray(result.theta[:, 0])
     assert shoulder.min() >= -0.1 - 1e-5 and shoulder.max() <= 0.12 + 1e-5
     dev = np.asarray(result.theta - result.theta_nominal)[:, [0, 2, 4]]
     assert np.abs(dev).max() <= np.radians(20.0) + 1e-5
+    if not limited:
+        return result
     system = srl_jax.build_system(config, dtype=jnp.float32)
-    feasible = ~np.asarray(result.fallback)[:-1]
-    assert feasible.sum() >= 50
+    if every_step:
+        checked_steps = np.ones(len(result.t) - 1, bool)
+        off = srl_jax.simulate(config, **start, compensate=False)
+        assert np.abs(np.asarray(joint_forces(system, off))[:, 4]).max() <= LIMIT
+    else:
+        checked_steps = ~np.asarray(result.fallback)[:-1]
+        assert checked_steps.sum() >= 50
     # Step k's acceleration at its period's start and end (the report's compiled forces:
     # the same shapes, the last row repeated at the end).
     for ahead in (0, 1):
@@ -311,10 +336,13 @@ def _limits_hold(config, theta, omega):
             for x in map(np.asarray, (result.theta, result.omega))
         )
         checked = types.SimpleNamespace(theta=theta, omega=omega, alpha=result.alpha)
-        forces = np.asarray(joint_forces(system, checked))[:-1, 4]
-        assert np.abs(forces[feasible]).max() <= LIMIT * (1 + 1e-5)
+        forces = np.abs(np.asarray(joint_forces(system, checked))[:, 4])
+        assert forces[:-1][checked_steps].max() <= LIMIT * (1 + 1e-5)
+        if every_step and ahead == 0:
+            assert forces.max() <= LIMIT * (1 + 1e-5)  # the last step too
     report = torque_report(system, result)
     assert [r["joint"] for r in report] == ["limb3_shoulder"]
+    return result
 
 
 def test_optimum_keeps_ranges_and_actuator_limits(two_joint_file):
@@ -384,10 +412,51 @@ _starts = dict(
 )
 
 
-@settings(max_examples=4, deadline=None)
+def test_the_held_planner_refuses_actuator_limits(two_joint_file):
+    # It looks one period ahead and can leave a joint where gravity alone asks more than
+    # its limit (benchmarks/limits.py): one line naming the planner that keeps them.
+    from srl_jax.control.layer import check_limits_kept
+    from srl_jax.core.checks import InputError
+
+    with pytest.raises(InputError) as caught:
+        srl_jax.simulate(two_joint_file, "1-1")
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith("planner.kind: value 'held' is not allowed on a model with")
+    assert "limb3_shoulder 8" in message and "'rh_hybrid'" in message
+    # A receding window shorter than the episode is planned, with a warning that says
+    # what it does not keep; one to the episode's end is not warned about.
+    for horizon_s, warned in ((0.2, True), (2.5, False)):
+        config = srl_jax.replace(
+            two_joint_file,
+            {"planner.kind": "rh_sampling", "planner.plan.horizon_s": horizon_s},
+        )
+        static, _, system = srl_jax.build(config)
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            check_limits_kept(static, system, static.n_steps)
+        assert [w.category for w in seen] == ([LimitsWarning] if warned else [])
+        if warned:
+            assert str(seen[0].message).startswith("planner.plan.horizon_s: a window of 20")
+
+
+@settings(max_examples=2, deadline=None)
 @given(**_starts)
-def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
-    _limits_hold(two_joint_file, theta, omega)
+def test_the_held_planner_keeps_the_ranges(two_joint_ranged, theta, omega):
+    _limits_hold(two_joint_ranged, theta, omega, limited=False)
+
+
+@settings(max_examples=1, deadline=None)
+@given(**_starts)
+# From rest, a 0.2 s window applied 8.39 N m at a step with no plan within the limit.
+@example(theta=[0.0] * 6, omega=[0.0] * 6)
+def test_a_window_to_the_end_keeps_the_limits_at_every_step(two_joint_file, theta, omega):
+    # The recommended planner (configs/recommended.yaml's section): its shifted previous
+    # plan keeps the limit over the rest of the episode once a plan has, and at the first
+    # step the nominal continuation (the uncompensated episode, within the limit here) does.
+    config = srl_jax.replace(two_joint_file, RECOMMENDED_PLANNER)
+    result = _limits_hold(config, theta, omega, every_step=True)
+    assert float(result.moment_norm.mean()) <= float(result.moment_norm_off.mean()) * (1 + 1e-6)
 
 
 @settings(max_examples=2, deadline=None)
@@ -398,7 +467,8 @@ def test_ranges_and_actuator_limits_hold(two_joint_file, theta, omega):
 def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
     # A receding plan of 0.2 s (16 plans a step): the range is a second band of its safety
     # filter, and a plan over an actuator limit in its window (or on braking after it) is
-    # infeasible.
+    # infeasible. Its window ends before the episode does, so the limit is checked at the
+    # steps that found a plan within it (warned: test_the_held_planner_refuses_...).
     config = srl_jax.replace(
         two_joint_file,
         {
@@ -408,7 +478,14 @@ def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
             "planner.plan.knot_period_s": 0.05,
         },
     )
-    _limits_hold(config, theta, omega)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=LimitsWarning)
+        _limits_hold(config, theta, omega)
+
+
+def _limit_shares(system, result):
+    """(T, joints) every step's joint forces over their actuator limits (inf: no limit)."""
+    return np.abs(np.asarray(joint_forces(system, result))) / np.asarray(system.torque_limit)
 
 
 def test_the_backpack_example_runs_as_published(capsys):
@@ -417,6 +494,7 @@ def test_the_backpack_example_runs_as_published(capsys):
     config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof.yaml")
     assert len(config.limb_names) == 14 and config.compensating_limbs == tuple(range(7, 14))
     assert config.disturbing_limb == 1 and config.fixed_limbs == (0, 2, 3, 4, 5, 6)
+    assert config.planner.kind == "rh_hybrid" and config.planner.plan.peak_guard
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the published inertias raise no warning
         system = srl_jax.build_system(config)
@@ -424,16 +502,61 @@ def test_the_backpack_example_runs_as_published(capsys):
     # The command line first (it sets JAX's config, which clears the compiled episodes),
     # then the same compiled episode through the API.
     path = str(ROOT / "configs" / "backpack_7dof.yaml")
-    assert cli.main(["simulate", "--config", path, "--case", "1-2", "--precision", "float64"]) == 0
+    assert cli.main(["simulate", "--config", path, "--case", "2-1"]) == 0
     assert "largest joint force against its actuator limit" in capsys.readouterr().out
-    on = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
-    off = srl_jax.simulate(config, "2-2", dtype=jnp.float64)
-    assert float(on.moment_norm.mean()) < float(off.moment_norm.mean())
+    on = srl_jax.simulate(config, "2-1")
+    off = srl_jax.simulate(config, "2-2")
+    assert float(on.moment_norm.mean()) < 0.9 * float(off.moment_norm.mean())
+    assert float(on.moment_norm.max()) <= float(off.moment_norm.max()) * (1 + 1e-5)
     assert np.degrees(np.abs(np.asarray(on.theta - on.theta_nominal))).max() <= 20 + 1e-3
     ranges = np.asarray(system.joint_range)[7:]
     theta = np.asarray(on.theta)[:, 7:]
     assert np.all((theta >= ranges[:, 0] - 1e-5) & (theta <= ranges[:, 1] + 1e-5))
-    assert max(r["share"] for r in torque_report(system, on)) <= 1.0 + 1e-4
+    assert max(r["share"] for r in torque_report(system, on)) <= 1.0 + 1e-5
+
+
+def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step():
+    # configs/backpack_7dof_tool.yaml: the backpack's file with a 3 kg tool in the right
+    # hand and nothing else changed, where the right arm's limits bind (case 2-1 starts at
+    # 0.92 of the shoulder's 39 N m). From case 2-1 and a random start near it, every
+    # step's joint forces keep within the limits, fallback steps included, and mean and
+    # max |M| are never above the uncompensated episode's.
+    published = (ROOT / "configs" / "backpack_7dof.xml").read_text().splitlines()
+    tool = (ROOT / "configs" / "backpack_7dof_tool.xml").read_text().splitlines()
+    added = [line for line in tool if line not in published]
+    assert any('name="right_tool"' in line for line in added)
+    assert any('mass="3.0"' in line for line in added)
+    assert all(line in tool for line in published if "<mujoco model" not in line)
+    from srl_jax.control.rollout import uncompensated
+
+    config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof_tool.yaml")
+    static, params, system = srl_jax.build(config)
+    rng = np.random.default_rng(5)
+    posture = np.radians(config.cases["2-1"].theta0_deg)
+
+    def off_shares(**start):
+        off = uncompensated(static, system, params, scenario_of(config, **start))
+        return _limit_shares(system, off).max()
+
+    starts = [dict(case="2-1")]
+    while len(starts) < 2:  # a random start from which keeping the limits is possible
+        start = dict(
+            theta0=posture + np.radians(rng.uniform(-15, 15, 7)),
+            omega0=np.radians(rng.uniform(-10, 10, 7)),
+        )
+        if off_shares(**start) <= 1.0:
+            starts.append(start)
+    near = 0.0
+    for start in starts:
+        assert off_shares(**start) <= 1.0  # the guarantee's premise
+        on = srl_jax.simulate(config, **start)
+        shares = _limit_shares(system, on)
+        assert shares.max() <= 1.0 + 1e-5, shares.max()
+        near = max(near, shares.max())
+        off_mean, off_max = float(on.moment_norm_off.mean()), float(on.moment_norm_off.max())
+        assert float(on.moment_norm.mean()) < off_mean
+        assert float(on.moment_norm.max()) <= off_max * (1 + 1e-5)
+    assert near > 0.9  # the limits bind: the planner works next to them
 
 
 def test_window_model_scores_plans_as_inverse_dynamics_does():

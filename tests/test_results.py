@@ -62,6 +62,12 @@ def test_uncompensated_twin_is_in_the_result(small_paper):
     np.testing.assert_allclose(
         np.asarray(on.moment_norm_off), np.asarray(off.moment_norm), rtol=1e-5
     )
+    # compensate= given with a case overrides the case's (it was ignored before): case
+    # 2-1 uncompensated is case 2-2, and 2-2 compensated is 2-1.
+    for case, flag, twin in (("2-1", False, off), ("2-2", True, on)):
+        again = srl_jax.simulate(small_paper, case, compensate=flag)
+        assert np.array_equal(np.asarray(again.moment_norm), np.asarray(twin.moment_norm))
+    assert not np.array_equal(np.asarray(on.moment_norm), np.asarray(off.moment_norm))
     # Started off its nominal: the twin drifts with the same start (dev0 + v0 t).
     kw = dict(theta0=[0.5, -1.0, -0.3], omega0=[0.1, -0.1, 0.3], theta_start=[0.6, -1.0, -0.3])
     on, off = (

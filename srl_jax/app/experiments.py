@@ -67,12 +67,15 @@ def scenario_of(
     *,
     theta0=None,
     omega0=None,
-    compensate: bool = True,
+    compensate: bool | None = None,
     dtype=None,
     theta_start=None,
     omega_start=None,
 ) -> Scenario:
     """The :class:`Scenario` of a named config case, or of explicit SI initial states.
+
+    ``compensate``: run the layer (default: the case's ``compensate``, True for an explicit
+    state); given with a case, it overrides the case's.
 
     The state is one value per moving limb (``config.moving_limbs``: the compensating and
     the passive ones). ``theta_start``/``omega_start`` (m,) start the compensating limbs off
@@ -111,13 +114,15 @@ def _scenario_of(
         spec = config.cases[case]
         theta0 = [math.radians(x) for x in spec.theta0_deg]
         omega0 = [math.radians(x) for x in spec.omega0_deg_s]
-        compensate = spec.compensate
+        compensate = spec.compensate if compensate is None else compensate
     elif theta0 is None or omega0 is None:
         missing = " and ".join(n for n, v in (("theta0", theta0), ("omega0", omega0)) if v is None)
         raise InputError(
             f"{missing}: missing: give a case (one of {sorted(config.cases)}) or both theta0= "
             f"(rad) and omega0= (rad/s), {c} values each (one per compensating limb)"
         )
+    if compensate is None:
+        compensate = True
     theta0 = _as_vector("theta0", theta0, c, dtype, "angle_rad")
     omega0 = _as_vector("omega0", omega0, c, dtype, "rate_rad_s")
     if not isinstance(compensate, bool | np.bool_):
@@ -171,7 +176,7 @@ def simulate(
     *,
     theta0=None,
     omega0=None,
-    compensate: bool = True,
+    compensate: bool | None = None,
     seed: int = 0,
     dtype=None,
     theta_start=None,
@@ -194,7 +199,9 @@ def simulate(
         case: a case label of the config, e.g. ``"2-1"``.
         theta0: (c,) initial angles of the compensating limbs (rad).
         omega0: (c,) their constant nominal rates (rad/s).
-        compensate: run the compensation layer.
+        compensate: run the compensation layer (default: the case's ``compensate``, True
+            for an explicit state); given with a case, it overrides the case's
+            (``simulate(config, "2-1", compensate=False)`` is case 2-1 uncompensated).
         seed: PRNG seed of the candidate draws (an integer in [0, 2^64)).
         dtype: float dtype of the computation (default: JAX's default float; float32 or
             float64, which needs ``jax_enable_x64``).
@@ -287,7 +294,7 @@ def optimum(
     config, key = with_compensating(validated(config), compensating), prng_key(seed)
     with jax.enable_x64(True):
         scenario = _scenario_of(
-            config, case, theta0=theta0, omega0=omega0, compensate=True, dtype=jnp.float64
+            config, case, theta0=theta0, omega0=omega0, compensate=None, dtype=jnp.float64
         )
         static, params, system = build_valid(config, dtype=jnp.float64)
         online = episode(static, system, params, scenario, key)
@@ -381,7 +388,7 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     static, params, system = build_valid(config, dtype=dtype)
     names = list(config.cases)
     scenarios = [
-        _scenario_of(config, name, theta0=None, omega0=None, compensate=True, dtype=dtype)
+        _scenario_of(config, name, theta0=None, omega0=None, compensate=None, dtype=dtype)
         for name in names
     ]
     batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios)

@@ -22,13 +22,15 @@ guard that never returns a non-finite acceleration.
 
 from __future__ import annotations
 
+import math
+import warnings
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.core.checks import InputError, InputTypeError
+from srl_jax.core.checks import InputError, InputTypeError, LimitsWarning
 from srl_jax.core.types import (
     LayerState,
     Nominal,
@@ -40,7 +42,60 @@ from srl_jax.core.types import (
 from srl_jax.physics.feasibility import predict
 from srl_jax.planners import StepInputs, make_planner
 
-__all__ = ["init_layer", "layer_step"]
+__all__ = ["check_limits_kept", "init_layer", "layer_step"]
+
+KEEPS_LIMITS = "rh_hybrid"
+"""The planner named where a model's actuator limits need a receding plan
+(configs/recommended.yaml's)."""
+
+
+def _limited_joints(system) -> list[str]:
+    limits = getattr(system, "torque_limit", ())
+    return (
+        [
+            f"{name} {limit:g}"
+            for name, limit in zip(system.joint_names, limits, strict=True)
+            if math.isfinite(limit)
+        ]
+        if limits
+        else []
+    )
+
+
+def check_limits_kept(config: PlannerConfig, system, n_steps: int | None = None) -> None:
+    """Refuse, or warn about, a planner that cannot keep a model's actuator limits.
+
+    The held planner looks one period ahead: it can leave a joint where gravity alone asks
+    more than its limit (``benchmarks/limits.py``), so a model with actuator limits is
+    refused for it (one line naming the planner that keeps them). A receding planner whose
+    window ends before the episode does (``horizon < n_steps``) keeps the limits only
+    inside its window: a :class:`~srl_jax.core.checks.LimitsWarning` says so. With the
+    window to the episode's end, the shifted previous plan keeps them at every step once
+    one plan has (docs/planners.md, "Actuator limits"). Trace-time (static) checks.
+    """
+    limited = _limited_joints(system)
+    if not limited or config.objective:
+        return
+    if config.kind == "held":
+        shown = ", ".join(limited[:3]) + (
+            f", ... ({len(limited)} joints)" if len(limited) > 3 else ""
+        )
+        raise InputError(
+            f"planner.kind: value 'held' is not allowed on a model with actuator limits "
+            f"({shown} N m or N); allowed: a receding planner over the rest of the episode "
+            f"({KEEPS_LIMITS!r} with plan.horizon_s >= the episode, configs/recommended.yaml's "
+            "planner section), which keeps them (the held planner looks one period ahead and "
+            "can leave a joint where gravity alone asks more than its limit)"
+        )
+    if n_steps is not None and config.horizon < n_steps:
+        warnings.warn(
+            f"planner.plan.horizon_s: a window of {config.horizon} periods, shorter than the "
+            f"episode's {n_steps}, keeps the model's actuator limits only inside it: a step "
+            "may find no plan within them (it then applies the plan asking least of them); "
+            "a window to the episode's end keeps them once one plan has",
+            LimitsWarning,
+            stacklevel=3,
+        )
 
 
 def init_layer(
@@ -100,6 +155,7 @@ def layer_step(
         alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.
     """
     theta, omega = _check_step_inputs(config, system, state, theta, omega, nominal)
+    check_limits_kept(config, system)
     comp_idx = jnp.asarray(config.compensating)
     key, sample_key = jax.random.split(state.key)
     remaining = config.horizon if remaining is None else remaining

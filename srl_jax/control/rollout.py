@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from srl_jax.control.layer import init_layer, layer_step
+from srl_jax.control.layer import check_limits_kept, init_layer, layer_step
 from srl_jax.core.types import (
     LayerState,
     Nominal,
@@ -158,6 +158,7 @@ def layer_scan(
         out = outputs(k, nominal, theta, omega, alpha, info)
         return (advance(state, nominal, alpha_c), layer), out
 
+    check_limits_kept(config, system, n_steps)
     dtype = jnp.result_type(*jax.tree.leaves(start))
     layer0: LayerState = init_layer(
         key, len(config.compensating), dtype, config=config, params=params

@@ -55,6 +55,10 @@ class SuspiciousValueWarning(UserWarning):
     """A legal value that is probably a mistake (a fraction for a percent, radians for deg)."""
 
 
+class LimitsWarning(UserWarning):
+    """A planner that cannot promise to keep a model's actuator limits over the episode."""
+
+
 @dataclass(frozen=True)
 class Quantity:
     """A physical quantity's unit, its meaningful range, and how it is commonly mistaken.

@@ -7,6 +7,11 @@ paper's random search; ``mppi``; ``cem``; :mod:`srl_jax.planners.samplers`) and 
 optax refinement (:mod:`srl_jax.planners.refine`). Candidate 0 is the nominal acceleration,
 candidate 1 the previous choice. If no candidate is feasible the limbs brake. It carries no
 state of its own (the previous choice is the layer's).
+
+It looks one period ahead, so it cannot keep a model's actuator limits over an episode (it
+can leave a limb where gravity alone asks more than a limit): the layer refuses it on a
+model with actuator limits (:func:`srl_jax.control.layer.check_limits_kept`). Its step
+problem still scores candidates against the limits (:func:`srl_jax.score_candidates`).
 """
 
 from __future__ import annotations

@@ -25,7 +25,11 @@ plan within the bound applies the one that exceeds it least.
 
 On an MJX model with joint ranges and actuator limits the task keeps them
 (:mod:`srl_jax.task.window`); where no plan keeps within the actuators' limits, the one that
-asks least of them (the lowest largest force over limit) is applied. Given a window's
+asks least of them (the lowest largest force over limit) is applied. With the window at the
+episode's end the shifted previous plan keeps the limits at every period's start once a plan
+has, and at step 0 the nominal continuation is the uncompensated episode: where that keeps
+them, every step does (docs/planners.md, "Actuator limits"). A shorter window is warned
+about (:func:`srl_jax.control.layer.check_limits_kept`). Given a window's
 model (:class:`srl_jax.physics.mjx_scoring.WindowModel`, fitted once per episode by the rollout),
 the search, the MPPI/CEM means and the gradient steps run on it, and the plans the step may
 apply (the model's best, the shifted previous plan, the nominal continuation, the stop
