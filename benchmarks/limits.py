@@ -37,7 +37,8 @@ above). "Possible" counts the starts in which some episode keeps the limits (a w
 keeping them was possible, so the offline optimum, which keeps them as constraints, has a
 feasible plan); a start that no episode keeps is listed, for the offline optimum to decide
 (``srl_jax.optimum`` on it; none on the committed run). Printed as a table; the numbers go
-to --out as JSON (a model not run this time keeps its entry there).
+to --out as JSON (a model not run this time keeps its entry there, with its own meta);
+``--print`` prints that file's tables.
 """
 
 from __future__ import annotations
@@ -245,22 +246,19 @@ def main() -> None:
     parser.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
     parser.add_argument("--starts", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--print", action="store_true", help="print --out's tables only")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "limits_cpu.json"))
     args = parser.parse_args()
+    out = Path(args.out)
+    if args.print:
+        print_tables(json.loads(out.read_text())["models"])
+        return
     models = []
     for name in args.models:
         models.append(run_model(name, MODELS[name], args.starts, args.seed))
-    for m in models:
-        print(
-            f"\n{m['model']}: {m['starts']} starts; keeping the limits was possible in "
-            f"{m['possible']} (some episode keeps them); left to the offline optimum: "
-            f"{m['undecided'] or 'none'}"
-        )
-        print(limits_table(dict(models=models), m["model"]))
     meta = dict(seed=args.seed, jax=jax.__version__, host=platform.node(), tolerance=TOLERANCE)
     for m in models:
         m["meta"] = meta
-    out = Path(args.out)
     # The models not run this time are kept from the file (each carries its own meta).
     kept = json.loads(out.read_text()).get("models", []) if out.exists() else []
     names = {m["model"] for m in models}
@@ -268,6 +266,18 @@ def main() -> None:
     order = list(MODELS)
     merged.sort(key=lambda m: order.index(m["model"]))
     out.write_text(json.dumps(dict(models=merged), indent=2) + "\n")
+    print_tables(merged)
+
+
+def print_tables(models: list[dict]) -> None:
+    """Each model's table (all of the results file's, this run's and the kept ones)."""
+    for m in models:
+        print(
+            f"\n{m['model']}: {m['starts']} starts; keeping the limits was possible in "
+            f"{m['possible']} (some episode keeps them); left to the offline optimum: "
+            f"{m['undecided'] or 'none'}"
+        )
+        print(limits_table(dict(models=models), m["model"]))
 
 
 if __name__ == "__main__":

@@ -25,16 +25,19 @@ plan within the bound applies the one that exceeds it least.
 
 On an MJX model with joint ranges and actuator limits the task keeps them
 (:mod:`srl_jax.task.window`); where no plan keeps within the actuators' limits, the one that
-asks least of them (the lowest largest force over limit) is applied. With the window at the
-episode's end the shifted previous plan keeps the limits at every period's start once a plan
-has, and at step 0 the nominal continuation is the uncompensated episode: where that keeps
-them, every step does (docs/planners.md, "Actuator limits"). A shorter window is warned
-about (:func:`srl_jax.control.layer.check_limits_kept`). Given a window's
-model (:class:`srl_jax.physics.mjx_scoring.WindowModel`, fitted once per episode by the rollout),
-the search, the MPPI/CEM means and the gradient steps run on it, and the plans the step may
-apply (the model's best, the shifted previous plan, the nominal continuation, the stop
-plan) are scored by inverse dynamics: only those exact costs choose, so the guarantees
-below hold with exact costs.
+asks least of them (the lowest largest force over limit) is the start of
+:data:`EXCESS_STEPS` Adam steps on the window's squared excess over the limits, and the
+plan they reach is applied if it keeps within them or exceeds them less (scored exactly).
+With the window at the episode's end the shifted previous plan keeps the limits at every
+period's start once a plan has, and at step 0 the nominal continuation is the uncompensated
+episode: where that keeps them, every step does (docs/planners.md, "Actuator limits"). A
+shorter window is warned about (:func:`srl_jax.control.layer.check_limits_kept`).
+
+Given a window's model (:class:`srl_jax.physics.mjx_scoring.WindowModel`, fitted once per
+episode by the rollout), the search, the MPPI/CEM means and the gradient steps run on it,
+and the plans the step may apply (the model's best, the shifted previous plan, the nominal
+continuation, the stop plan) are scored by inverse dynamics: only those exact costs choose,
+so the guarantees below hold with exact costs.
 
 Never worse than its incumbents: every step scores the shifted previous plan and the
 nominal continuation (z = 0) with the rest, and keeps the lowest exact cost. When the
@@ -84,6 +87,10 @@ __all__ = ["RecedingState", "SEARCHES", "receding_planner"]
 SEARCHES = ("predictive", "mppi", "cem", "none")
 MAX_PROBED_LIMBS = 4
 """Probe plans are scored for at most this many compensating limbs (2^c of them)."""
+EXCESS_STEPS = 30
+"""Where no plan keeps the actuator limits: gradient steps on the squared excess."""
+EXCESS_STEP_FRACTION = 0.1
+"""Their Adam step size, as a fraction of alpha_max."""
 CHECKED_LIMITED = 4
 """On a window's model with actuator limits, the plans it ranks best that are scored by
 inverse dynamics (without limits: the best one)."""
@@ -247,6 +254,22 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             stuck = ~jnp.isfinite(e_best.cost)
             e_least = jax.tree.map(lambda x: x[least], scored)
             z_best, e_best = pick(stuck, plans[least], z_best), pick(stuck, e_least, e_best)
+            if task.smooth_excess is not None:
+                # Then gradient steps from it towards the limits, on the squared excess of
+                # the window's forces: kept if they reach a plan within them, or exceed
+                # them less (scored exactly, as the rest).
+
+                def towards_limits(best):
+                    z0, e0 = best
+                    z1 = _descend_excess(task, b, pinv, z0, params, a_max)
+                    e1 = evaluate(z1)
+                    over1 = jnp.where(jnp.isnan(e1.excess), jnp.inf, e1.excess)
+                    better = jnp.isfinite(e1.cost) | (over1 < e0.excess)
+                    return pick(better, z1, z0), pick(better, e1, e0)
+
+                z_best, e_best = jax.lax.cond(
+                    stuck, towards_limits, lambda best: best, (z_best, e_best)
+                )
 
         alpha = task.alpha_nom[0] + e_best.r[0]
         choice = Choice(
@@ -260,6 +283,22 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             tau=params.dt * jnp.arange(1, 2, dtype=dtype),
         )
         return choice, RecedingState(z_best, phase, std, opt_state)
+
+    def _descend_excess(task, b, pinv, z, params, a_max):
+        """Adam steps on the window's squared excess over the actuator limits, from z."""
+        optimizer = make_optimizer("adam", EXCESS_STEP_FRACTION * jnp.max(a_max))
+        grad_fn = jax.grad(lambda zz: task.smooth_excess(b @ zz))
+
+        def body(carry, _):
+            zz, opt_state = carry
+            grad = grad_fn(zz)
+            grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
+            updates, opt_state = optimizer.update(grad, opt_state, zz)
+            zz = jnp.clip(zz + updates, -2.0 * a_max, 2.0 * a_max)
+            return (pinv @ task.project(b @ zz), opt_state), None
+
+        (zz, _), _ = jax.lax.scan(body, (z, optimizer.init(z)), None, length=EXCESS_STEPS)
+        return zz
 
     def _descend(task, b, pinv, z, opt_state, params, a_max):
         """Projected optimiser steps from z: the knots they end at, and the optimiser state.

@@ -88,6 +88,9 @@ class WindowTask(NamedTuple):
         evaluate_exact: where ``evaluate`` is a model's (a
             :class:`~srl_jax.physics.mjx_scoring.WindowModel`), the same by inverse dynamics;
             None where ``evaluate`` is exact.
+        smooth_excess: r (P, c) -> () the squared excess of the joint forces over their
+            actuator limits, summed over the window's periods inside the episode, of r as
+            it is (for gradient steps towards the limits); None without limits.
     """
 
     evaluate: Callable[[Array], PlanEvaluation]
@@ -101,6 +104,7 @@ class WindowTask(NamedTuple):
     v0: Array
     limited: bool = False
     evaluate_exact: Callable[[Array], PlanEvaluation] | None = None
+    smooth_excess: Callable[[Array], Array] | None = None
 
 
 def _mjx_window(task: Task, model=None) -> Callable[..., tuple]:
@@ -294,6 +298,20 @@ def window_task(
     def project(r: Array) -> Array:
         return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)[0]
 
+    smooth_excess = None
+    if limit is not None:
+
+        def smooth_excess(r: Array) -> Array:
+            # sum_j w_j sum_i max(|F_ij| / limit_i - 1, 0)^2 at the period starts, the
+            # states in closed form as smooth_cost's (for gradients towards the limits).
+            r = r.T
+            v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
+            step = v * dt + 0.5 * r * dt**2
+            dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
+            forces = fast(dev.T, v.T, r.T)[1]
+            over = jnp.maximum(jnp.abs(forces) / limit - 1.0, 0.0)
+            return jnp.sum(weight[:, None] * over**2)
+
     return WindowTask(
         evaluator(fast),
         smooth_cost,
@@ -306,4 +324,5 @@ def window_task(
         v0,
         limit is not None or peak is not None,
         evaluator(exact) if model is not None else None,
+        smooth_excess,
     )
