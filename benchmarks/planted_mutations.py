@@ -128,7 +128,10 @@ MUTANTS = (
         "srl_jax/task/window.py",
         "                ok &= excess <= 0.0\n",
         "",
-        ("tests/test_models.py",),
+        (
+            "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
+            "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
+        ),
         "a receding plan over an actuator limit counted feasible",
     ),
     Mutant(
@@ -136,7 +139,10 @@ MUTANTS = (
         "srl_jax/planners/receding.py",
         "least = jnp.argmin(excess)",
         "least = jnp.argmax(jnp.where(jnp.isfinite(excess), excess, -jnp.inf))",
-        ("tests/test_models.py",),
+        (
+            "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
+            "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
+        ),
         "where no plan keeps the actuator limits, the one asking the most of them applied",
     ),
     Mutant(

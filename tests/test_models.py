@@ -557,6 +557,18 @@ def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step():
         assert float(on.moment_norm.mean()) < off_mean
         assert float(on.moment_norm.max()) <= off_max * (1 + 1e-5)
     assert near > 0.9  # the limits bind: the planner works next to them
+    # Start 14 of benchmarks/limits.py's (seed 0), whose uncompensated episode goes over a
+    # limit and from which no plan the planner finds keeps them at some steps: there it
+    # applies the plan exceeding them least, then steps towards them (measured 1.017 x
+    # a limit at worst, 67 such steps; the plan asking the most of them goes far over).
+    rng = np.random.default_rng(0)
+    for _ in range(15):
+        theta0 = posture + np.radians(rng.uniform(-15, 15, 7))
+        omega0 = np.radians(rng.uniform(-10, 10, 7))
+    assert off_shares(theta0=theta0, omega0=omega0) > 1.0
+    on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
+    assert np.asarray(on.fallback).sum() > 0
+    assert _limit_shares(system, on).max() <= 1.03
 
 
 def test_window_model_scores_plans_as_inverse_dynamics_does():
