@@ -60,6 +60,7 @@ from render_docs import limits_table
 
 import srl_jax
 from srl_jax.core.checks import LimitsWarning
+from srl_jax.setup.config import flat_overrides
 from srl_jax.setup.models import joint_forces
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,17 +72,7 @@ TOLERANCE = 1e-5
 
 def _recommended_planner() -> dict:
     planner = yaml.safe_load((ROOT / "configs" / "recommended.yaml").read_text())["planner"]
-    out = {}
-
-    def flat(prefix, tree):
-        for key, value in tree.items():
-            if isinstance(value, dict):
-                flat(f"{prefix}{key}.", value)
-            else:
-                out[f"{prefix}{key}"] = value
-
-    flat("planner.", planner)
-    return out
+    return flat_overrides(planner, "planner.")
 
 
 def two_joint_model(folder: Path, limited: bool = True) -> Path:

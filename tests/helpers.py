@@ -94,15 +94,7 @@ def planner_section(path) -> dict:
     """A config file's planner section as ``srl_jax.replace`` overrides (``planner.a.b``)."""
     import yaml
 
-    out = {}
-
-    def flat(prefix, tree):
-        for key, value in tree.items():
-            if isinstance(value, dict):
-                flat(f"{prefix}{key}.", value)
-            else:
-                out[f"{prefix}{key}"] = value
+    from srl_jax.setup.config import flat_overrides
 
     with open(path) as file:
-        flat("planner.", yaml.safe_load(file)["planner"])
-    return out
+        return flat_overrides(yaml.safe_load(file)["planner"], "planner.")

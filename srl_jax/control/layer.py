@@ -22,7 +22,6 @@ guard that never returns a non-finite acceleration.
 
 from __future__ import annotations
 
-import math
 import warnings
 from typing import Any
 
@@ -40,6 +39,7 @@ from srl_jax.core.types import (
     System,
 )
 from srl_jax.physics.feasibility import predict
+from srl_jax.physics.mjx_scoring import limited_joints
 from srl_jax.planners import StepInputs, make_planner
 
 __all__ = ["check_limits_kept", "init_layer", "layer_step"]
@@ -50,16 +50,10 @@ KEEPS_LIMITS = "rh_hybrid"
 
 
 def _limited_joints(system) -> list[str]:
-    limits = getattr(system, "torque_limit", ())
-    return (
-        [
-            f"{name} {limit:g}"
-            for name, limit in zip(system.joint_names, limits, strict=True)
-            if math.isfinite(limit)
-        ]
-        if limits
-        else []
-    )
+    """``name limit`` of each joint with an actuator limit (none on the analytic backend)."""
+    if not hasattr(system, "torque_limit"):
+        return []
+    return [f"{system.joint_names[i]} {system.torque_limit[i]:g}" for i in limited_joints(system)]
 
 
 def check_limits_kept(config: PlannerConfig, system, n_steps: int | None = None) -> None:

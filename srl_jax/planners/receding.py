@@ -241,7 +241,10 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             z_best, e_best = pick(better, mean, z_best), pick(better, e_mean, e_best)
 
         if steps:
-            z_desc, opt_state = _descend(task, b, pinv, z_best, opt_state, params, a_max)
+            z_desc, opt_state = _descend(
+                task.smooth_cost, _optimizer(params), task, b, pinv, z_best, opt_state, a_max,
+                steps,
+            )  # fmt: skip
             e_desc = evaluate(z_desc)
             better = _safe(e_desc.cost) <= e_best.cost
             z_best, e_best = pick(better, z_desc, z_best), pick(better, e_desc, e_best)
@@ -261,7 +264,11 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
                 def towards_limits(best):
                     z0, e0 = best
-                    z1 = _descend_excess(task, b, pinv, z0, params, a_max)
+                    adam = make_optimizer("adam", EXCESS_STEP_FRACTION * jnp.max(a_max))
+                    z1 = _descend(
+                        task.smooth_excess, adam, task, b, pinv, z0, adam.init(z0), a_max,
+                        EXCESS_STEPS,
+                    )[0]  # fmt: skip
                     e1 = evaluate(z1)
                     over1 = jnp.where(jnp.isnan(e1.excess), jnp.inf, e1.excess)
                     better = jnp.isfinite(e1.cost) | (over1 < e0.excess)
@@ -284,30 +291,14 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         )
         return choice, RecedingState(z_best, phase, std, opt_state)
 
-    def _descend_excess(task, b, pinv, z, params, a_max):
-        """Adam steps on the window's squared excess over the actuator limits, from z."""
-        optimizer = make_optimizer("adam", EXCESS_STEP_FRACTION * jnp.max(a_max))
-        grad_fn = jax.grad(lambda zz: task.smooth_excess(b @ zz))
-
-        def body(carry, _):
-            zz, opt_state = carry
-            grad = grad_fn(zz)
-            grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
-            updates, opt_state = optimizer.update(grad, opt_state, zz)
-            zz = jnp.clip(zz + updates, -2.0 * a_max, 2.0 * a_max)
-            return (pinv @ task.project(b @ zz), opt_state), None
-
-        (zz, _), _ = jax.lax.scan(body, (z, optimizer.init(z)), None, length=EXCESS_STEPS)
-        return zz
-
-    def _descend(task, b, pinv, z, opt_state, params, a_max):
+    def _descend(objective, optimizer, task, b, pinv, z, opt_state, a_max, length):
         """Projected optimiser steps from z: the knots they end at, and the optimiser state.
 
-        Each is a gradient step on the smooth cost, then the knots of the filtered plan
-        (least squares). The caller keeps the result only if it scores no worse.
+        Each is a gradient step on ``objective`` (the smooth cost, or the squared excess
+        over the actuator limits) of the plan b z, then the knots of the filtered plan
+        (least squares). The caller keeps the result only if it scores better.
         """
-        optimizer = _optimizer(params)
-        grad_fn = jax.grad(lambda zz: task.smooth_cost(b @ zz))
+        grad_fn = jax.grad(lambda zz: objective(b @ zz))
 
         def body(carry, _):
             zz, opt_state = carry
@@ -317,7 +308,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             zz = jnp.clip(zz + updates, -2.0 * a_max, 2.0 * a_max)
             return (pinv @ task.project(b @ zz), opt_state), None
 
-        (zz, opt_state), _ = jax.lax.scan(body, (z, opt_state), None, length=steps)
+        (zz, opt_state), _ = jax.lax.scan(body, (z, opt_state), None, length=length)
         return zz, opt_state
 
     return Planner(init, step)

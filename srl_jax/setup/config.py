@@ -68,6 +68,7 @@ __all__ = [
     "PlannerSettings",
     "RefineConfig",
     "SamplerConfig",
+    "flat_overrides",
     "format_validation_error",
     "load_config",
     "parse_config",
@@ -349,6 +350,22 @@ def replace(config: Config, updates: Mapping[str, object] | None = None, /, **fi
                     f"({node!r}), not a mapping of fields"
                 )
     return parse_config(data, source=config.source)
+
+
+def flat_overrides(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:
+    """A nested mapping (a YAML section) as the dotted paths :func:`replace` takes.
+
+    ``flat_overrides({"plan": {"horizon_s": 2.5}}, "planner.")`` is
+    ``{"planner.plan.horizon_s": 2.5}``: a section merged into a config's field by field
+    (``replace(config, flat_overrides(yaml_planner, "planner."))``).
+    """
+    out: dict[str, object] = {}
+    for key, value in tree.items():
+        if isinstance(value, Mapping):
+            out.update(flat_overrides(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def validated(config) -> Config:

@@ -279,13 +279,17 @@ def window_task(
 
         return evaluate
 
-    def smooth_cost(r: Array) -> Array:
+    def closed_form(r: Array) -> tuple[Array, Array, Array]:
         # States in closed form: v_j = v0 + dt sum_{i<j} r_i, dev_{j+1} = dev_j + v_j dt +
         # r_j dt^2 / 2 (exclusive cumulative sums; no sequential filter to differentiate).
-        r = r.T  # limb-major (c, P)
+        # Limb-major (c, P) each: the deviation, the relative rate and r.
+        r = r.T
         v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
         step = v * dt + 0.5 * r * dt**2
-        dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
+        return dev0[:, None] + (jnp.cumsum(step, 1) - step), v, r
+
+    def smooth_cost(r: Array) -> Array:
+        dev, v, r = closed_form(r)
         if fast is None:
             parts = squares(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r)
         else:
@@ -304,10 +308,7 @@ def window_task(
         def smooth_excess(r: Array) -> Array:
             # sum_j w_j sum_i max(|F_ij| / limit_i - 1, 0)^2 at the period starts, the
             # states in closed form as smooth_cost's (for gradients towards the limits).
-            r = r.T
-            v = v0[:, None] + dt * (jnp.cumsum(r, 1) - r)
-            step = v * dt + 0.5 * r * dt**2
-            dev = dev0[:, None] + (jnp.cumsum(step, 1) - step)
+            dev, v, r = closed_form(r)
             forces = fast(dev.T, v.T, r.T)[1]
             over = jnp.maximum(jnp.abs(forces) / limit - 1.0, 0.0)
             return jnp.sum(weight[:, None] * over**2)
