@@ -154,6 +154,22 @@ MUTANTS = (
         "the gradient steps' plan applied even where it scores worse (never-worse broken)",
     ),
     Mutant(
+        "first plan descends the plan as it is",
+        "srl_jax/planners/receding.py",
+        "lambda zz: task.smooth_cost(task.project(b @ zz))",
+        "lambda zz: task.smooth_cost(b @ zz)",
+        ("tests/test_receding.py::test_the_first_plan_finds_what_the_steps_miss",),
+        "the first plan's steps follow the unfiltered plan's cost, as the per-step steps do",
+    ),
+    Mutant(
+        "first plan never used",
+        "srl_jax/control/rollout.py",
+        "if planner.start is not None:",
+        "if False:",
+        ("tests/test_receding.py::test_the_first_plan_finds_what_the_steps_miss",),
+        "the episode starts from the nominal continuation whatever first_steps says",
+    ),
+    Mutant(
         "receding loses the shifted previous plan",
         "srl_jax/planners/receding.py",
         "incumbents = jnp.stack([z, jnp.zeros_like(z)])",

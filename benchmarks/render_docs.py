@@ -30,6 +30,8 @@ from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 DOCS = ("README.md", *sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md")))
@@ -87,6 +89,22 @@ def _peak(i: int) -> dict:
 
 def _peak_random() -> list[dict]:
     return [r for r in _json("peak_guard.json")["rows"] if r["kind"] == "random"]
+
+
+def _first_pooled(first_steps: int) -> dict:
+    """benchmarks/first_plan.py: every seed's random states pooled, at one first_steps."""
+    data = _json("first_plan.json")
+    n = data["meta"]["states"]
+    rows = [r for r in data["rows"] if r["first_steps"] == first_steps]
+    ratio = np.concatenate([r["ratios"][:n] for r in rows])
+    return dict(
+        median=float(np.median(ratio)),
+        p95=float(np.percentile(ratio, 95)),
+        worst=float(ratio.max()),
+        seconds=sum(r["seconds"] for r in rows),
+        episodes=sum(len(r["ratios"]) for r in rows),
+        states=ratio.size,
+    )
 
 
 def _percent_above_one(ratio: float) -> str:
@@ -202,6 +220,20 @@ FIGURES: dict[str, Callable[[], str]] = {
     ),
     "peak.random_above_guard": lambda: (
         f"{sum(r['max_guard'] > r['max_off'] * (1 + 1e-9) for r in _peak_random())}"
+    ),
+    # benchmarks/first_plan.py (first_plan.json)
+    **{
+        f"first.{short}.{field}": lambda fs=fs, field=field: f"{_first_pooled(fs)[field]:.4f}"
+        for short, fs in (("without", 0), ("with", 150))
+        for field in ("median", "p95", "worst")
+    },
+    "first.states": lambda: f"{_first_pooled(0)['states']}",
+    "first.seeds": lambda: f"{len(_json('first_plan.json')['meta']['seeds'])}",
+    "first.time_ratio": lambda: (
+        f"{_first_pooled(150)['seconds'] / _first_pooled(0)['seconds']:.1f} times"
+    ),
+    "first.ms_per_episode": lambda: (
+        f"{1e3 * (_first_pooled(150)['seconds'] - _first_pooled(0)['seconds']) / _first_pooled(0)['episodes']:.0f} ms"  # noqa: E501
     ),
     # benchmarks/sweep_kill_resume.py (sweep_100k_*.log) and performance.py on the H100
     "sweep100k.cpu_killed": lambda: f"{_log('sweep_100k_cpu.log', KILLED):.0f} s",

@@ -194,7 +194,7 @@ start_states = st.tuples(
 """Start states (deg, deg/s) of the compensating limbs: any angle, rates up to 90 deg/s."""
 
 
-def _never_worse(config, static, params, system, state, dtype=jnp.float64, rise=1e-3):
+def _never_worse(config, static, params, system, state, dtype=jnp.float64, rise=1e-3, note=event):
     """With the window reaching the episode's end, the cost-to-go of the chosen plans can
     only fall (the shifted previous plan is always a candidate), so the closed loop's mean
     objective (|M|, or the config's) is at most the first plan's, at most the uncompensated
@@ -207,7 +207,7 @@ def _never_worse(config, static, params, system, state, dtype=jnp.float64, rise=
         norm = np.asarray(srl_jax.objective_series(static, system, params, result), float)
         norm_off = np.asarray(srl_jax.objective_series(static, system, params, off), float)
     on_mean, off_mean = norm.mean(), norm_off.mean()
-    event(f"reduction {'> 10' if on_mean < 0.9 * off_mean else '<= 10'} %")
+    note(f"reduction {'> 10' if on_mean < 0.9 * off_mean else '<= 10'} %")
     assert on_mean <= off_mean * (1 + (1e-9 if dtype == jnp.float64 else 1e-5))
     # The chain itself: each step's chosen cost-to-go (a mean over the periods left) times
     # the periods left falls by at least the period's own cost, up to round-off amplified by
@@ -287,6 +287,31 @@ def test_recommended_float32_agrees_with_float64_on_every_shipped_case():
 
 # Two random starts (deg, deg/s) where the recommended planner's max |M| ends above the
 # uncompensated episode's (found by drawing 250 starts as benchmarks/planners.py does).
+HARD_START = (
+    -40.72175894698478, -44.982360420402976, 3.075542779470489,
+    13.048933870846604, -17.526122585057088, -16.280320293510865,
+)  # fmt: skip
+"""benchmarks/first_plan.py's worst state of seed 1 without a first plan (deg, deg/s):
+float32, 1.88 x the offline optimum's mean |M| (0.895 N m) without, 1.01 with 150 steps."""
+
+
+def test_the_first_plan_finds_what_the_steps_miss(recommended):
+    # plan.first_steps: the first plan descended through the safety filter from every start
+    # the first step scores. On this start the steps alone end in the wrong basin; with the
+    # first plan the chain of never-worse holds as before, and the mean |M| falls by half.
+    config, static, params, system = recommended
+    first = dataclasses.replace(static, first_steps=150)
+    _never_worse(config, first, params, system, HARD_START, note=print)
+    theta0, omega0 = np.radians(HARD_START[:3]), np.radians(HARD_START[3:])
+    with jax.enable_x64(True):
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        without, with_first = (
+            np.asarray(srl_jax.episode(s, system, params, scenario, jax.random.key(0)).moment_norm)
+            for s in (static, first)
+        )
+    assert with_first.mean() < 0.6 * without.mean()
+
+
 PEAK_STARTS = [
     ((-36.79007424644317, -51.13855420160544, -48.86649976585882),
      (17.41497170688885, -5.394640076333772, -12.966493074246412)),

@@ -32,6 +32,7 @@ from srl_jax.core.types import (
 from srl_jax.physics.backend import backend_of, system_moment
 from srl_jax.physics.mjx_scoring import window_model
 from srl_jax.physics.motion import constant_velocity, disturbance_motion
+from srl_jax.planners import StepInputs, make_planner
 
 __all__ = [
     "BAND_TOLERANCE",
@@ -163,6 +164,25 @@ def layer_scan(
     layer0: LayerState = init_layer(
         key, len(config.compensating), dtype, config=config, params=params
     )
+    planner = make_planner(config)
+    if planner.start is not None:  # the first plan, solved before the first step
+        nominal = window_at(jnp.asarray(0))
+        theta_c, omega_c = measure(start, nominal)
+        first = StepInputs(
+            config,
+            system,
+            params,
+            layer0.key,
+            layer0.previous,
+            layer0.plan,
+            theta_c,
+            omega_c,
+            nominal,
+            jnp.asarray(n_steps),
+            None if model is None else model.rows(jnp.asarray(0), config.horizon + 1),
+            peak,
+        )
+        layer0 = layer0._replace(plan=planner.start(first))
     _, series = jax.lax.scan(step, (start, layer0), jnp.arange(n_steps))
     return series
 

@@ -120,6 +120,8 @@ class PlannerConfig:
         probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
         peak_guard: a receding planner keeps every plan's predicted |M| at or below the
             uncompensated episode's peak (:mod:`srl_jax.task.window`).
+        first_steps: a receding planner's first plan, descended this many steps from
+            every start before the first step (:mod:`srl_jax.planners.receding`; 0: off).
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.task.objective`); empty: |M| about T10, the paper's.
         mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.physics.mjx_scoring`):
@@ -147,6 +149,7 @@ class PlannerConfig:
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: float = 0.0
     peak_guard: bool = False
+    first_steps: int = 0
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
 

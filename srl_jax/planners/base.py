@@ -82,7 +82,13 @@ class Choice(NamedTuple):
 
 
 class Planner(NamedTuple):
-    """``init`` and ``step``, pure functions (jit is the caller's)."""
+    """``init`` and ``step``, pure functions (jit is the caller's).
+
+    ``start(inputs) -> plan``, optional: the planner's state before the first step, given
+    the first step's inputs (a receding planner's first plan, solved before the episode
+    starts; :func:`srl_jax.control.rollout.layer_scan` calls it); None: ``init``'s.
+    """
 
     init: Callable[..., Any]
     step: Callable[[StepInputs], tuple[Choice, Any]]
+    start: Callable[[StepInputs], Any] | None = None

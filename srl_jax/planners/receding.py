@@ -59,10 +59,16 @@ The search (one per registry entry, :data:`srl_jax.planners.PLANNERS`):
 With ``plan.probe_fraction`` > 0 the candidates also include 2^c probe plans (every limb
 holding +-that fraction of alpha_max over the window, for c <= 4 compensating limbs).
 
-Then, optionally, K projected optax steps on J through the filter (``refine_steps``):
-the gradient of the filtered cost, plus a pull of the raw knots towards their feasible
-image (so a knot clipped by the filter is not stranded where the cost has no gradient).
-The best iterate by exact cost wins.
+Then, optionally, K projected optax steps (``refine_steps``): the gradient of the smooth
+cost of the plan as it is, then the knots of its filtered image (least squares). The
+result is kept only where it scores better, exactly.
+
+With ``plan.first_steps`` = N > 0 the planner has a ``start``: before the first step (the
+nominal is known to the end), N Adam steps on the smooth cost of the *filtered* plan (the
+gradient through the filter's clipping) from every start the first step scores, the best
+of them (scored exactly) the first step's shifted previous plan. Those steps descend on the
+feasible plans; the per-step ones above do not, and from a good plan they can wander off
+(benchmarks/first_plan.py; docs/planners.md, "The first plan").
 """
 
 from __future__ import annotations
@@ -72,6 +78,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import optax
 from jax import Array
 
 from srl_jax.core.checks import InputError
@@ -170,11 +177,9 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
     def _optimizer(params):
         return make_optimizer(config.refine_optimizer, params.refine_learning_rate)
 
-    def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
-        params, state = inputs.params, inputs.plan
-
-        task = window_task(
-            make_task(inputs.config, inputs.system, params, inputs.nominal),
+    def _window(inputs: StepInputs):
+        return window_task(
+            make_task(inputs.config, inputs.system, inputs.params, inputs.nominal),
             inputs.theta,
             inputs.omega,
             inputs.remaining,
@@ -182,6 +187,56 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             inputs.window_model,
             inputs.peak if config.peak_guard else None,
         )
+
+    def _starts(task, z, a_max, dt):
+        """The plans every step scores besides its draws, and how many are anchors."""
+        incumbents = jnp.stack([z, jnp.zeros_like(z)])
+        if task.limited:
+            # With actuator limits, also the plan that stops the relative motion within
+            # the window (a limb may have to, to keep within them).
+            v0 = task.v0
+            stop = -jnp.sign(v0) * jnp.minimum(a_max, jnp.abs(v0) / (periods * dt))
+            incumbents = jnp.concatenate([incumbents, jnp.broadcast_to(stop, z.shape)[None]])
+        if config.probe_fraction > 0 and z.shape[-1] <= MAX_PROBED_LIMBS:
+            incumbents = jnp.concatenate([incumbents, _probes(z, a_max, config.probe_fraction)])
+        return incumbents
+
+    def start(inputs: StepInputs) -> RecedingState:
+        """The first plan, before the first step: ``first_steps`` descents, the best kept.
+
+        From the nominal continuation, the probes and (with actuator limits) the stop
+        plan, each runs ``first_steps`` Adam steps (cosine-decayed from the refinement's
+        learning rate) on the filtered plan's smooth cost (:func:`_descend_filtered`); the
+        plan that scores best (exactly, as a step scores) is the first step's shifted
+        previous plan (phase -1: the first step spends none of it). If none is feasible,
+        or the state is not finite, the nominal continuation (zero knots), as without.
+        """
+        params, state = inputs.params, inputs.plan
+        task = _window(inputs)
+        dtype = inputs.theta.dtype
+        b = jnp.asarray(b_table, dtype)[0]
+        z0 = jnp.zeros_like(state.knots)
+        a_max = jnp.broadcast_to(params.alpha_max, z0.shape[-1:])
+        starts = _starts(task, z0, a_max, params.dt)[1:]
+        schedule = optax.cosine_decay_schedule(
+            params.refine_learning_rate, config.first_steps, alpha=0.05
+        )
+        adam = optax.adam(schedule)
+        ends = jax.vmap(lambda z: _descend_filtered(task, adam, b, z, a_max, config.first_steps))(
+            starts
+        )
+        exact = task.evaluate if task.evaluate_exact is None else task.evaluate_exact
+        costs = _safe(jax.vmap(lambda z: exact(b @ z).cost)(ends))
+        i = jnp.argmin(costs)
+        ok = jnp.isfinite(costs[i]) & jnp.all(jnp.isfinite(ends[i]))
+        knots = jnp.where(ok, ends[i], z0)
+        opt_state = _optimizer(params).init(knots) if steps else ()
+        return state._replace(knots=knots, phase=jnp.asarray(-1, jnp.int32), opt_state=opt_state)
+
+    def step(inputs: StepInputs) -> tuple[Choice, RecedingState]:
+        params, state = inputs.params, inputs.plan
+
+        task = _window(inputs)
         dtype = inputs.theta.dtype
         z, phase = shift(state.knots, state.phase, spacing)
         b = jnp.asarray(b_table, dtype)[phase]
@@ -192,19 +247,11 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         evaluate = lambda zz: task.evaluate(b @ zz)  # noqa: E731
         pick = lambda flag, x, y: jax.tree.map(lambda u, w: jnp.where(flag, u, w), x, y)  # noqa: E731
 
-        incumbents = jnp.stack([z, jnp.zeros_like(z)])
+        incumbents = _starts(task, z, a_max, params.dt)
         n_anchors = 3 if task.limited else 2
         # Plans the model ranks best that are then scored exactly: more where a limit's
         # modelled force may be off by enough to make the best infeasible.
         n_checked = CHECKED_LIMITED if task.limited else 1
-        if task.limited:
-            # With actuator limits, also the plan that stops the relative motion within
-            # the window (a limb may have to, to keep within them).
-            v0 = task.v0
-            stop = -jnp.sign(v0) * jnp.minimum(a_max, jnp.abs(v0) / (periods * params.dt))
-            incumbents = jnp.concatenate([incumbents, jnp.broadcast_to(stop, z.shape)[None]])
-        if config.probe_fraction > 0 and z.shape[-1] <= MAX_PROBED_LIMBS:
-            incumbents = jnp.concatenate([incumbents, _probes(z, a_max, config.probe_fraction)])
         if search == "none":
             samples = incumbents
         else:
@@ -291,6 +338,32 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         )
         return choice, RecedingState(z_best, phase, std, opt_state)
 
+    def _descend_filtered(task, optimizer, b, z, a_max, length):
+        """Optimiser steps on the smooth cost of the filtered plan filter(b z): the best.
+
+        Unlike :func:`_descend`'s steps on the plan as it is, then filtered, these follow
+        the cost of the plan the filter makes feasible (the gradient through its clipping),
+        so they descend on the feasible set and do not wander off a good plan. The knots
+        with the lowest smooth cost met are returned.
+        """
+        value_and_grad = jax.value_and_grad(lambda zz: task.smooth_cost(task.project(b @ zz)))
+
+        def body(carry, _):
+            zz, opt_state, best, best_value = carry
+            value, grad = value_and_grad(zz)
+            grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
+            better = value < best_value
+            best = jnp.where(better, zz, best)
+            best_value = jnp.where(better, value, best_value)
+            updates, opt_state = optimizer.update(grad, opt_state, zz)
+            zz = jnp.clip(zz + updates, -2.0 * a_max, 2.0 * a_max)
+            return (zz, opt_state, best, best_value), None
+
+        inf = jnp.asarray(jnp.inf, z.dtype)
+        carry = (z, optimizer.init(z), z, inf)
+        (_, _, best, _), _ = jax.lax.scan(body, carry, None, length=length)
+        return best
+
     def _descend(objective, optimizer, task, b, pinv, z, opt_state, a_max, length):
         """Projected optimiser steps from z: the knots they end at, and the optimiser state.
 
@@ -311,4 +384,4 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         (zz, opt_state), _ = jax.lax.scan(body, (z, opt_state), None, length=length)
         return zz, opt_state
 
-    return Planner(init, step)
+    return Planner(init, step, start if config.first_steps else None)

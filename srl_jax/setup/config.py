@@ -160,6 +160,11 @@ class Config(StrictModel):
                 )
                 + "; allowed: a receding planner (rh_*) minimising |M| about T10"
             )
+        if self.planner.plan.first_steps and self.planner.kind == "held":
+            raise ValueError(
+                f"planner.plan.first_steps: value {self.planner.plan.first_steps} is not "
+                "allowed with planner.kind 'held'; allowed: 0, or a receding planner (rh_*)"
+            )
         n_comp = len(self.moving_limbs)
         for case_name, case in self.cases.items():
             for field in ("theta0_deg", "omega0_deg_s"):

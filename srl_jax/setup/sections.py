@@ -184,6 +184,10 @@ class PlanConfig(StrictModel):
         peak_guard: a plan is feasible only if its predicted |M| stays at or below the
             uncompensated episode's peak over the window (issue 27): with the window at the
             episode's end, max |M| is never above the uncompensated episode's.
+        first_steps: before the first step (the nominal is known to the end), descend
+            from every start the first step scores (the nominal continuation, the probes)
+            by this many Adam steps on the filtered plan's cost and start from the best
+            (issue 27; 0: start from the nominal continuation).
     """
 
     horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
@@ -191,6 +195,7 @@ class PlanConfig(StrictModel):
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.0
     peak_guard: bool = False
+    first_steps: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
 
 
 MAX_STEP_STATES = 10**9
