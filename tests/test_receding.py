@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import ROOT
+from helpers import planner_section
 from hypothesis import event, example, given, settings
 from hypothesis import strategies as st
 
@@ -194,7 +195,9 @@ start_states = st.tuples(
 """Start states (deg, deg/s) of the compensating limbs: any angle, rates up to 90 deg/s."""
 
 
-def _never_worse(config, static, params, system, state, dtype=jnp.float64, rise=1e-3, note=event):
+def _never_worse(
+    config, static, params, system, state, dtype=jnp.float64, rise=1e-3, note=event, of_first=False
+):
     """With the window reaching the episode's end, the cost-to-go of the chosen plans can
     only fall (the shifted previous plan is always a candidate), so the closed loop's mean
     objective (|M|, or the config's) is at most the first plan's, at most the uncompensated
@@ -221,7 +224,8 @@ def _never_worse(config, static, params, system, state, dtype=jnp.float64, rise=
     # largest rise).
     left = static.n_steps - np.arange(static.n_steps)
     to_go = np.asarray(result.cost, float) * left
-    assert np.all(to_go[1:] <= to_go[:-1] - norm[:-1] + rise * to_go[:-1])
+    scale = to_go[0] if of_first else to_go[:-1]  # relative to the first cost-to-go, or each
+    assert np.all(to_go[1:] <= to_go[:-1] - norm[:-1] + rise * scale)
 
 
 @given(start_states)
@@ -287,6 +291,32 @@ def test_recommended_float32_agrees_with_float64_on_every_shipped_case():
 
 # Two random starts (deg, deg/s) where the recommended planner's max |M| ends above the
 # uncompensated episode's (found by drawing 250 starts as benchmarks/planners.py does).
+@pytest.fixture(scope="module")
+def recommended_mjx_float32():
+    config = srl_jax.replace(
+        srl_jax.load_config(ROOT / "configs" / "paper_mjx.yaml"),
+        planner_section(ROOT / "configs" / "recommended.yaml"),
+    )
+    static, params = srl_jax.build_planner(config, dtype=jnp.float32)
+    return config, static, params, srl_jax.build_system(config, dtype=jnp.float32)
+
+
+@settings(max_examples=4, deadline=None)
+@given(start_states)
+@example((36.745839723245226, -22.02574951146118, -42.1153699759733,
+          7.940479612732432, -2.0582359695849526, 11.95757963852536))  # fmt: skip
+def test_never_worse_on_mjx_in_float32(recommended_mjx_float32, state):
+    # The recommended planner on the MJX backend in float32 (issue 30): never above the
+    # uncompensated mean, and the chain of cost-to-go, with float32's round-off. Near the
+    # episode's end a step's cost-to-go rose by up to 8.2e-4 of what was left (the issue's
+    # trial saw 2.4e-3): the rise is the float32 round-off of the measured deviation
+    # through the filter (the analytic backend shows the same, 4.7e-4; float64 MJX 1e-10),
+    # and the remainder it is divided by shrinks to a few periods' cost. Measured against
+    # the first step's cost-to-go the largest rise over 24 starts (this @example's, of
+    # 12 in +-60 deg and +-20 deg/s, and 12 at any angle and up to 90 deg/s) was 1.7e-4.
+    _never_worse(*recommended_mjx_float32, state, dtype=jnp.float32, rise=1e-3, of_first=True)
+
+
 HARD_START = (
     -40.72175894698478, -44.982360420402976, 3.075542779470489,
     13.048933870846604, -17.526122585057088, -16.280320293510865,
