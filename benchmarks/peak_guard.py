@@ -47,8 +47,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "peak_guard.json"))
     args = parser.parse_args()
-    config = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
-    guarded = srl_jax.replace(config, {"planner.plan.peak_guard": True})
+    recommended = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
+    config = srl_jax.replace(recommended, {"planner.plan.peak_guard": False})
+    guarded = srl_jax.replace(recommended, {"planner.plan.peak_guard": True})
     built = [srl_jax.build(c, dtype=jnp.float64) for c in (config, guarded)]
     starts = [("binding", np.asarray(t), np.asarray(w)) for t, w in PEAK_STARTS]
     starts += [("random", t, w) for t, w in _starts(args.random, args.seed)]

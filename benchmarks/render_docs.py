@@ -153,6 +153,25 @@ KILLED = r"SIGKILL after ([\d.]+) s"
 RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
 RECOMMENDED = "rh_hybrid (recommended)"
 PAPER = "paper (held, random)"
+PLANNER_ROWS = {
+    "paper": PAPER,
+    "rec": RECOMMENDED,
+    "sampling": "rh_sampling",
+    "zoh_no_probes": "rh_hybrid, zoh, no probes",
+    "horizon_1s": "rh_hybrid, horizon 1 s",
+    "horizon_025s": "rh_hybrid, horizon 0.25 s",
+}
+"""Rows of benchmarks/planners.py that docs/planners.md quotes, by a short name."""
+PLANNER_FIELDS = {
+    **{
+        f: (lambda v: f"{v:.3f}")
+        for f in ("ratio_mean", "ratio_median", "ratio_p95", "ratio_worst")
+    },
+    **{f: (lambda v: f"{v:.3f}") for f in ("ratio_case_1_1", "ratio_case_2_1")},
+    "above_off_mean": lambda v: f"{100 * v:.1f} %",
+    "above_off_max": lambda v: f"{100 * v:.1f} %",
+    "reduction_mean_percent": lambda v: f"{v:.1f} %",
+}
 ANALYTIC = "srl_jax (analytic, jit)"
 
 FIGURES: dict[str, Callable[[], str]] = {
@@ -173,6 +192,22 @@ FIGURES: dict[str, Callable[[], str]] = {
     "planners.rec_ms_p99": lambda: f"{_planner(RECOMMENDED)['latency_p99_ms']:.3f} ms",
     "planners.paper_above_off": lambda: f"{100 * _planner(PAPER)['above_off_mean']:.1f} %",
     "planners.paper_worst": lambda: f"{_planner(PAPER)['ratio_worst']:.1f} times",
+    "planners.optimum_reduction": lambda: (
+        f"{_json('planners.json')['meta']['optimum_reduction_mean_percent']:.1f} %"
+    ),
+    **{
+        f"planners.{short}.{field}": (
+            lambda who=who, field=field, fmt=fmt: fmt(_planner(who)[field])
+        )
+        for short, who in PLANNER_ROWS.items()
+        for field, fmt in PLANNER_FIELDS.items()
+    },
+    **{
+        f"planners.{short}.above_off_max_n": lambda who=who: (
+            f"{round(_planner(who)['above_off_max'] * _json('planners.json')['meta']['states'])}"
+        )
+        for short, who in PLANNER_ROWS.items()
+    },
     # benchmarks/planners.py --two-joint (planners_two_joint.json)
     **{
         f"two_joint.{case}.{short}.{field}": (

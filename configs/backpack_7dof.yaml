@@ -18,7 +18,7 @@ joints:                        # roles by name pattern (fnmatch), in this order 
 
 disturbance: {limb: left_Actuator2, target_deg: 90.0, duration_s: 2.5}
 
-planner:                       # configs/recommended.yaml's, with the peak guard
+planner:                       # configs/recommended.yaml's (the peak guard its default)
   kind: rh_hybrid              # receding horizon over the rest of the episode: it keeps the
   plan:                        # actuator limits (docs/planners.md, "Actuator limits")
     horizon_s: 2.5

@@ -38,6 +38,7 @@ planner:
     knot_period_s: 0.1        # one knot every 10 control periods
     interpolation: cubic      # Catmull-Rom through the knots (zoh, linear: docs/planners.md)
     probe_fraction: 0.5       # also score the 8 plans holding +-0.5 alpha_max on each limb
+    peak_guard: true          # max |M| never above the uncompensated episode's (issue 27)
   n_candidates: 8             # plans per step: the shifted previous plan, the nominal, 6 drawn
   sampler: {std_fraction: 0.3}                               # draws: 0.3 alpha_max per knot
   refine: {steps: 3, optimizer: adam, learning_rate: 0.05}   # then 3 projected Adam steps

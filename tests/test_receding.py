@@ -352,12 +352,13 @@ PEAK_STARTS = [
 
 @pytest.mark.parametrize("start", PEAK_STARTS)
 def test_peak_guard_keeps_max_below_uncompensated(recommended, start):
-    # plan.peak_guard: every applied period's |M| at or below the uncompensated episode's
-    # peak, by construction (the nominal continuation is the uncompensated episode at step
-    # 0, the shifted plan keeps the bound after it); without the guard these starts end
-    # above it.
+    # plan.peak_guard (the recommended config's default): every applied period's |M| at or
+    # below the uncompensated episode's peak, by construction (the nominal continuation is
+    # the uncompensated episode at step 0, the shifted plan keeps the bound after it);
+    # without the guard these starts end above it.
     config, static, params, system = recommended
-    guarded = dataclasses.replace(static, peak_guard=True)
+    assert static.peak_guard  # configs/recommended.yaml's default
+    static, guarded = (dataclasses.replace(static, peak_guard=on) for on in (False, True))
     theta0, omega0 = (np.radians(x) for x in start)
     with jax.enable_x64(True):
         scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
