@@ -146,6 +146,17 @@ MUTANTS = (
         "where no plan keeps the actuator limits, the one asking the most of them applied",
     ),
     Mutant(
+        "receding fallback without its steps towards the limits",
+        "srl_jax/planners/receding.py",
+        "stuck, towards_limits, lambda best: best, (z_best, e_best)",
+        "jnp.zeros((), bool), towards_limits, lambda best: best, (z_best, e_best)",
+        (
+            "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
+            "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
+        ),
+        "where no plan keeps the actuator limits, the least-exceeding one applied as it is",
+    ),
+    Mutant(
         "receding descent kept when worse",
         "srl_jax/planners/receding.py",
         "better = _safe(e_desc.cost) <= e_best.cost",
