@@ -42,7 +42,7 @@ import optax
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from planners import optima, random_states, scenarios  # noqa: E402
+from planners import optima, random_states, ratio_summary, scenarios  # noqa: E402
 
 import srl_jax  # noqa: E402
 from srl_jax.control.rollout import paper_nominal, rollout, uncompensated  # noqa: E402
@@ -172,12 +172,7 @@ def main() -> None:
                 dict(
                     seed=seed,
                     first_steps=n,
-                    ratio_median=float(np.median(ratio[rand])),
-                    ratio_p95=float(np.percentile(ratio[rand], 95)),
-                    ratio_worst=float(ratio[rand].max()),
-                    ratio_min=float(ratio[rand].min()),
-                    ratio_case_1_1=float(ratio[-2]),
-                    ratio_case_2_1=float(ratio[-1]),
+                    **ratio_summary(ratio, rand),
                     above_off_mean=int(np.sum(mean[rand] > off.mean(1)[rand])),
                     above_off_max=int(np.sum(mx[rand] > off.max(1)[rand])),
                     seconds=seconds,

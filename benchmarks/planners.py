@@ -158,6 +158,19 @@ def optimum_of(args) -> tuple[float, float, float]:
         return float(norm.mean()), float(norm.max()), best[2]
 
 
+def ratio_summary(ratio: np.ndarray, rand: slice) -> dict:
+    """Median, p95, worst and min of mean |M| / the optimum's over the random states
+    (``rand``), and the ratios of the paper's cases 1-1 and 2-1 (the last two episodes)."""
+    return dict(
+        ratio_median=float(np.median(ratio[rand])),
+        ratio_p95=float(np.percentile(ratio[rand], 95)),
+        ratio_worst=float(ratio[rand].max()),
+        ratio_min=float(ratio[rand].min()),
+        ratio_case_1_1=float(ratio[-2]),
+        ratio_case_2_1=float(ratio[-1]),
+    )
+
+
 def _pinned_worker_init() -> None:
     cores = sorted(os.sched_getaffinity(0))
     os.sched_setaffinity(0, [cores[os.getpid() % len(cores)]])
@@ -418,12 +431,7 @@ def main() -> None:
             dict(
                 planner=name,
                 ratio_mean=float(ratio[rand].mean()),
-                ratio_median=float(np.median(ratio[rand])),
-                ratio_p95=float(np.percentile(ratio[rand], 95)),
-                ratio_worst=float(ratio[rand].max()),
-                ratio_min=float(ratio[rand].min()),
-                ratio_case_1_1=float(ratio[-2]),
-                ratio_case_2_1=float(ratio[-1]),
+                **ratio_summary(ratio, rand),
                 above_off_mean=float(np.mean(r["mean"][rand] > mean_off[rand])),
                 above_off_max=float(np.mean(r["max"][rand] > max_off[rand])),
                 above_off_cases=int(np.sum(r["mean"][-2:] > mean_off[-2:])),

@@ -164,10 +164,9 @@ PLANNER_ROWS = {
 """Rows of benchmarks/planners.py that docs/planners.md quotes, by a short name."""
 PLANNER_FIELDS = {
     **{
-        f: (lambda v: f"{v:.3f}")
-        for f in ("ratio_mean", "ratio_median", "ratio_p95", "ratio_worst")
+        f"ratio_{f}": (lambda v: f"{v:.3f}")
+        for f in ("mean", "median", "p95", "worst", "case_1_1", "case_2_1")
     },
-    **{f: (lambda v: f"{v:.3f}") for f in ("ratio_case_1_1", "ratio_case_2_1")},
     "above_off_mean": lambda v: f"{100 * v:.1f} %",
     "above_off_max": lambda v: f"{100 * v:.1f} %",
     "reduction_mean_percent": lambda v: f"{v:.1f} %",
