@@ -308,12 +308,12 @@ def recommended_mjx_float32():
 def test_never_worse_on_mjx_in_float32(recommended_mjx_float32, state):
     # The recommended planner on the MJX backend in float32 (issue 30): never above the
     # uncompensated mean, and the chain of cost-to-go, with float32's round-off. Near the
-    # episode's end a step's cost-to-go rose by up to 8.2e-4 of what was left (the issue's
-    # trial saw 2.4e-3): the rise is the float32 round-off of the measured deviation
-    # through the filter (the analytic backend shows the same, 4.7e-4; float64 MJX 1e-10),
-    # and the remainder it is divided by shrinks to a few periods' cost. Measured against
-    # the first step's cost-to-go the largest rise over 24 starts (this @example's, of
-    # 12 in +-60 deg and +-20 deg/s, and 12 at any angle and up to 90 deg/s) was 1.7e-4.
+    # episode's end a step's cost-to-go rises by up to 8.1e-4 of what was left (the issue's
+    # trial saw 2.4e-3): the float32 round-off of the measured deviation through the
+    # filter (the analytic backend shows the same, 4.4e-4; float64 MJX 7.7e-12), divided by
+    # a remainder of a few periods' cost. Against the first step's cost-to-go the largest
+    # rise over 24 starts (+-60 deg and +-20 deg/s, and any angle up to 90 deg/s) is
+    # 1.0e-4 (python benchmarks/cost_to_go_float32.py, results/cost_to_go_float32.log).
     _never_worse(*recommended_mjx_float32, state, dtype=jnp.float32, rise=1e-3, of_first=True)
 
 
