@@ -557,18 +557,25 @@ def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step():
         assert float(on.moment_norm.mean()) < off_mean
         assert float(on.moment_norm.max()) <= off_max * (1 + 1e-5)
     assert near > 0.9  # the limits bind: the planner works next to them
-    # Start 14 of benchmarks/limits.py's (seed 0), whose uncompensated episode goes over a
-    # limit and from which no plan the planner finds keeps them at some steps: there it
-    # applies the plan exceeding them least, then steps towards them (measured 1.017 x
-    # a limit at worst, 67 such steps; the plan asking the most of them goes far over).
+    # Starts 11 and 14 of benchmarks/limits.py's (seed 0), whose uncompensated episodes go
+    # over a limit. From 11 the plans first found at some steps ask too much of the motors;
+    # the gradient steps towards the limits bring them back within (measured 0.972 x a limit
+    # at worst; without those steps 1.016, and 13 steps fell back). From 14 no plan the
+    # planner finds keeps them at some steps: there it applies the plan exceeding them least,
+    # then steps towards them (measured 1.017 x a limit at worst, 67 such steps; the plan
+    # asking the most of them goes far over).
     rng = np.random.default_rng(0)
-    for _ in range(15):
-        theta0 = posture + np.radians(rng.uniform(-15, 15, 7))
-        omega0 = np.radians(rng.uniform(-10, 10, 7))
-    assert off_shares(theta0=theta0, omega0=omega0) > 1.0
-    on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
-    assert np.asarray(on.fallback).sum() > 0
-    assert _limit_shares(system, on).max() <= 1.03
+    drawn = [
+        (posture + np.radians(rng.uniform(-15, 15, 7)), np.radians(rng.uniform(-10, 10, 7)))
+        for _ in range(15)
+    ]
+    for index, bound in ((11, 1.0 + 1e-5), (14, 1.03)):
+        theta0, omega0 = drawn[index]
+        assert off_shares(theta0=theta0, omega0=omega0) > 1.0
+        on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
+        if index == 14:
+            assert np.asarray(on.fallback).sum() > 0
+        assert _limit_shares(system, on).max() <= bound, (index, _limit_shares(system, on).max())
 
 
 def test_window_model_scores_plans_as_inverse_dynamics_does():
