@@ -9,8 +9,11 @@ Every file of ``configs/`` is run with the recommended planner: the configs that
 period, steps, band and limits are kept). For each compensated case it prints the relative
 difference of the max and mean |M| between a float32 and a float64 run, and, in float64
 alone, their spread when the start moves by +-1e-7 rad (float32's round-off on an angle of
-about 1 rad) and when the seed changes (1, 2). The uncompensated cases are not run: they
-agree to 1e-7 (``benchmarks/results/precision.log``). The target is 1e-3 on both figures.
+about 1 rad) and when the seed changes (1, 2). It also prints where the max falls and the
+largest second difference of |M| (M[k+1] - 2 M[k] + M[k-1], its chatter from step to
+step) before and in the last steps, where the window has only the few periods left to
+count. The uncompensated cases are not run: they agree to 1e-7
+(``benchmarks/results/precision.log``). The target is 1e-3 on both figures.
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ PLANNER_FIELDS = ("kind", "plan", "n_candidates", "sampler", "refine")
 PERTURBATIONS = (1e-7, -1e-7)
 SEEDS = (1, 2)
 TARGET = 1e-3
+LAST = 50
+"""The episode's last steps, where the window shrinks to the few periods left."""
 
 
 def shipped() -> list[str]:
@@ -59,9 +64,18 @@ def with_recommended_planner(config):
     return srl_jax.replace(config, flat_overrides(fields, "planner.")), "recommended's"
 
 
+def _jumps(norm: np.ndarray, last: int) -> tuple[float, float]:
+    """The largest second difference of |M| (its chatter), before and in the last steps."""
+    jumps = np.abs(np.diff(norm, 2))
+    return float(jumps[:-last].max()), float(jumps[-last:].max())
+
+
 def measure(config, case: str) -> dict:
-    ref_max, ref_mean = _max_mean(srl_jax.simulate(config, case, dtype=jnp.float64))
-    f32_max, f32_mean = _max_mean(srl_jax.simulate(config, case, dtype=jnp.float32))
+    ref = srl_jax.simulate(config, case, dtype=jnp.float64)
+    f32 = srl_jax.simulate(config, case, dtype=jnp.float32)
+    (ref_max, ref_mean), (f32_max, f32_mean) = _max_mean(ref), _max_mean(f32)
+    ref_norm = np.asarray(ref.moment_norm, float)
+    early, late = _jumps(ref_norm, LAST)
     scenario = scenario_of(config, case, dtype=jnp.float64)
     theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
     perturbed = [
@@ -89,6 +103,11 @@ def measure(config, case: str) -> dict:
         mean_f32_vs_f64=abs(f32_mean / ref_mean - 1),
         mean_perturbed=_spread([p[1] for p in perturbed], ref_mean),
         mean_seeds=_spread([s[1] for s in seeded], ref_mean),
+        steps=int(ref_norm.size),
+        max_step_f64=int(ref_norm.argmax()),
+        max_step_f32=int(np.asarray(f32.moment_norm).argmax()),
+        jump_before_last=early / ref_max,
+        jump_in_last=late / ref_max,
     )
 
 
@@ -96,7 +115,7 @@ def print_table(rows: list[dict]) -> None:
     print(
         f"{'config':<20} {'planner':<13} {'case':<5} {'max f64':>8} {'f32 vs f64':>10}"
         f" {'perturbed':>9} {'seeds':>8} | {'mean f64':>8} {'f32 vs f64':>10}"
-        f" {'perturbed':>9} {'seeds':>8}"
+        f" {'perturbed':>9} {'seeds':>8} | {'max at (f64, f32)':>17} {'jumps':>17}"
     )
     for r in rows:
         print(
@@ -104,6 +123,8 @@ def print_table(rows: list[dict]) -> None:
             f" {r['max_f32_vs_f64']:10.2e} {r['max_perturbed']:9.2e} {r['max_seeds']:8.2e}"
             f" | {r['mean_f64']:8.3f} {r['mean_f32_vs_f64']:10.2e}"
             f" {r['mean_perturbed']:9.2e} {r['mean_seeds']:8.2e}"
+            f" | {r['max_step_f64']:8d} {r['max_step_f32']:8d}"
+            f" {r['jump_before_last']:8.1e} {r['jump_in_last']:8.1e}"
         )
     within = [r for r in rows if max(r["max_f32_vs_f64"], r["mean_f32_vs_f64"]) <= TARGET]
     means = [r for r in rows if r["mean_f32_vs_f64"] <= TARGET]
@@ -114,7 +135,10 @@ def print_table(rows: list[dict]) -> None:
     print(
         "relative differences; 'perturbed': largest over starts moved by "
         f"{', '.join(f'{e:+.0e}' for e in PERTURBATIONS)} rad (float64);"
-        f" 'seeds': largest over seeds {', '.join(map(str, SEEDS))} (float64)"
+        f" 'seeds': largest over seeds {', '.join(map(str, SEEDS))} (float64);"
+        f" 'max at': the step of the max (of {rows[0]['steps'] if rows else '?'});"
+        f" 'jumps': the largest second difference of |M| over the max,"
+        f" before the last {LAST} steps and in them (float64)"
     )
 
 
