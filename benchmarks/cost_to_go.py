@@ -81,7 +81,7 @@ def main() -> None:
 def cause(static, system, params, scenario) -> None:
     """Step by step: the shifted plan from the measured and from the predicted state."""
     from srl_jax.control.layer import init_layer, layer_step
-    from srl_jax.control.rollout import paper_nominal, start_deviation
+    from srl_jax.control.rollout import paper_nominal, start_deviation, uncompensated_peak
     from srl_jax.physics.backend import system_moment
     from srl_jax.physics.feasibility import filter_plan
     from srl_jax.planners.plans import interpolation_tables, n_knots, shift
@@ -98,6 +98,8 @@ def cause(static, system, params, scenario) -> None:
     def at(step):
         return paper_nominal(static, params, scenario, (step + rows) * dt)
 
+    peak = uncompensated_peak(static, system, params, scenario) if static.peak_guard else None
+
     @jax.jit
     def advance(step, dev, rate, layer):  # the rollout's step
         nominal = at(step)
@@ -111,6 +113,7 @@ def cause(static, system, params, scenario) -> None:
             nominal,
             scenario.compensate,
             static.n_steps - step,
+            peak=peak,
         )
         extra = alpha - nominal.alpha[0, comp]
         return ((dev + rate * dt + 0.5 * extra * dt**2, rate + extra * dt), layer, info), alpha
@@ -129,6 +132,7 @@ def cause(static, system, params, scenario) -> None:
             omega,
             static.n_steps - step,
             layer.previous,
+            peak=peak,
         )
         raw = b_table[phase] @ knots
         a_max, alpha_nom = params.alpha_max, nominal.alpha[:periods, comp]

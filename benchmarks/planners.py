@@ -55,7 +55,12 @@ import numpy as np  # noqa: E402
 
 import srl_jax  # noqa: E402
 from srl_jax.app.experiments import scenario_of  # noqa: E402
-from srl_jax.control.rollout import paper_nominal, rollout, uncompensated  # noqa: E402
+from srl_jax.control.rollout import (  # noqa: E402
+    paper_nominal,
+    rollout,
+    uncompensated,
+    uncompensated_peak,
+)
 from srl_jax.core.types import Scenario  # noqa: E402
 
 CONFIGS = ROOT / "configs"
@@ -209,12 +214,12 @@ def latency(static_name: str, n_episodes: int = 3) -> dict:
     j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
 
     @jax.jit
-    def step(state, k, dev, v, scenario):
+    def step(state, k, dev, v, scenario, peak):
         t_k = k.astype(jnp.float32) * params.dt
         nominal = paper_nominal(static, params, scenario, t_k + j * params.dt)
         th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
         alpha, state, _ = srl_jax.layer_step(
-            static, system, params, state, th, om, nominal, True, static.n_steps - k
+            static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
         )
         extra = alpha - nominal.alpha[0, comp]
         dt = params.dt
@@ -225,10 +230,14 @@ def latency(static_name: str, n_episodes: int = 3) -> dict:
         scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
         state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=params)
         dev = v = jnp.zeros(3, jnp.float32)
-        jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario))  # compile
+        # The peak guard's bound, computed once before the episode (as the rollout does).
+        peak = uncompensated_peak(static, system, params, scenario) if static.peak_guard else None
+        jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak))  # compile
         for k in range(static.n_steps):
             start = time.perf_counter()
-            state, dev, v = jax.block_until_ready(step(state, jnp.asarray(k), dev, v, scenario))
+            state, dev, v = jax.block_until_ready(
+                step(state, jnp.asarray(k), dev, v, scenario, peak)
+            )
             times.append(time.perf_counter() - start)
     ms = 1e3 * np.asarray(times)
     return dict(median_ms=float(np.median(ms)), p99_ms=float(np.percentile(ms, 99)))

@@ -1,4 +1,4 @@
-"""Why the recommended planner's max |M| is ill-conditioned, and two remedies tried (issue 27).
+"""Why the recommended planner's max |M| is ill-conditioned, and the remedies tried (issue 27).
 
     python benchmarks/precision_trials.py
         # output: benchmarks/results/precision_trials.log
@@ -19,7 +19,9 @@ start moves by +-1e-7 rad (float64), and what shows where the max comes from:
 
 The changes: a jerk term in the objective (``objective.terms``: |M| about T10 plus
 ``jerk`` at 0.002 or 0.01 N m per rad/s^3, without the peak guard, which takes |M| alone),
-and the first plan solved before the first step (``plan.first_steps: 150``).
+the first plan solved before the first step (``plan.first_steps: 150``), and the peak
+ratchet (``plan.peak_ratchet``: each step's plans also keep |M| at or below the applied
+plan's predicted peak).
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ VARIANTS = {
     "jerk term 0.002": _jerk(0.002),
     "jerk term 0.01": _jerk(0.01),
     "first plan, 150 steps": {"planner.plan.first_steps": 150},
+    "peak ratchet": {"planner.plan.peak_ratchet": True},
 }
 
 

@@ -6,9 +6,10 @@
 The recommended planner (``configs/recommended.yaml``) is timed step by step as
 ``benchmarks/planners.py`` times it (:func:`planners.latency`: every step of a few random
 episodes, one jitted call each, pinned to one core), and again with one part taken out at a
-time: the projected Adam steps (``refine.steps: 0``), the peak guard, the probe plans, all
-but three candidates. The full planner is timed first and last, so that drift on a shared
-machine shows. What a part costs is the full step's median minus the median without it.
+time (the projected Adam steps, ``refine.steps: 0``; the peak guard; the probe plans; all
+but three candidates) and with the peak ratchet added. The full planner is timed first and
+last, so that drift on a shared machine shows. Each variant's difference from the full
+step's median (the mean of the two) is printed: what a part costs is minus that.
 The issue 27 target is a median of 1 ms and a 99th percentile of 2 ms.
 """
 
@@ -37,6 +38,7 @@ VARIANTS = {
     "without the peak guard": dict(peak_guard=False),
     "without the probe plans": dict(probe_fraction=0.0),
     "3 candidates instead of 8": dict(n_candidates=3),
+    "with the peak ratchet": dict(peak_ratchet=True),
     "recommended (again)": {},
 }
 
@@ -61,7 +63,7 @@ def main() -> None:
         print(f"{name:<42} {timed['median_ms']:9.3f} {timed['p99_ms']:8.3f}", flush=True)
     full = 0.5 * (medians["recommended"] + medians["recommended (again)"])
     for name in list(VARIANTS)[1:-1]:
-        print(f"  cost of what {name!r} removes: {full - medians[name]:.3f} ms")
+        print(f"  {name!r}: {medians[name] - full:+.3f} ms against the recommended step")
 
 
 if __name__ == "__main__":

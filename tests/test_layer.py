@@ -77,6 +77,9 @@ def test_second_call_does_not_recompile(paper_config):
     before = srl_jax.episode._cache_size()
     srl_jax.simulate(paper_config, "2-1", seed=1)
     srl_jax.simulate(paper_config, theta0=[0.1, 0.2, 0.3], omega0=[0.0, 0.1, 0.0], seed=2)
+    # The default dtype named is the default: one compilation (float64 here, conftest).
+    srl_jax.simulate(paper_config, "2-1", dtype=jnp.float64)
+    srl_jax.simulate(paper_config, "2-1", dtype=np.float64)
     assert srl_jax.episode._cache_size() == before
 
 

@@ -370,3 +370,29 @@ def test_peak_guard_keeps_max_below_uncompensated(recommended, start):
     assert free.max() > off.max() * (1 + 1e-6)  # the case for the guard
     assert kept.max() <= off.max() * (1 + 1e-9)
     assert kept.mean() <= off.mean()
+
+
+def test_peak_ratchet_makes_the_max_well_conditioned(recommended):
+    # plan.peak_ratchet: each step's plans keep |M| at or below the applied plan's own
+    # predicted peak too (its shift keeps it). On case 2-1 (float64) a 1e-7 rad change of
+    # the start moves the max by 5.7e-3 without it, as the search takes another branch,
+    # and by 1.3e-5 with it (benchmarks/results/precision_trials.log); the never-worse
+    # chain holds, and the max stays below the uncompensated peak.
+    config, static, params, system = recommended
+    ratchet = dataclasses.replace(static, peak_ratchet=True)
+    case = config.cases["2-1"]
+    start = (*case.theta0_deg, *case.omega0_deg_s)
+    _never_worse(config, ratchet, params, system, start, note=print)
+    theta0, omega0 = np.radians(case.theta0_deg), np.radians(case.omega0_deg_s)
+    with jax.enable_x64(True):
+        maxima = []
+        for eps in (0.0, 1e-7, -1e-7):
+            scenario = scenario_of(
+                config, theta0=theta0, omega0=omega0, theta_start=theta0 + eps,
+                omega_start=omega0, compensate=True, dtype=jnp.float64,
+            )  # fmt: skip
+            result = srl_jax.episode(ratchet, system, params, scenario, jax.random.key(0))
+            maxima.append(float(np.asarray(result.moment_norm).max()))
+        off = np.asarray(uncompensated(ratchet, system, params, scenario).moment_norm)
+    assert max(abs(m / maxima[0] - 1) for m in maxima[1:]) < 1e-3
+    assert maxima[0] <= off.max() * (1 + 1e-9)

@@ -195,6 +195,30 @@ def test_layer_step_checks_shapes_at_trace_time(step_inputs):
         srl_jax.layer_step(static, system, params, state, z3, z3, tuple(nominal))
 
 
+def test_a_guarded_step_without_the_peak_is_refused():
+    # plan.peak_guard needs the uncompensated episode's peak, which only the rollout
+    # computes: a caller stepping the layer itself must pass it (else the guard is silently
+    # off, as benchmarks/planners.py's latency steps once were).
+    from srl_jax.app.experiments import scenario_of
+    from srl_jax.control.rollout import paper_nominal, uncompensated_peak
+
+    config = srl_jax.load_config(Path(PAPER).parent / "recommended.yaml")
+    static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    assert static.peak_guard
+    state = srl_jax.init_layer(jax.random.key(0), 3, jnp.float64, config=static, params=params)
+    scenario = scenario_of(config, "2-1", dtype=jnp.float64)
+    rows = jnp.arange(static.horizon + 1, dtype=jnp.float64) * params.dt
+    nominal = paper_nominal(static, params, scenario, rows)
+    theta, omega = scenario.theta0, scenario.omega0  # the compensating limbs' start
+    with pytest.raises(InputError, match=r"^peak: value None is not allowed with plan.peak_guard"):
+        srl_jax.layer_step(static, system, params, state, theta, omega, nominal)
+    peak = uncompensated_peak(static, system, params, scenario)
+    step = jax.jit(lambda *x: srl_jax.layer_step(static, system, params, *x, peak=peak)[0])
+    alpha = step(state, theta, omega, nominal)
+    assert np.all(np.isfinite(np.asarray(alpha)))
+
+
 def test_layer_step_never_returns_a_non_finite_acceleration(step_inputs):
     static, system, params, state, nominal = step_inputs
     theta = jnp.asarray([0.1, 0.0, -0.1])

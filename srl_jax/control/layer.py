@@ -150,6 +150,12 @@ def layer_step(
     """
     theta, omega = _check_step_inputs(config, system, state, theta, omega, nominal)
     check_limits_kept(config, system)
+    if config.peak_guard and config.kind != "held" and peak is None:
+        raise InputError(
+            "peak: value None is not allowed with plan.peak_guard; allowed: the "
+            "uncompensated episode's max |M| "
+            "(srl_jax.control.rollout.uncompensated_peak), or a config without the guard"
+        )
     comp_idx = jnp.asarray(config.compensating)
     key, sample_key = jax.random.split(state.key)
     remaining = config.horizon if remaining is None else remaining

@@ -48,6 +48,7 @@ __all__ = [
     "start_deviation",
     "summarize",
     "uncompensated",
+    "uncompensated_peak",
 ]
 
 BAND_TOLERANCE = 1e-6
@@ -187,6 +188,25 @@ def layer_scan(
     return series
 
 
+def uncompensated_peak(
+    config: PlannerConfig, system: System, params: PlannerParams, scenario: Scenario
+) -> Array:
+    """() the uncompensated episode's max |M| (N m): ``plan.peak_guard``'s bound.
+
+    Known before the first step (the nominal is known to the end); :func:`rollout` passes
+    it to every step, and a caller stepping :func:`~srl_jax.control.layer.layer_step` itself
+    with the guard passes it as ``peak``.
+    """
+    comp = jnp.asarray(config.compensating)
+    dev0, rate0 = start_deviation(config, scenario)
+    t = jnp.arange(config.n_steps, dtype=scenario.theta0.dtype) * params.dt
+    nominal = paper_nominal(config, params, scenario, t)
+    theta_off = nominal.theta.at[:, comp].add(dev0 + rate0 * t[:, None])
+    omega_off = nominal.omega.at[:, comp].add(rate0)
+    m_off = system_moment(system, theta_off, omega_off, nominal.alpha)
+    return jnp.max(jnp.linalg.norm(m_off, axis=-1))
+
+
 def rollout(
     config: PlannerConfig,
     system: System,
@@ -211,14 +231,7 @@ def rollout(
     def window_at(k):
         return paper_nominal(config, params, scenario, k.astype(dtype) * params.dt + j * params.dt)
 
-    peak = None
-    if config.peak_guard:  # the uncompensated twin's max |M|, known at the first step
-        t = jnp.arange(config.n_steps, dtype=dtype) * params.dt
-        nominal = paper_nominal(config, params, scenario, t)
-        theta_off = nominal.theta.at[:, comp].add(dev0 + rate0 * t[:, None])
-        omega_off = nominal.omega.at[:, comp].add(rate0)
-        m_off = system_moment(system, theta_off, omega_off, nominal.alpha)
-        peak = jnp.max(jnp.linalg.norm(m_off, axis=-1))
+    peak = uncompensated_peak(config, system, params, scenario) if config.peak_guard else None
 
     def measure(state, nominal):
         dev, dev_rate = state

@@ -191,7 +191,10 @@ _FLOATS = ("float32", "float64")
 
 
 def check_dtype(dtype, name: str = "dtype"):
-    """The float dtype to compute in (None: JAX's default), refusing what cannot hold the band.
+    """The float dtype to compute in, refusing what cannot hold the band.
+
+    None is JAX's default float, resolved here: a call that names the default shares its
+    compilations with one that leaves it out.
 
     bfloat16 and float16 carry 8 and 11 bits: a deviation band of 20 deg on an angle of
     90 deg is below their resolution, and the limbs leave it. float64 needs
@@ -200,8 +203,8 @@ def check_dtype(dtype, name: str = "dtype"):
     import jax
     import jax.numpy as jnp
 
-    if dtype is None:
-        return None
+    if dtype is None:  # resolved now, so that None and the default named share compilations
+        return jnp.dtype(jnp.result_type(float))
     try:
         resolved = np.dtype(dtype)
     except TypeError:

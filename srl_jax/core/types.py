@@ -120,6 +120,8 @@ class PlannerConfig:
         probe_fraction: a receding planner's probe plans, fraction of alpha_max (0: none).
         peak_guard: a receding planner keeps every plan's predicted |M| at or below the
             uncompensated episode's peak (:mod:`srl_jax.task.window`).
+        peak_ratchet: with ``peak_guard``, also at or below the previous step's plan's
+            predicted peak (:mod:`srl_jax.planners.receding`).
         first_steps: a receding planner's first plan, descended this many steps from
             every start before the first step (:mod:`srl_jax.planners.receding`; 0: off).
         objective: the kinds of the objective's terms, in config order
@@ -149,6 +151,7 @@ class PlannerConfig:
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: float = 0.0
     peak_guard: bool = False
+    peak_ratchet: bool = False
     first_steps: int = 0
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"

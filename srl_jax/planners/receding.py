@@ -23,6 +23,13 @@ max |M| is never above the uncompensated episode's (up to round-off, 1000 machin
 relative). With a shorter window only the periods inside it are guarded, and a step with no
 plan within the bound applies the one that exceeds it least.
 
+``plan.peak_ratchet`` tightens the bound as the plans improve: after each step the bound is
+also the applied plan's own predicted peak (:attr:`RecedingState.cap`), which its shift
+keeps, so the predicted peak never rises and the episode's max stays at or below every
+applied plan's prediction (up to the same round-off). The receding search takes other
+branches under round-off (``benchmarks/precision_trials.py``); the ratchet bounds the max
+on each of them by what the first plans predicted, which makes it far less sensitive.
+
 On an MJX model with joint ranges and actuator limits the task keeps them
 (:mod:`srl_jax.task.window`); where no plan keeps within the actuators' limits, the one that
 asks least of them (the lowest largest force over limit) is the start of
@@ -123,12 +130,15 @@ class RecedingState(NamedTuple):
         phase: () int32, periods since the plan's first knot (see :mod:`srl_jax.planners.plans`).
         std: (K, c) CEM's per-knot standard deviation (rad/s^2; unused by the others).
         opt_state: the gradient optimiser's state, shifted with the knots.
+        cap: () with ``peak_ratchet``, the applied plan's predicted peak |M| (N m), the
+            bound the next step's plans keep (inf before the first step); None without.
     """
 
     knots: Array
     phase: Array
     std: Array
     opt_state: Any
+    cap: Any = None
 
 
 def _shift_like(tree, knots_shape, phase, knot_periods):
@@ -172,12 +182,16 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         knots = jnp.zeros((k, n_compensating), dtype)
         std = jnp.broadcast_to(params.sampler_std * params.alpha_max, knots.shape).astype(dtype)
         opt_state = _optimizer(params).init(knots) if steps else ()
-        return RecedingState(knots, jnp.zeros((), jnp.int32), std, opt_state)
+        cap = jnp.asarray(jnp.inf, dtype) if config.peak_ratchet else None
+        return RecedingState(knots, jnp.zeros((), jnp.int32), std, opt_state, cap)
 
     def _optimizer(params):
         return make_optimizer(config.refine_optimizer, params.refine_learning_rate)
 
     def _window(inputs: StepInputs):
+        peak = inputs.peak if config.peak_guard else None
+        if config.peak_ratchet:  # and the applied plan's own predicted peak
+            peak = jnp.minimum(peak, inputs.plan.cap)
         return window_task(
             make_task(inputs.config, inputs.system, inputs.params, inputs.nominal),
             inputs.theta,
@@ -185,7 +199,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             inputs.remaining,
             inputs.previous,
             inputs.window_model,
-            inputs.peak if config.peak_guard else None,
+            peak,
         )
 
     def _starts(task, z, a_max, dt):
@@ -336,7 +350,13 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             norm_at=task.norm_at,
             tau=params.dt * jnp.arange(1, 2, dtype=dtype),
         )
-        return choice, RecedingState(z_best, phase, std, opt_state)
+        cap = state.cap
+        if config.peak_ratchet:
+            # The applied plan's predicted peak bounds the next step's plans; its shift
+            # keeps the bound (the same trajectory, one period on), so one always exists.
+            kept = e_best.ok & jnp.isfinite(e_best.top)
+            cap = jnp.where(kept, jnp.minimum(cap, e_best.top), cap)
+        return choice, RecedingState(z_best, phase, std, opt_state, cap)
 
     def _descend_filtered(task, optimizer, b, z, a_max, length):
         """Optimiser steps on the smooth cost of the filtered plan filter(b z): the best.

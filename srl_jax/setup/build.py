@@ -189,6 +189,7 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         interpolation=p.plan.interpolation,
         probe_fraction=p.plan.probe_fraction,
         peak_guard=p.plan.peak_guard,
+        peak_ratchet=p.plan.peak_ratchet,
         first_steps=p.plan.first_steps,
         objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
         mjx_scoring=p.mjx_scoring,

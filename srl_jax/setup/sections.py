@@ -184,6 +184,13 @@ class PlanConfig(StrictModel):
         peak_guard: a plan is feasible only if its predicted |M| stays at or below the
             uncompensated episode's peak over the window (issue 27): with the window at the
             episode's end, max |M| is never above the uncompensated episode's.
+        peak_ratchet: with the peak guard, the bound is also each applied plan's own
+            predicted peak: a plan is feasible only if its predicted |M| stays at or below
+            the previous step's plan's (its shift keeps it, with the window at the
+            episode's end; a shorter window sees new periods it may not keep), so the
+            predicted peak only falls; this makes the episode's max far less sensitive to
+            round-off (issue 27; ``benchmarks/precision_trials.py``), at a small cost in
+            mean |M|.
         first_steps: before the first step (the nominal is known to the end), descend
             from every start the first step scores (the nominal continuation, the probes)
             by this many Adam steps on the filtered plan's cost and start from the best
@@ -195,6 +202,7 @@ class PlanConfig(StrictModel):
     interpolation: Literal["zoh", "linear", "cubic"] = "zoh"
     probe_fraction: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.0
     peak_guard: bool = False
+    peak_ratchet: bool = False
     first_steps: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
 
 

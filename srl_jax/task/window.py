@@ -30,7 +30,7 @@ from __future__ import annotations
 import functools
 import operator
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -62,12 +62,15 @@ class PlanEvaluation(NamedTuple):
         excess: () the largest joint force over its actuator limit, minus 1, over the
             window's periods inside the episode (<= 0: within the limits; -1 without);
             with a peak bound, the larger of that and |M|'s excess over the bound.
+        top: () with a peak bound, the plan's largest |M| (N m) at a period's start inside
+            the episode (the bound a ratchet keeps); None without one.
     """
 
     cost: Array
     r: Array
     ok: Array
     excess: Array
+    top: Any = None
 
 
 class WindowTask(NamedTuple):
@@ -266,7 +269,9 @@ def window_task(
                 excess = task.excess(jnp.where(inside[:, None] > 0, forces, 0.0))
                 ok &= excess <= 0.0
             norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
+            top = None
             if peak is not None:  # |M| (no objective: the only part) within the peak
+                top = jnp.max(jnp.where(weight > 0, norm, 0.0))
                 over = jnp.where(weight > 0, norm / peak - 1.0, -1.0)
                 over = jnp.max(over) - peak_tolerance
                 excess = over if limit is None else jnp.maximum(excess, over)
@@ -275,7 +280,7 @@ def window_task(
                 norm = norm + jerk_cost(r)
             cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
             cost = jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
-            return PlanEvaluation(cost, r, ok, excess)
+            return PlanEvaluation(cost, r, ok, excess, top)
 
         return evaluate
 
