@@ -107,6 +107,23 @@ def _first_pooled(first_steps: int) -> dict:
     )
 
 
+def _trial(variant: str, case: str) -> dict:
+    """A row of benchmarks/results/precision_trials.log (benchmarks/precision_trials.py)."""
+    for line in (RESULTS / "precision_trials.log").read_text().splitlines()[1:]:
+        parts = [p.split() for p in line.split("|")]
+        if len(parts) != 5 or len(parts[0]) < 5:
+            continue
+        *name, at, max_f64, max_f32, max_moved = parts[0]
+        if " ".join(name) == variant and at == case:
+            mean_f64, mean_f32, mean_moved = map(float, parts[1])
+            return dict(
+                max_f64=float(max_f64), max_f32=float(max_f32), max_moved=float(max_moved),
+                mean_f64=mean_f64, mean_f32=mean_f32, mean_moved=mean_moved,
+                parted=int(parts[2][0]), max_at=int(parts[2][1]),
+            )  # fmt: skip
+    raise KeyError(f"{variant!r} {case!r} not in benchmarks/results/precision_trials.log")
+
+
 def _percent_above_one(ratio: float) -> str:
     return f"{100 * (ratio - 1):.1f} %"
 
@@ -255,6 +272,30 @@ FIGURES: dict[str, Callable[[], str]] = {
     "peak.random_above_guard": lambda: (
         f"{sum(r['max_guard'] > r['max_off'] * (1 + 1e-9) for r in _peak_random())}"
     ),
+    # benchmarks/precision_trials.py (precision_trials.log)
+    **{
+        f"trials.{short}.{case.replace('-', '_')}.{field}": (
+            lambda v=variant, c=case, f=field: f"{_trial(v, c)[f]:.1e}"
+        )
+        for short, variant in (("rec", "recommended"), ("ratchet", "peak ratchet"))
+        for case in ("1-1", "2-1")
+        for field in ("max_f32", "max_moved", "mean_f32")
+    },
+    **{
+        f"trials.{short}.{case.replace('-', '_')}.parted": (
+            lambda v=variant, c=case: f"{_trial(v, c)['parted']}"
+        )
+        for short, variant in (("rec", "recommended"), ("ratchet", "peak ratchet"))
+        for case in ("1-1", "2-1")
+    },
+    **{
+        f"trials.ratchet.{case.replace('-', '_')}.mean_cost": (
+            lambda c=case: (
+                f"{100 * (_trial('peak ratchet', c)['mean_f64'] / _trial('recommended', c)['mean_f64'] - 1):.1f} %"  # noqa: E501
+            )
+        )
+        for case in ("1-1", "2-1")
+    },
     # benchmarks/first_plan.py (first_plan.json)
     **{
         f"first.{short}.{field}": lambda fs=fs, field=field: f"{_first_pooled(fs)[field]:.4f}"
