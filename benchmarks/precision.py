@@ -36,6 +36,21 @@ def _max_mean(result) -> tuple[float, float]:
     return float(norm.max()), float(norm.mean())
 
 
+def moved_start(config, case: str, eps: float):
+    """The case's episode (float64) from its start moved by ``eps`` rad in every angle."""
+    scenario = scenario_of(config, case, dtype=jnp.float64)
+    theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
+    return srl_jax.simulate(
+        config,
+        theta0=theta0,
+        omega0=omega0,
+        theta_start=theta0 + eps,
+        omega_start=omega0,
+        compensate=bool(scenario.compensate),
+        dtype=jnp.float64,
+    )
+
+
 def _spread(values, reference) -> float:
     return max(abs(v / reference - 1.0) for v in values)
 
@@ -52,22 +67,7 @@ def main() -> None:
     for case in config.cases:
         ref_max, ref_mean = _max_mean(srl_jax.simulate(config, case, dtype=jnp.float64))
         f32_max, f32_mean = _max_mean(srl_jax.simulate(config, case, dtype=jnp.float32))
-        scenario = scenario_of(config, case, dtype=jnp.float64)
-        theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
-        perturbed = [
-            _max_mean(
-                srl_jax.simulate(
-                    config,
-                    theta0=theta0,
-                    omega0=omega0,
-                    theta_start=theta0 + eps,
-                    omega_start=omega0,
-                    compensate=bool(scenario.compensate),
-                    dtype=jnp.float64,
-                )
-            )
-            for eps in PERTURBATIONS
-        ]
+        perturbed = [_max_mean(moved_start(config, case, eps)) for eps in PERTURBATIONS]
         seeded = [
             _max_mean(srl_jax.simulate(config, case, dtype=jnp.float64, seed=seed))
             for seed in SEEDS

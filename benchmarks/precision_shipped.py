@@ -35,12 +35,11 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.app.experiments import scenario_of  # noqa: E402
 from srl_jax.setup.config import flat_overrides  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from precision import _max_mean, _spread  # noqa: E402
+from precision import _max_mean, _spread, moved_start  # noqa: E402
 
 PLANNER_FIELDS = ("kind", "plan", "n_candidates", "sampler", "refine")
 """What "the recommended planner" is: these fields of recommended.yaml's planner section."""
@@ -76,22 +75,7 @@ def measure(config, case: str) -> dict:
     (ref_max, ref_mean), (f32_max, f32_mean) = _max_mean(ref), _max_mean(f32)
     ref_norm = np.asarray(ref.moment_norm, float)
     early, late = _jumps(ref_norm, LAST)
-    scenario = scenario_of(config, case, dtype=jnp.float64)
-    theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
-    perturbed = [
-        _max_mean(
-            srl_jax.simulate(
-                config,
-                theta0=theta0,
-                omega0=omega0,
-                theta_start=theta0 + eps,
-                omega_start=omega0,
-                compensate=True,
-                dtype=jnp.float64,
-            )
-        )
-        for eps in PERTURBATIONS
-    ]
+    perturbed = [_max_mean(moved_start(config, case, eps)) for eps in PERTURBATIONS]
     seeded = [_max_mean(srl_jax.simulate(config, case, dtype=jnp.float64, seed=s)) for s in SEEDS]
     return dict(
         case=case,

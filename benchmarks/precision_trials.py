@@ -26,6 +26,9 @@ plan's predicted peak).
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import jax
 
 jax.config.update("jax_enable_x64", True)  # an edge: this script only
@@ -34,7 +37,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.app.experiments import scenario_of  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from precision import moved_start  # noqa: E402
 
 CASES = ("1-1", "2-1")
 PERTURBATIONS = (1e-7, -1e-7)
@@ -65,20 +70,7 @@ def _figures(result) -> tuple[float, float]:
 def row(config, case: str) -> dict:
     ref = srl_jax.simulate(config, case, dtype=jnp.float64)
     f32 = srl_jax.simulate(config, case, dtype=jnp.float32)
-    scenario = scenario_of(config, case, dtype=jnp.float64)
-    theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
-    moved = [
-        srl_jax.simulate(
-            config,
-            theta0=theta0,
-            omega0=omega0,
-            theta_start=theta0 + eps,
-            omega_start=omega0,
-            compensate=True,
-            dtype=jnp.float64,
-        )
-        for eps in PERTURBATIONS
-    ]
+    moved = [moved_start(config, case, eps) for eps in PERTURBATIONS]
     (ref_max, ref_mean), (f32_max, f32_mean) = _figures(ref), _figures(f32)
     spread = [_figures(m) for m in moved]
     apart = np.abs(np.asarray(moved[0].theta) - np.asarray(ref.theta)).max(axis=1) > PARTED
