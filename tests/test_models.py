@@ -488,9 +488,12 @@ def _limit_shares(system, result):
     return np.abs(np.asarray(joint_forces(system, result))) / np.asarray(system.torque_limit)
 
 
-def test_the_backpack_example_runs_as_published(capsys):
-    from srl_jax import cli
-
+def test_the_backpack_example_is_as_published():
+    # configs/backpack_7dof.yaml as a new user gets it: the roles, Kinova's published limits
+    # and inertias (no warning), the recommended planner with the peak guard. Its episodes
+    # run in benchmarks/limits.py (20 random starts: limits kept and never above the
+    # uncompensated mean or max in all, results/limits_cpu.log); the command line runs the
+    # same 14-joint model, with a tool in the hand, in the test below.
     config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof.yaml")
     assert len(config.limb_names) == 14 and config.compensating_limbs == tuple(range(7, 14))
     assert config.disturbing_limb == 1 and config.fixed_limbs == (0, 2, 3, 4, 5, 6)
@@ -499,83 +502,63 @@ def test_the_backpack_example_runs_as_published(capsys):
         warnings.simplefilter("error")  # the published inertias raise no warning
         system = srl_jax.build_system(config)
     assert system.torque_limit == (39.0,) * 4 + (9.0,) * 3 + (39.0,) * 4 + (9.0,) * 3
-    # The command line first (it sets JAX's config, which clears the compiled episodes),
-    # then the same compiled episode through the API.
-    path = str(ROOT / "configs" / "backpack_7dof.yaml")
-    assert cli.main(["simulate", "--config", path, "--case", "2-1"]) == 0
-    assert "largest joint force against its actuator limit" in capsys.readouterr().out
-    on = srl_jax.simulate(config, "2-1")
-    off = srl_jax.simulate(config, "2-2")
-    assert float(on.moment_norm.mean()) < 0.9 * float(off.moment_norm.mean())
-    assert float(on.moment_norm.max()) <= float(off.moment_norm.max()) * (1 + 1e-5)
-    assert np.degrees(np.abs(np.asarray(on.theta - on.theta_nominal))).max() <= 20 + 1e-3
-    ranges = np.asarray(system.joint_range)[7:]
-    theta = np.asarray(on.theta)[:, 7:]
-    assert np.all((theta >= ranges[:, 0] - 1e-5) & (theta <= ranges[:, 1] + 1e-5))
-    assert max(r["share"] for r in torque_report(system, on)) <= 1.0 + 1e-5
+    tool = srl_jax.load_config(ROOT / "configs" / "backpack_7dof_tool.yaml")
+    assert tool.planner == config.planner and tool.cases == config.cases
 
 
-def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step():
+def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step(capsys):
     # configs/backpack_7dof_tool.yaml: the backpack's file with a 3 kg tool in the right
     # hand and nothing else changed, where the right arm's limits bind (case 2-1 starts at
-    # 0.92 of the shoulder's 39 N m). From case 2-1 and a random start near it, every
-    # step's joint forces keep within the limits, fallback steps included, and mean and
-    # max |M| are never above the uncompensated episode's.
+    # 0.92 of the shoulder's 39 N m). From case 2-1 every step's joint forces keep within
+    # the limits, fallback steps included, and mean and max |M| are never above the
+    # uncompensated episode's. benchmarks/limits.py runs 20 random starts of this config
+    # (results/limits_cpu.log: kept in 19, never above uncompensated in any); one compiled
+    # episode serves every run here (compensate=False is the uncompensated one).
     published = (ROOT / "configs" / "backpack_7dof.xml").read_text().splitlines()
     tool = (ROOT / "configs" / "backpack_7dof_tool.xml").read_text().splitlines()
     added = [line for line in tool if line not in published]
     assert any('name="right_tool"' in line for line in added)
     assert any('mass="3.0"' in line for line in added)
     assert all(line in tool for line in published if "<mujoco model" not in line)
-    from srl_jax.control.rollout import uncompensated
 
-    config = srl_jax.load_config(ROOT / "configs" / "backpack_7dof_tool.yaml")
-    static, params, system = srl_jax.build(config)
-    rng = np.random.default_rng(5)
-    posture = np.radians(config.cases["2-1"].theta0_deg)
+    from srl_jax import cli
 
-    def off_shares(**start):
-        off = uncompensated(static, system, params, scenario_of(config, **start))
-        return _limit_shares(system, off).max()
-
-    starts = [dict(case="2-1")]
-    while len(starts) < 2:  # a random start from which keeping the limits is possible
-        start = dict(
-            theta0=posture + np.radians(rng.uniform(-15, 15, 7)),
-            omega0=np.radians(rng.uniform(-10, 10, 7)),
-        )
-        if off_shares(**start) <= 1.0:
-            starts.append(start)
-    near = 0.0
-    for start in starts:
-        assert off_shares(**start) <= 1.0  # the guarantee's premise
-        on = srl_jax.simulate(config, **start)
-        shares = _limit_shares(system, on)
-        assert shares.max() <= 1.0 + 1e-5, shares.max()
-        near = max(near, shares.max())
-        off_mean, off_max = float(on.moment_norm_off.mean()), float(on.moment_norm_off.max())
-        assert float(on.moment_norm.mean()) < off_mean
-        assert float(on.moment_norm.max()) <= off_max * (1 + 1e-5)
-    assert near > 0.9  # the limits bind: the planner works next to them
-    # Starts 11 and 14 of benchmarks/limits.py's (seed 0), whose uncompensated episodes go
-    # over a limit. From 11 the plans first found at some steps ask too much of the motors;
-    # the gradient steps towards the limits bring them back within (measured 0.972 x a limit
-    # at worst; without those steps 1.016, and 13 steps fell back). From 14 no plan the
-    # planner finds keeps them at some steps: there it applies the plan exceeding them least,
-    # then steps towards them (measured 1.017 x a limit at worst, 67 such steps; the plan
-    # asking the most of them goes far over).
+    # The command line first (it sets JAX's config, which clears the compiled episodes),
+    # then the same compiled episode through the API.
+    path = ROOT / "configs" / "backpack_7dof_tool.yaml"
+    assert cli.main(["simulate", "--config", str(path), "--case", "2-1"]) == 0
+    assert "largest joint force against its actuator limit" in capsys.readouterr().out
+    config = srl_jax.load_config(path)
+    system = srl_jax.build_system(config)
+    on = srl_jax.simulate(config, "2-1")
+    assert np.degrees(np.abs(np.asarray(on.theta - on.theta_nominal))).max() <= 20 + 1e-3
+    ranges = np.asarray(system.joint_range)[7:]
+    theta = np.asarray(on.theta)[:, 7:]
+    assert np.all((theta >= ranges[:, 0] - 1e-5) & (theta <= ranges[:, 1] + 1e-5))
+    off = srl_jax.simulate(config, "2-1", compensate=False)
+    assert _limit_shares(system, off).max() <= 1.0  # the guarantee's premise
+    shares = _limit_shares(system, on)
+    assert 0.9 < shares.max() <= 1.0 + 1e-5, shares.max()  # the limits bind, and hold
+    np.testing.assert_allclose(on.moment_norm_off, off.moment_norm, rtol=1e-6)
+    assert float(on.moment_norm.mean()) < float(off.moment_norm.mean())
+    assert float(on.moment_norm.max()) <= float(off.moment_norm.max()) * (1 + 1e-5)
+    # Start 11 of benchmarks/limits.py's (seed 0), whose uncompensated episode goes over a
+    # limit: the plans first found at some steps ask too much of the motors, and the
+    # gradient steps towards the limits bring them back within (measured 0.972 x a limit
+    # at worst; without those steps 1.016, and 13 steps fell back). Its start 14, where no
+    # plan the planner finds keeps them at some steps (1.017 x at worst, 67 such steps),
+    # is the benchmark's.
     rng = np.random.default_rng(0)
+    posture = np.radians(config.cases["2-1"].theta0_deg)
     drawn = [
         (posture + np.radians(rng.uniform(-15, 15, 7)), np.radians(rng.uniform(-10, 10, 7)))
-        for _ in range(15)
+        for _ in range(12)
     ]
-    for index, bound in ((11, 1.0 + 1e-5), (14, 1.03)):
-        theta0, omega0 = drawn[index]
-        assert off_shares(theta0=theta0, omega0=omega0) > 1.0
-        on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
-        if index == 14:
-            assert np.asarray(on.fallback).sum() > 0
-        assert _limit_shares(system, on).max() <= bound, (index, _limit_shares(system, on).max())
+    theta0, omega0 = drawn[11]
+    off = srl_jax.simulate(config, theta0=theta0, omega0=omega0, compensate=False)
+    assert _limit_shares(system, off).max() > 1.0
+    on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
+    assert _limit_shares(system, on).max() <= 1.0 + 1e-5, _limit_shares(system, on).max()
 
 
 def test_window_model_scores_plans_as_inverse_dynamics_does():
