@@ -558,7 +558,8 @@ def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step(capsys):
     off = srl_jax.simulate(config, theta0=theta0, omega0=omega0, compensate=False)
     assert _limit_shares(system, off).max() > 1.0
     on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
-    assert _limit_shares(system, on).max() <= 1.0 + 1e-5, _limit_shares(system, on).max()
+    shares = _limit_shares(system, on)
+    assert shares.max() <= 1.0 + 1e-5, shares.max()
 
 
 def test_window_model_scores_plans_as_inverse_dynamics_does():
