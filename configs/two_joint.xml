@@ -23,6 +23,7 @@
           <joint name="limb1_elbow" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 -0.195" mass="3.76" diaginertia="0.0488095 0.0488095 0.002303"/>
           <geom type="capsule" fromto="0 0 0 0 0 -0.39" size="0.03" rgba="0.95 0.8 0.2 1" contype="0" conaffinity="0"/>
+          <site name="limb1_tip" pos="0 0 -0.39" size="0.02" rgba="0.9 0.2 0.2 1"/>
         </body>
       </body>
       <body name="limb2_upper" pos="-0.13 0.2075 0.209">
@@ -33,6 +34,7 @@
           <joint name="limb2_elbow" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 -0.195" mass="3.76" diaginertia="0.0488095 0.0488095 0.002303"/>
           <geom type="capsule" fromto="0 0 0 0 0 -0.39" size="0.03" rgba="0.95 0.8 0.2 1" contype="0" conaffinity="0"/>
+          <site name="limb2_tip" pos="0 0 -0.39" size="0.02" rgba="0.9 0.2 0.2 1"/>
         </body>
       </body>
       <body name="limb3_upper" pos="-0.13 -0.172 -0.169">
@@ -43,6 +45,7 @@
           <joint name="limb3_elbow" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 -0.195" mass="3.76" diaginertia="0.0488095 0.0488095 0.002303"/>
           <geom type="capsule" fromto="0 0 0 0 0 -0.39" size="0.03" rgba="0.95 0.8 0.2 1" contype="0" conaffinity="0"/>
+          <site name="limb3_tip" pos="0 0 -0.39" size="0.02" rgba="0.9 0.2 0.2 1"/>
         </body>
       </body>
       <body name="limb4_upper" pos="-0.13 0.172 -0.169">
@@ -53,6 +56,7 @@
           <joint name="limb4_elbow" type="hinge" axis="0 1 0"/>
           <inertial pos="0 0 -0.195" mass="3.76" diaginertia="0.0488095 0.0488095 0.002303"/>
           <geom type="capsule" fromto="0 0 0 0 0 -0.39" size="0.03" rgba="0.95 0.8 0.2 1" contype="0" conaffinity="0"/>
+          <site name="limb4_tip" pos="0 0 -0.39" size="0.02" rgba="0.9 0.2 0.2 1"/>
         </body>
       </body>
     </body>

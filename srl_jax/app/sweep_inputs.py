@@ -5,6 +5,8 @@ Episode i's draws and PRNG key depend on (seed, i) only (:func:`episode_keys`).
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -16,6 +18,7 @@ from srl_jax.physics.backend import backend_of
 from srl_jax.setup.anthropometry import body_from_table, body_of_subject, n_subjects, subject_table
 from srl_jax.setup.build import (
     build_analytic_system,
+    build_loads,
     build_objective,
     build_valid,
 )
@@ -124,6 +127,10 @@ def episode_inputs(
     params, *rest = _numeric_inputs(
         spec, config, columns, size, base_params, base_case, comp, dtype
     )
+    if params.loads is not None:  # a load at a limb's tip: each wearer's own reach
+        reach = {k: build_loads(config, body=b, dtype=dtype).distance for k, b in wearers.items()}
+        distance = jnp.stack([reach[k] for k in bodies])
+        params = params._replace(loads=dataclasses.replace(params.loads, distance=distance))
     if static.objective:  # each wearer's own L5/S1, T10 height and weight
         objectives = {k: build_objective(config, body=b, dtype=dtype) for k, b in wearers.items()}
         params = params._replace(
@@ -162,11 +169,33 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
             cols.append(columns[name] if name in columns else base[:, n])
         return jnp.asarray(np.radians(np.stack(cols, axis=1)), dtype)
 
+    if base_params.loads is not None:
+        params = params._replace(loads=_swept_loads(config, columns, params.loads, dtype))
     theta0 = per_limb("theta0_deg")
     omega0 = per_limb("omega0_deg_s")
     scenario = Scenario(theta0, omega0, jnp.ones(size, bool), theta0, omega0)
     seeds = columns.get("seed", np.zeros(size))
     return params, scenario, seeds
+
+
+def _swept_loads(config: Config, columns, loads, dtype):
+    """The batched :class:`~srl_jax.core.types.LoadSchedule` with the load axes applied.
+
+    Payloads come first in the schedule, then contacts (:func:`srl_jax.build_loads`).
+    """
+    n_pay = len(config.payloads)
+    mass, start, force = loads.mass, loads.start, loads.force
+    if "payload_mass_kg" in columns:
+        value = jnp.asarray(columns["payload_mass_kg"], dtype)[:, None]
+        mass = mass.at[:, :n_pay].set(value)
+    if "payload_pick_s" in columns:
+        start = start.at[:, :n_pay].set(jnp.asarray(columns["payload_pick_s"], dtype)[:, None])
+    if "contact_force_n" in columns:
+        part = force[:, n_pay:]
+        unit = part / jnp.linalg.norm(part, axis=-1, keepdims=True)
+        value = jnp.asarray(columns["contact_force_n"], dtype)[:, None, None]
+        force = force.at[:, n_pay:].set(unit * value)
+    return dataclasses.replace(loads, mass=mass, start=start, force=force)
 
 
 def episode_keys(spec_seed: int, seed, index) -> jax.Array:

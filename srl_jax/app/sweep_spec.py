@@ -35,7 +35,17 @@ SCALAR_AXES = (
     "delta_max_deg",
     "body_percentile",
     "seed",
+    "payload_mass_kg",
+    "payload_pick_s",
+    "contact_force_n",
 )
+LOAD_AXES = {
+    "payload_mass_kg": "payloads",
+    "payload_pick_s": "payloads",
+    "contact_force_n": "contacts",
+}
+"""The axes of the loads in the limbs' hands: every payload's mass (kg) or pick time (s),
+every contact force's magnitude (N, its direction kept); each needs its config section."""
 
 
 class AxisSpec(StrictModel):
@@ -157,6 +167,34 @@ _AXIS_QUANTITIES = {
 """Each axis's quantity in :data:`srl_jax.core.checks.QUANTITIES` (its unit and range)."""
 
 
+def _check_load_axis(spec: SweepSpec, config: Config, name: str, values) -> None:
+    """A load axis needs its section in the config, and values its entries can take."""
+    section = LOAD_AXES[name]
+    entries = getattr(config, section)
+    if not entries:
+        raise ConfigError(
+            f"{spec.source}: axes.{name}: not allowed: {config.source} has no '{section}'; "
+            f"allowed: a base config with {section}"
+        )
+    if min(values) < 0:
+        raise ConfigError(
+            f"{spec.source}: axes.{name}: values {list(values)} are not allowed; allowed: >= 0"
+        )
+    if name == "payload_pick_s":
+        episode_s = config.planner.n_steps * config.planner.control_period_s
+        last = min([episode_s] + [p.place_s for p in entries if p.place_s is not None])
+        if max(values) >= last:
+            raise ConfigError(
+                f"{spec.source}: axes.payload_pick_s: values {list(values)} are not allowed; "
+                f"allowed: 0 to below {last:g} s (the episode's end, or a payload's place_s)"
+            )
+    if name == "contact_force_n" and any(not any(c.force_n) for c in entries):
+        raise ConfigError(
+            f"{spec.source}: axes.contact_force_n: not allowed with a zero force_n (no "
+            "direction to scale); allowed: contacts with a non-zero force_n"
+        )
+
+
 def check_axes(spec: SweepSpec, config: Config) -> None:
     """Refuse, with one line naming the axis, a spec's axes the base config cannot take."""
     system_axes = {"mass_percent_bm", "com_fraction", "body_percentile"} & set(spec.axes)
@@ -251,6 +289,8 @@ def check_axes(spec: SweepSpec, config: Config) -> None:
                 f"{spec.source}: axes.seed: values {values} are not allowed; allowed: "
                 "integers in [0, 2^32)"
             )
+        if name in LOAD_AXES:
+            _check_load_axis(spec, config, name, values)
         if name == "com_fraction" and (min(values) <= 0 or max(values) > 1):
             raise ConfigError(
                 f"{spec.source}: axes.com_fraction: values {values} are not "

@@ -28,6 +28,7 @@ from srl_jax.control.rollout import layer_scan
 from srl_jax.core.checks import InputError, InputTypeError
 from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, StepInfo
 from srl_jax.physics.backend import system_moment
+from srl_jax.physics.loads import take_rows
 
 __all__ = ["OfflinePlan", "nominal_from_samples", "nominal_window", "plan_offline"]
 
@@ -77,7 +78,7 @@ def nominal_window(nominal: Nominal, k: Array, horizon: int, dt) -> Nominal:
             f"nominal_window: nominal: {type(nominal).__name__} is not allowed; allowed: a "
             "srl_jax.Nominal (see srl_jax.nominal_from_samples)"
         )
-    shapes = {f: jnp.shape(getattr(nominal, f)) for f in Nominal._fields}
+    shapes = {f: jnp.shape(getattr(nominal, f)) for f in ("theta", "omega", "alpha")}
     if len(set(shapes.values())) != 1 or len(shapes["theta"]) != 2:
         raise InputError(
             f"nominal_window: nominal: shapes {shapes} are not allowed; allowed: equal (T, n)"
@@ -100,7 +101,12 @@ def _window(nominal: Nominal, k: Array, horizon: int, dt) -> Nominal:
     idx = jnp.minimum(k + j, T - 1)
     beyond = ((k + j) - idx).astype(nominal.theta.dtype)[:, None] * dt
     theta, omega, alpha = nominal.theta[idx], nominal.omega[idx], nominal.alpha[idx]
-    return Nominal(theta + omega * beyond + 0.5 * alpha * beyond**2, omega + alpha * beyond, alpha)
+    return Nominal(
+        theta + omega * beyond + 0.5 * alpha * beyond**2,
+        omega + alpha * beyond,
+        alpha,
+        take_rows(nominal.load, idx),  # loads past the end stay as in the last row
+    )
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -117,9 +123,10 @@ def _plan(config: PlannerConfig, system, params: PlannerParams, nominal: Nominal
         return theta_c + omega_c * dt + 0.5 * alpha_c * dt**2, omega_c + alpha_c * dt
 
     def outputs(k, window, theta, omega, alpha, info):
-        m = jnp.linalg.norm(system_moment(system, theta, omega, alpha))
+        load = take_rows(window.load, 0)
+        m = jnp.linalg.norm(system_moment(system, theta, omega, alpha, load))
         m0 = jnp.linalg.norm(
-            system_moment(system, window.theta[0], window.omega[0], window.alpha[0])
+            system_moment(system, window.theta[0], window.omega[0], window.alpha[0], load)
         )
         return theta, omega, alpha, m, m0, info
 

@@ -230,7 +230,12 @@ def _check_step_inputs(config, system, state, theta, omega, nominal) -> tuple[Ar
             "srl_jax.Nominal (see srl_jax.nominal_window)"
         )
     rows = config.horizon + 1
-    for field in Nominal._fields:
+    if nominal.load is not None and jnp.shape(nominal.load.mass)[:1] != (rows,):
+        raise InputError(
+            f"layer_step: nominal.load.mass: shape {jnp.shape(nominal.load.mass)} is not "
+            f"allowed; expected ({rows}, L): horizon + 1 = {rows} rows, one column per load"
+        )
+    for field in ("theta", "omega", "alpha"):
         shape = jnp.shape(getattr(nominal, field))
         if shape != (rows, n):
             raise InputError(

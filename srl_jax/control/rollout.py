@@ -30,6 +30,7 @@ from srl_jax.core.types import (
     moving,
 )
 from srl_jax.physics.backend import backend_of, system_moment
+from srl_jax.physics.loads import loads_at, take_rows
 from srl_jax.physics.mjx_scoring import window_model
 from srl_jax.physics.motion import constant_velocity, disturbance_motion
 from srl_jax.planners import StepInputs, make_planner
@@ -56,13 +57,19 @@ BAND_TOLERANCE = 1e-6
 
 
 def paper_nominal(
-    config: PlannerConfig, params: PlannerParams, scenario: Scenario, t: Array
+    config: PlannerConfig,
+    params: PlannerParams,
+    scenario: Scenario,
+    t: Array,
+    seen_at: Array | None = None,
 ) -> Nominal:
     """The nominal motion of every limb at times t (...,): arrays (..., n).
 
     Moving limbs (compensating and passive) at constant velocity from (theta0, omega0);
     the disturbing limb from rest to its target at constant acceleration, then still (SPEC
-    section 5).
+    section 5). The loads in the limbs' hands (``params.loads``) at the same times, as a
+    planner at ``seen_at`` expects them (:func:`~srl_jax.physics.loads.loads_at`; None:
+    as they are).
     """
     limbs = moving(config)
     n = len(limbs) + 1 + len(config.fixed)  # fixed joints rest at 0
@@ -74,7 +81,12 @@ def paper_nominal(
         out = jnp.zeros(jnp.shape(t) + (n,), comp_part.dtype)
         return out.at[..., comp].set(comp_part).at[..., config.disturbing].set(disturbance_part)
 
-    return Nominal(assemble(th_c, th_d), assemble(om_c, om_d), assemble(al_c, al_d))
+    return Nominal(
+        assemble(th_c, th_d),
+        assemble(om_c, om_d),
+        assemble(al_c, al_d),
+        loads_at(params.loads, t, seen_at),
+    )
 
 
 def uses_window_model(config: PlannerConfig, system) -> bool:
@@ -195,15 +207,16 @@ def uncompensated_peak(
 
     Known before the first step (the nominal is known to the end); :func:`rollout` passes
     it to every step, and a caller stepping :func:`~srl_jax.control.layer.layer_step` itself
-    with the guard passes it as ``peak``.
+    with the guard passes it as ``peak``. A load the planner does not know in advance
+    counts as it is at the first step (what is known then).
     """
     comp = jnp.asarray(config.compensating)
     dev0, rate0 = start_deviation(config, scenario)
     t = jnp.arange(config.n_steps, dtype=scenario.theta0.dtype) * params.dt
-    nominal = paper_nominal(config, params, scenario, t)
+    nominal = paper_nominal(config, params, scenario, t, seen_at=t[0])
     theta_off = nominal.theta.at[:, comp].add(dev0 + rate0 * t[:, None])
     omega_off = nominal.omega.at[:, comp].add(rate0)
-    m_off = system_moment(system, theta_off, omega_off, nominal.alpha)
+    m_off = system_moment(system, theta_off, omega_off, nominal.alpha, nominal.load)
     return jnp.max(jnp.linalg.norm(m_off, axis=-1))
 
 
@@ -229,7 +242,8 @@ def rollout(
         )
 
     def window_at(k):
-        return paper_nominal(config, params, scenario, k.astype(dtype) * params.dt + j * params.dt)
+        t_k = k.astype(dtype) * params.dt
+        return paper_nominal(config, params, scenario, t_k + j * params.dt, seen_at=t_k)
 
     peak = uncompensated_peak(config, system, params, scenario) if config.peak_guard else None
 
@@ -246,11 +260,13 @@ def rollout(
 
     def outputs(k, nominal, theta, omega, alpha, info):
         t_k = k.astype(dtype) * params.dt
-        m = system_moment(system, theta, omega, alpha)
+        load = take_rows(nominal.load, 0)  # the window's first row: the loads as they are
+        m = system_moment(system, theta, omega, alpha, load)
         norm = jnp.linalg.norm(m)
         theta_off = nominal.theta[0].at[comp].add(dev0 + rate0 * t_k)
         omega_off = nominal.omega[0].at[comp].add(rate0)
-        norm_off = jnp.linalg.norm(system_moment(system, theta_off, omega_off, nominal.alpha[0]))
+        m_off = system_moment(system, theta_off, omega_off, nominal.alpha[0], load)
+        norm_off = jnp.linalg.norm(m_off)
         return (t_k, theta, omega, alpha, nominal.theta[0], m, norm, norm_off, *info[:4])
 
     series = layer_scan(
@@ -342,7 +358,7 @@ def evaluate_plan(
 
     def series(alpha_c):
         theta, omega, alpha = plan_states(config, params, scenario, nominal, alpha_c)
-        return theta, omega, alpha, system_moment(system, theta, omega, alpha)
+        return theta, omega, alpha, system_moment(system, theta, omega, alpha, nominal.load)
 
     off = series(nominal.alpha[:, comp])
     theta, omega, alpha, m = series(alpha_c) if planned else off

@@ -8,7 +8,9 @@ Three kinds of object, never mixed:
 * :class:`PlannerConfig`: sizes and modes, frozen and hashable (static under jit);
 
 and the states and series that pass between the layers: :class:`Nominal`,
-:class:`LayerState`, :class:`StepInfo`, :class:`Scenario` and :class:`Result`.
+:class:`LayerState`, :class:`StepInfo`, :class:`Scenario` and :class:`Result`. Loads in the
+limbs' hands (payloads, forces from the surroundings) are a :class:`LoadSchedule` in the
+parameters and, at given times, :class:`PointLoads` in the nominal.
 
 This module imports jax and numpy only.
 """
@@ -16,16 +18,20 @@ This module imports jax and numpy only.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any, Literal, NamedTuple
 
+import jax
 import jax.numpy as jnp
 from jax import Array
 
 __all__ = [
     "LayerState",
+    "LoadSchedule",
     "Nominal",
     "PlannerConfig",
     "PlannerParams",
+    "PointLoads",
     "Result",
     "Scenario",
     "StepInfo",
@@ -76,6 +82,8 @@ class PlannerParams(NamedTuple):
         disturbance_duration: () time it takes to get there from rest (s).
         objective: the numbers of the objective's terms
             (:class:`srl_jax.task.objective.Objective`); None: |M| about T10.
+        loads: the payloads and contact forces and when they act (:class:`LoadSchedule`);
+            None: nothing in the limbs' hands, as the paper.
     """
 
     alpha_max: Array
@@ -88,6 +96,7 @@ class PlannerParams(NamedTuple):
     disturbance_target: Array
     disturbance_duration: Array
     objective: Any = None
+    loads: Any = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,15 +184,98 @@ def compensating_in_moving(config: PlannerConfig) -> tuple[int, ...]:
     return tuple(limbs.index(i) for i in config.compensating)
 
 
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["mass", "force", "distance"],
+    meta_fields=["limb", "site", "body", "frame"],
+)
+@dataclasses.dataclass(frozen=True)
+class PointLoads:
+    """Loads at points of the limbs at some instants: payloads held and forces pushing.
+
+    Load j sits on limb (joint) ``limb[j]``: in the closed form at ``distance[j]`` from the
+    pivot along the limb's COM line (pivot to tip), on an MJX model at site ``site[j]``
+    (of body ``body[j]``). It carries a point mass ``mass`` (a payload held rigidly there:
+    it adds m (g - a) at the point, a the point's acceleration) and a force ``force`` from
+    the surroundings on the limb, given in H (``frame[j] == "world"``) or in the limb's
+    frame at the point (``"limb"``: x along the limb from pivot to tip, y the direction of
+    increasing angle, z the hinge axis; on an MJX model the site's frame). Both reach the
+    trunk through the limb.
+
+    Attributes:
+        mass: (..., L) payload masses (kg; 0 where none is held).
+        force: (..., L, 3) forces on the limbs (N; 0 where none acts).
+        distance: (..., L) each point's distance from its limb's pivot (m; closed form).
+        limb, site, body, frame: each load's place (static; ``site`` and ``body`` are -1
+            in the closed form).
+    """
+
+    mass: Array
+    force: Array
+    distance: Array
+    limb: tuple[int, ...] = ()
+    site: tuple[int, ...] = ()
+    body: tuple[int, ...] = ()
+    frame: tuple[str, ...] = ()
+
+    @property
+    def n_loads(self) -> int:
+        """Number of loads L."""
+        return len(self.limb)
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["mass", "force", "distance", "start", "end", "ramp"],
+    meta_fields=["limb", "site", "body", "frame", "known"],
+)
+@dataclasses.dataclass(frozen=True)
+class LoadSchedule:
+    """When each load acts, and how much (the numbers traced, so sweepable).
+
+    Load j acts over [``start[j]``, ``end[j]``) (``end`` inf: to the episode's end), at
+    full strength but for a smooth rise over ``ramp[j]`` after ``start`` and the same fall
+    before ``end`` (0: a step, as a payload picked up). ``known[j]`` (static): whether the
+    planner sees it in advance (part of the robot's own task) or only when it happens.
+    The places are :class:`PointLoads`'.
+
+    Attributes:
+        mass: (L,) payload masses (kg).
+        force: (L, 3) forces (N).
+        distance: (L,) each point's distance from its limb's pivot (m; closed form).
+        start, end, ramp: (L,) times (s).
+    """
+
+    mass: Array
+    force: Array
+    distance: Array
+    start: Array
+    end: Array
+    ramp: Array
+    limb: tuple[int, ...] = ()
+    site: tuple[int, ...] = ()
+    body: tuple[int, ...] = ()
+    frame: tuple[str, ...] = ()
+    known: tuple[bool, ...] = ()
+
+    @property
+    def n_loads(self) -> int:
+        """Number of loads L."""
+        return len(self.limb)
+
+
 class Nominal(NamedTuple):
     """The planned motion of every limb at t_k + j dt, j = 0..H: arrays (H + 1, n).
 
-    For the limbs the layer does not change this is their actual motion.
+    For the limbs the layer does not change this is their actual motion. ``load``: the
+    :class:`PointLoads` at the same rows ((H + 1, L) values) as the planner expects them,
+    or None (nothing held).
     """
 
     theta: Array
     omega: Array
     alpha: Array
+    load: Any = None
 
 
 class LayerState(NamedTuple):

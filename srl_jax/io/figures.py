@@ -72,6 +72,8 @@ def plot(result, config=None, *, path=None, title: str | None = None):
         red_max, red_mean = 100 * (1 - on.max() / off.max()), 100 * (1 - on.mean() / off.mean())
         title = f"|M| about T10; reduction of max {red_max:.1f} %, of mean {red_mean:.1f} %"
     axes[0].set(ylabel="|M| about T10 (N m)", title=title or "|M| about T10")
+    if config is not None:
+        _mark_loads(axes[0], config)
     axes[0].legend(fontsize=8)
     axes[0].grid(alpha=0.3)
     for ax, i in zip(axes[1:], limbs, strict=True):
@@ -94,6 +96,33 @@ def plot(result, config=None, *, path=None, title: str | None = None):
     if path is not None:
         _save(fig, path)
     return fig
+
+
+def load_events(config) -> tuple[list[tuple[float, str]], list[tuple[float, float, str]]]:
+    """A config's load events (s), which :func:`plot` marks on the |M| curve.
+
+    Returns the instants (t, label) of picks and placements and the spans (start, end,
+    label) of contact forces.
+    """
+    instants, spans = [], []
+    for p in config.payloads:
+        unplanned = "" if p.known else ", unplanned"
+        instants.append((p.pick_s, f"limb #{p.limb} picks {p.mass_kg:g} kg{unplanned}"))
+        if p.place_s is not None:
+            instants.append((p.place_s, f"limb #{p.limb} places {p.mass_kg:g} kg"))
+    for c in config.contacts:
+        size = float(np.linalg.norm(c.force_n))
+        unplanned = "" if c.known else ", unplanned"
+        spans.append((c.start_s, c.end_s, f"{size:g} N on limb #{c.limb}{unplanned}"))
+    return instants, spans
+
+
+def _mark_loads(ax, config) -> None:
+    instants, spans = load_events(config)
+    for k, (t, label) in enumerate(instants):
+        ax.axvline(t, color=f"C{2 + k % 6}", lw=1, ls=":", label=label)
+    for k, (start, end, label) in enumerate(spans):
+        ax.axvspan(start, end, color=f"C{2 + (len(instants) + k) % 6}", alpha=0.12, label=label)
 
 
 def _bands(config) -> dict[int, float]:

@@ -45,7 +45,9 @@ class Backend(NamedTuple):
 
     Attributes:
         name: ``analytic`` or ``mjx`` (a config's ``backend``).
-        moment: M (..., 3) about T10 (N m).
+        moment: M (..., 3) about T10 (N m); this and ``force`` and ``wrench`` take the
+            loads in the limbs' hands as a fifth argument
+            (:class:`~srl_jax.core.types.PointLoads`, :mod:`srl_jax.physics.loads`).
         force: F (..., 3) at T10 (N).
         wrench: (M, F) (..., 6).
         total_mass: () the limbs' mass (kg).
@@ -132,22 +134,37 @@ def check_state(system, theta, omega, alpha) -> None:
         ) from None
 
 
-def system_moment(system, theta: Array, omega: Array, alpha: Array) -> Array:
-    """M (..., 3) of the system's backend: the closed form, or MJX's torque sensor."""
+def system_moment(system, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
+    """M (..., 3) of the system's backend: the closed form, or MJX's torque sensor.
+
+    ``load``: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands, or None.
+    """
     check_state(system, theta, omega, alpha)
-    return backend_of(system).moment(system, theta, omega, alpha)
+    if load is None:
+        return backend_of(system).moment(system, theta, omega, alpha)
+    return backend_of(system).moment(system, theta, omega, alpha, load)
 
 
-def system_force(system, theta: Array, omega: Array, alpha: Array) -> Array:
-    """F (..., 3) of the system's backend."""
+def system_force(system, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
+    """F (..., 3) of the system's backend.
+
+    ``load``: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands, or None.
+    """
     check_state(system, theta, omega, alpha)
-    return backend_of(system).force(system, theta, omega, alpha)
+    if load is None:
+        return backend_of(system).force(system, theta, omega, alpha)
+    return backend_of(system).force(system, theta, omega, alpha, load)
 
 
-def system_wrench(system, theta: Array, omega: Array, alpha: Array) -> Array:
-    """(M, F) (..., 6) of the system's backend: the moment about T10 (N m), then the force (N)."""
+def system_wrench(system, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
+    """(M, F) (..., 6) of the system's backend: the moment about T10 (N m), then the force (N).
+
+    ``load``: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands, or None.
+    """
     check_state(system, theta, omega, alpha)
-    return backend_of(system).wrench(system, theta, omega, alpha)
+    if load is None:
+        return backend_of(system).wrench(system, theta, omega, alpha)
+    return backend_of(system).wrench(system, theta, omega, alpha, load)
 
 
 _moment_jit = jax.jit(system_moment)
@@ -176,7 +193,7 @@ def _state_arrays(system, theta, omega, alpha):
     return out
 
 
-def moment(system, theta, omega, alpha) -> Array:
+def moment(system, theta, omega, alpha, load=None) -> Array:
     """M (..., 3) about T10 (N m) of either backend, jit-compiled.
 
     Args:
@@ -184,11 +201,14 @@ def moment(system, theta, omega, alpha) -> Array:
         theta: (..., n) angles (rad); arrays or nested lists.
         omega: (..., n) rates (rad/s).
         alpha: (..., n) accelerations (rad/s^2).
+        load: payloads and forces in the limbs' hands
+            (:class:`~srl_jax.core.types.PointLoads`, e.g. ``srl_jax.loads_at(params.loads,
+            t)``), or None.
     """
-    return _moment_jit(system, *_state_arrays(system, theta, omega, alpha))
+    return _moment_jit(system, *_state_arrays(system, theta, omega, alpha), load)
 
 
-def force(system, theta, omega, alpha) -> Array:
+def force(system, theta, omega, alpha, load=None) -> Array:
     """F (..., 3) at T10 (N) of either backend, jit-compiled (arguments as :func:`moment`).
 
     Args:
@@ -196,10 +216,11 @@ def force(system, theta, omega, alpha) -> Array:
         theta: (..., n) angles (rad).
         omega: (..., n) rates (rad/s).
         alpha: (..., n) accelerations (rad/s^2).
+        load: as :func:`moment`'s.
     """
-    return _force_jit(system, *_state_arrays(system, theta, omega, alpha))
+    return _force_jit(system, *_state_arrays(system, theta, omega, alpha), load)
 
 
-def moment_norm(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+def moment_norm(system: System, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """|M| (...), the Euclidean norm of the moment (N m), either backend."""
-    return jnp.linalg.norm(system_moment(system, theta, omega, alpha), axis=-1)
+    return jnp.linalg.norm(system_moment(system, theta, omega, alpha, load), axis=-1)

@@ -20,6 +20,7 @@ from jax import Array
 
 from srl_jax.core.types import System
 from srl_jax.physics.kinematics import com_acceleration, com_position, swing_frame
+from srl_jax.physics.loads import load_wrench, no_loads
 
 __all__ = [
     "MomentBasis",
@@ -39,7 +40,7 @@ def _loads(system: System, theta: Array, omega: Array, alpha: Array) -> tuple[Ar
     return r, f
 
 
-def moment_about_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+def moment_about_t10(system: System, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """The moment M (..., 3) the limbs apply to the human about T10, in N m.
 
     Args:
@@ -47,23 +48,34 @@ def moment_about_t10(system: System, theta: Array, omega: Array, alpha: Array) -
         theta: (..., n) joint angles (rad).
         omega: (..., n) joint rates (rad/s).
         alpha: (..., n) joint accelerations (rad/s^2).
+        load: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands (values
+            broadcasting against the batch), or None (:mod:`srl_jax.physics.loads`).
 
     Leading dimensions broadcast; the result has the inputs' floating dtype.
     """
     r, f = _loads(system, theta, omega, alpha)
-    return jnp.sum(jnp.cross(r, f), axis=-2)
+    m = jnp.sum(jnp.cross(r, f), axis=-2)
+    if no_loads(load):
+        return m
+    return m + load_wrench(system, load, theta, omega, alpha)[..., :3]
 
 
-def wrench_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+def wrench_at_t10(system: System, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """(M, F) (..., 6) at T10: :func:`moment_about_t10`, then :func:`force_at_t10`."""
     r, f = _loads(system, theta, omega, alpha)
-    return jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
+    w = jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
+    if no_loads(load):
+        return w
+    return w + load_wrench(system, load, theta, omega, alpha)
 
 
-def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array) -> Array:
+def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """The force F (..., 3) the limbs apply to the human at T10, in N."""
     _, f = _loads(system, theta, omega, alpha)
-    return jnp.sum(f, axis=-2)
+    out = jnp.sum(f, axis=-2)
+    if no_loads(load):
+        return out
+    return out + load_wrench(system, load, theta, omega, alpha)[..., 3:]
 
 
 class MomentBasis(NamedTuple):

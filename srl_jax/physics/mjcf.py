@@ -63,7 +63,12 @@ def _human_geoms(body, t10_height: float) -> str:
 
 
 def to_mjcf(
-    system: System, *, name: str = "srl", body=None, t10_height: float | None = None
+    system: System,
+    *,
+    name: str = "srl",
+    body=None,
+    t10_height: float | None = None,
+    load_sites: tuple[tuple[int, float], ...] = (),
 ) -> str:
     """The MJCF (XML string) of an unbatched :class:`System`.
 
@@ -72,12 +77,23 @@ def to_mjcf(
     :class:`~srl_jax.setup.anthropometry.Body`) and ``t10_height`` the world also holds massless
     geoms of the standing human (trunk, head, arms, legs, floor) for pictures; otherwise a
     plain trunk box. World geoms carry no mass and collide with nothing, so they do not
-    change the sensors.
+    change the sensors. ``load_sites``: (limb, distance) pairs; site ``load{j}`` sits on
+    that limb's COM line at that distance from the pivot, its x axis along the limb (the
+    zero direction at angle 0), y the direction of increasing angle, z the hinge axis (the
+    frame of a load's force in ``limb`` frame). Sites carry no mass.
     """
     system = System(*(np.asarray(x, dtype=float) for x in system))
     if system.mass.ndim != 1:
         raise InputError(f"system: mass shape {system.mass.shape} is not allowed; expected (n,)")
     limbs = []
+    sites: dict[int, list[str]] = {}
+    for j, (i, distance) in enumerate(load_sites):
+        d = system.zero_direction[i]
+        e = np.cross(system.axis[i], d)
+        sites.setdefault(int(i), []).append(
+            f'\n        <site name="load{j}" pos="{_vec(float(distance) * d)}" '
+            f'xyaxes="{_vec(d)} {_vec(e)}" size="0.03" rgba="0.9 0.2 0.2 1"/>'
+        )
     for i in range(system.mass.shape[0]):
         com = system.com_distance[i] * system.zero_direction[i]
         limbs.append(
@@ -88,7 +104,7 @@ def to_mjcf(
         <geom type="capsule" fromto="0 0 0 {_vec(com)}" size="0.03" rgba="0.9 0.7 0.1 1"
               contype="0" conaffinity="0"/>
         <geom type="sphere" pos="{_vec(com)}" size="0.05" rgba="0.95 0.8 0.1 1"
-              contype="0" conaffinity="0"/>
+              contype="0" conaffinity="0"/>{"".join(sites.get(i, []))}
       </body>"""
         )
     limbs_xml = "\n".join(limbs)

@@ -157,42 +157,105 @@ def mjx_system_from_xml(xml: str) -> MjxSystem:
     return mjx_system_from_model(mujoco.MjModel.from_xml_string(xml), [("t10_force", "t10_torque")])
 
 
-def mjx_system(system) -> MjxSystem:
-    """The :class:`MjxSystem` of an analytic :class:`~srl_jax.System` (via its MJCF)."""
-    return mjx_system_from_xml(to_mjcf(system))
+def mjx_system(system, load_sites: tuple[tuple[int, float], ...] = ()) -> MjxSystem:
+    """The :class:`MjxSystem` of an analytic :class:`~srl_jax.System` (via its MJCF).
+
+    ``load_sites``: (limb, distance) of each load's site ``load{j}``
+    (:func:`~srl_jax.physics.mjcf.to_mjcf`).
+    """
+    return mjx_system_from_xml(to_mjcf(system, load_sites=load_sites))
 
 
-def _inverse(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, forces: bool) -> Array:
-    """Sensordata (..., S), and with ``forces`` also qfrc_inverse (..., S + n)."""
+def _load_forces(msys: MjxSystem, load, q, v, a):
+    """Each load's force on its limb (L, 3) in H, and the xfrc_applied (nbody, 6) of them.
+
+    A payload adds m (g - a_site), a_site the site's acceleration (the second derivative
+    of its position along q + v t + a t^2 / 2, by forward-mode differentiation of the
+    kinematics); a force in the limb's frame turns with the site.
+    """
     mjx = _import_mjx()
+    model, sites, bodies = msys.model, jnp.asarray(load.site), jnp.asarray(load.body)
 
-    def one(q, v, a):
-        data = mjx.inverse(msys.model, mjx.make_data(msys.model).replace(qpos=q, qvel=v, qacc=a))
-        if forces:
-            return jnp.concatenate([data.sensordata, data.qfrc_inverse])
-        return data.sensordata
+    def kinematics(qpos):
+        return mjx.kinematics(model, mjx.make_data(model).replace(qpos=qpos))
 
-    batch = jnp.broadcast_shapes(theta.shape, omega.shape, alpha.shape)[:-1]
+    def position(qpos):
+        return kinematics(qpos).site_xpos[sites]
+
+    def velocity(t):
+        return jax.jvp(position, (q + v * t + 0.5 * a * t**2,), (v + a * t,))[1]
+
+    zero = jnp.zeros((), q.dtype)
+    acc = jax.jvp(velocity, (zero,), (jnp.ones_like(zero),))[1]
+    d = kinematics(q)
+    xpos, xmat = d.site_xpos[sites], d.site_xmat[sites]
+    in_limb = jnp.asarray([frame == "limb" for frame in load.frame])[:, None]
+    force = jnp.where(in_limb, jnp.einsum("lij,lj->li", xmat, load.force), load.force)
+    total = load.mass[:, None] * (model.opt.gravity - acc) + force
+    torque = jnp.cross(xpos - d.xipos[bodies], total)
+    xfrc = jnp.zeros((model.nbody, 6), total.dtype)
+    xfrc = xfrc.at[bodies].add(jnp.concatenate([total, torque], -1))
+    return total, xfrc, position
+
+
+def _inverse(
+    msys: MjxSystem, theta: Array, omega: Array, alpha: Array, forces: bool, load=None
+) -> Array:
+    """Sensordata (..., S), and with ``forces`` also the joints' forces (..., S + n).
+
+    With ``load`` (:class:`~srl_jax.core.types.PointLoads`) the loads act on the model as
+    applied forces (``xfrc_applied``), which the sensors include; the joints' forces are
+    then what the actuators give, qfrc_inverse less the loads' generalized forces J^T f.
+    """
+    mjx = _import_mjx()
+    loaded = load is not None and load.n_loads > 0
+
+    def one(q, v, a, mass=None, force=None):
+        data = mjx.make_data(msys.model).replace(qpos=q, qvel=v, qacc=a)
+        if loaded:
+            values = dataclasses.replace(load, mass=mass, force=force)
+            total, xfrc, position = _load_forces(msys, values, q, v, a)
+            data = data.replace(xfrc_applied=xfrc)
+        data = mjx.inverse(msys.model, data)
+        if not forces:
+            return data.sensordata
+        qfrc = data.qfrc_inverse
+        if loaded:
+            qfrc = qfrc - jax.vjp(position, q)[1](total)[0]
+        return jnp.concatenate([data.sensordata, qfrc])
+
+    states = [theta, omega, alpha]
+    if loaded:
+        states += [load.mass, load.force]
+    batch = jnp.broadcast_shapes(
+        theta.shape[:-1],
+        omega.shape[:-1],
+        alpha.shape[:-1],
+        *([load.mass.shape[:-1], load.force.shape[:-2]] if loaded else []),
+    )
     flat = [
-        jnp.broadcast_to(x, batch + x.shape[-1:]).reshape(-1, x.shape[-1])
-        for x in (theta, omega, alpha)
+        jnp.broadcast_to(x, batch + x.shape[len(x.shape) - k :]).reshape(
+            (-1,) + x.shape[len(x.shape) - k :]
+        )
+        for x, k in zip(states, (1, 1, 1, 1, 2), strict=False)
     ]
     out = jax.vmap(one)(*flat)
     # The model's dtype follows jax_enable_x64; the result takes the inputs' dtype.
     return out.reshape(batch + out.shape[-1:]).astype(jnp.result_type(theta, omega, alpha))
 
 
-def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
-    return _inverse(msys, theta, omega, alpha, forces=False)
+def _sensors(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
+    return _inverse(msys, theta, omega, alpha, forces=False, load=load)
 
 
-def mjx_outputs(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+def mjx_outputs(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """(M, F, tau) (..., 6 + n) from one inverse-dynamics call.
 
     M about T10 (N m), F (N), then every joint's inverse-dynamics force ``qfrc_inverse``
-    (N m or N): what its actuator must give for that motion.
+    (N m or N): what its actuator must give for that motion. ``load``: the
+    :class:`~srl_jax.core.types.PointLoads` at the model's sites, or None.
     """
-    out = _inverse(msys, theta, omega, alpha, forces=True)
+    out = _inverse(msys, theta, omega, alpha, forces=True, load=load)
     s, forces = out[..., : -msys.n_limbs], out[..., -msys.n_limbs :]
     return jnp.concatenate([_read(s, msys.torque_adr), _read(s, msys.force_adr), forces], -1)
 
@@ -202,19 +265,19 @@ def _read(sensordata: Array, addresses: tuple[int, ...]) -> Array:
     return -sum(sensordata[..., a : a + 3] for a in addresses)
 
 
-def mjx_moment(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+def mjx_moment(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """M (..., 3) about T10 from MJX's torque sensor (N m); inputs (..., n_limbs)."""
-    return _read(_sensors(msys, theta, omega, alpha), msys.torque_adr)
+    return _read(_sensors(msys, theta, omega, alpha, load), msys.torque_adr)
 
 
-def mjx_force(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+def mjx_force(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """F (..., 3) at T10 from MJX's force sensor (N)."""
-    return _read(_sensors(msys, theta, omega, alpha), msys.force_adr)
+    return _read(_sensors(msys, theta, omega, alpha, load), msys.force_adr)
 
 
-def mjx_wrench(msys: MjxSystem, theta: Array, omega: Array, alpha: Array) -> Array:
+def mjx_wrench(msys: MjxSystem, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """(M, F) (..., 6) from one inverse-dynamics call: M about T10 (N m), then F (N)."""
-    s = _sensors(msys, theta, omega, alpha)
+    s = _sensors(msys, theta, omega, alpha, load)
     return jnp.concatenate([_read(s, msys.torque_adr), _read(s, msys.force_adr)], -1)
 
 

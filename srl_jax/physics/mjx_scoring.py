@@ -35,6 +35,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.physics.feasibility import feasible_interval, predict
+from srl_jax.physics.loads import take_rows
 from srl_jax.physics.mjx_backend import mjx_outputs
 
 __all__ = [
@@ -99,7 +100,8 @@ def outputs_model(
         q = nominal.theta[1 - start :].at[:, comp].set(theta_j)
         v = nominal.omega[1 - start :].at[:, comp].set(omega_j)
         a = nominal.alpha[1 - start :].at[:, comp].set(jnp.broadcast_to(alpha, theta_j.shape))
-        return select_outputs(config, system, mjx_outputs(system, q, v, a))
+        load = take_rows(nominal.load, slice(1 - start, None))
+        return select_outputs(config, system, mjx_outputs(system, q, v, a, load))
 
     def split(out):
         return out[..., start:, :n_wrench], out[..., n_wrench:]
@@ -260,7 +262,7 @@ def window_model(config, system, params, nominal) -> WindowModel:
             n.at[:, comp].add(x[i * c : (i + 1) * c])
             for i, n in enumerate((nominal.theta, nominal.omega, nominal.alpha))
         )
-        return select_outputs(config, system, mjx_outputs(system, q, v, a))
+        return select_outputs(config, system, mjx_outputs(system, q, v, a, nominal.load))
 
     return WindowModel(*_fit_quadratic(outputs, jnp.zeros(3 * c, dtype), step, batched=False))
 

@@ -16,7 +16,8 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from srl_jax.core.checks import ModelError, SuspiciousValueWarning, check_dtype
-from srl_jax.core.types import PlannerConfig, PlannerParams, System
+from srl_jax.core.types import LoadSchedule, PlannerConfig, PlannerParams, System
+from srl_jax.physics.mjcf import to_mjcf
 from srl_jax.physics.mjx_backend import mjx_system, mjx_system_from_model
 from srl_jax.setup.anthropometry import Body, body_from_table
 from srl_jax.setup.config import Config, ConfigError, LimbConfig, validated
@@ -29,6 +30,7 @@ __all__ = [
     "body_of",
     "build_objective",
     "build_analytic_system",
+    "build_loads",
     "build_planner",
     "build_system",
     "build_valid",
@@ -98,8 +100,135 @@ def _system_of(config: Config, dtype):
         return _mjcf_system(config)
     system = build_analytic_system(config, dtype=dtype)
     if config.backend == "mjx":
-        return mjx_system(system)
+        return mjx_system(system, _load_sites(config, body_of(config)))
     return system
+
+
+def _loads_of(config: Config):
+    """Every payload, then every contact: (section, index, entry)."""
+    return [("payloads", i, x) for i, x in enumerate(config.payloads)] + [
+        ("contacts", i, x) for i, x in enumerate(config.contacts)
+    ]
+
+
+def _load_sites(config: Config, body: Body) -> tuple[tuple[int, float], ...]:
+    """(limb, distance from its pivot) of each load of a config with ``limbs``.
+
+    Raises:
+        ConfigError: a point beyond the limb (past its length).
+    """
+    names = config.limb_names
+    out = []
+    for section, i, load in _loads_of(config):
+        limb = config.limbs[names.index(load.limb)]
+        length = body.thumb_tip_reach if limb.length == "thumb_tip_reach" else limb.length
+        if load.at != "tip" and load.at > length:
+            raise ConfigError(
+                f"{config.source}: {section}[{i}].at: value {load.at:g} is beyond the limb; "
+                f"allowed: 'tip' or 0 to {length:g} m (limb {load.limb!r}'s length)"
+            )
+        out.append((names.index(load.limb), length if load.at == "tip" else float(load.at)))
+    return tuple(out)
+
+
+def _model_places(config: Config, model) -> list[tuple[int, int]]:
+    """(site, body) of each load of an MJCF config, in its compiled model.
+
+    Raises:
+        ConfigError: a site the model lacks, or one its limb's joint does not move.
+    """
+    import mujoco
+
+    names = config.limb_names
+    out = []
+    for section, i, load in _loads_of(config):
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, load.at)
+        if site < 0:
+            sites = [model.site(k).name for k in range(model.nsite)]
+            raise ConfigError(
+                f"{config.source}: {section}[{i}].at: site {load.at!r} is not in the model; "
+                f"allowed: {sites}"
+            )
+        body = int(model.site_bodyid[site])
+        joint_body = int(model.jnt_bodyid[names.index(load.limb)])
+        chain = body
+        while chain not in (0, joint_body):
+            chain = int(model.body_parentid[chain])
+        if chain != joint_body:
+            raise ConfigError(
+                f"{config.source}: {section}[{i}].at: site {load.at!r} is not moved by "
+                f"joint {load.limb!r}; allowed: a site on that joint's body or below it"
+            )
+        out.append((site, body))
+    return out
+
+
+def build_loads(config: Config, *, dtype=None, body: Body | None = None) -> LoadSchedule | None:
+    """The :class:`~srl_jax.core.types.LoadSchedule` of a config's payloads and contacts.
+
+    None without any. Payloads first, then contacts, in config order. ``body``: the wearer
+    (a tip's distance is the limb's length, the thumb-tip reach by default).
+    """
+    config = validated(config)
+    return _loads_schedule(config, check_dtype(dtype), body)
+
+
+def _loads_schedule(config: Config, dtype, body: Body | None) -> LoadSchedule | None:
+    loads = _loads_of(config)
+    if not loads:
+        return None
+    names = config.limb_names
+    if config.model is not None:
+        model, _ = compiled_model(config)
+        places = _model_places(config, model)
+        distance = [0.0] * len(loads)
+    else:
+        import mujoco
+
+        body = body or body_of(config)
+        sites = _load_sites(config, body)
+        distance = [d for _, d in sites]
+        places = [(-1, -1)] * len(loads)
+        if config.backend == "mjx":
+            xml = to_mjcf(build_analytic_system(config, body=body), load_sites=sites)
+            model = mujoco.MjModel.from_xml_string(xml)
+            places = []
+            for j in range(len(loads)):
+                site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"load{j}")
+                places.append((site, int(model.site_bodyid[site])))
+    mass, force, start, end, ramp, frame = [], [], [], [], [], []
+    for section, _, load in loads:
+        if section == "payloads":
+            mass.append(load.mass_kg)
+            force.append((0.0, 0.0, 0.0))
+            start.append(load.pick_s)
+            end.append(math.inf if load.place_s is None else load.place_s)
+            ramp.append(0.0)
+            frame.append("world")
+        else:
+            mass.append(0.0)
+            force.append(load.force_n)
+            start.append(load.start_s)
+            end.append(load.end_s)
+            ramp.append(load.ramp_s)
+            frame.append(load.frame)
+
+    def array(x):
+        return jnp.asarray(x, dtype=dtype)
+
+    return LoadSchedule(
+        mass=array(mass),
+        force=array(force).reshape(len(loads), 3),
+        distance=array(distance),
+        start=array(start),
+        end=array(end),
+        ramp=array(ramp),
+        limb=tuple(names.index(load.limb) for _, _, load in loads),
+        site=tuple(s for s, _ in places),
+        body=tuple(b for _, b in places),
+        frame=tuple(frame),
+        known=tuple(bool(load.known) for _, _, load in loads),
+    )
 
 
 def mjcf_path(config: Config):
@@ -212,6 +341,7 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         disturbance_target=jnp.asarray(math.radians(config.disturbance.target_deg), dtype=dtype),
         disturbance_duration=jnp.asarray(config.disturbance.duration_s, dtype=dtype),
         objective=build_objective(config, body=body, dtype=dtype),
+        loads=_loads_schedule(config, dtype, body),
     )
     return static, params
 

@@ -37,6 +37,7 @@ from srl_jax.setup.fields import (
 from srl_jax.setup.models import resolve_joints
 from srl_jax.setup.sections import (
     CaseConfig,
+    ContactConfig,
     DisturbanceConfig,
     HumanConfig,
     JointConfig,
@@ -45,6 +46,7 @@ from srl_jax.setup.sections import (
     ModelConfig,
     ObjectiveConfig,
     ObjectiveTerm,
+    PayloadConfig,
     PlanConfig,
     PlannerSettings,
     RefineConfig,
@@ -90,6 +92,8 @@ class Config(StrictModel):
             (MuJoCo XLA's torque sensor on the model :func:`srl_jax.to_mjcf` builds).
         objective: what the layer (and the offline optimum) minimises; default (None):
             |M| about T10, as the paper.
+        payloads: masses the limbs pick up and set down (:class:`PayloadConfig`).
+        contacts: forces from the surroundings on the limbs (:class:`ContactConfig`).
     """
 
     name: str = "srl"
@@ -104,6 +108,8 @@ class Config(StrictModel):
     compensating: tuple[Annotated[str, Field(min_length=1)], ...] | None = None
     planner: PlannerSettings = PlannerSettings()
     objective: ObjectiveConfig | None = None
+    payloads: tuple[PayloadConfig, ...] = ()
+    contacts: tuple[ContactConfig, ...] = ()
     cases: dict[str, CaseConfig] = Field(default_factory=dict)
     mass_sweep_percent_bm: tuple[ranged("mass_percent_bm"), ...] = (5.0, 10.0, 15.0, 20.0)
 
@@ -170,6 +176,7 @@ class Config(StrictModel):
                 f"planner.plan.first_steps: value {self.planner.plan.first_steps} is not "
                 "allowed with planner.kind 'held'; allowed: 0, or a receding planner (rh_*)"
             )
+        self._check_loads()
         n_comp = len(self.moving_limbs)
         for case_name, case in self.cases.items():
             for field in ("theta0_deg", "omega0_deg_s"):
@@ -181,6 +188,52 @@ class Config(StrictModel):
                     )
         self._warn_suspicious()
         return self
+
+    def _check_loads(self) -> None:
+        """Payloads and contacts against the limbs and the episode (one line each)."""
+        names = self.limb_names
+        episode_s = self.planner.n_steps * self.planner.control_period_s
+        loads = [("payloads", i, x) for i, x in enumerate(self.payloads)]
+        loads += [("contacts", i, x) for i, x in enumerate(self.contacts)]
+        for section, i, load in loads:
+            where = f"{section}[{i}]"
+            if load.limb not in names:
+                raise ValueError(f"{where}.limb: {load.limb!r} is not a limb; allowed: {names}")
+            if load.limb in [names[j] for j in self.fixed_limbs]:
+                raise ValueError(
+                    f"{where}.limb: {load.limb!r} is a fixed joint; allowed: a limb that moves"
+                )
+            times = (
+                [("pick_s", load.pick_s), ("place_s", load.place_s)]
+                if section == "payloads"
+                else [("start_s", load.start_s), ("end_s", load.end_s)]
+            )
+            for field, value in times:
+                last = field in ("place_s", "end_s")
+                if value is not None and (value > episode_s if last else value >= episode_s):
+                    raise ValueError(
+                        f"{where}.{field}: value {value:g} is outside the episode; allowed: "
+                        f"0 to {episode_s:g} s ({self.planner.n_steps} steps of "
+                        f"{self.planner.control_period_s:g} s)"
+                    )
+            if isinstance(load.at, str) and load.at != "tip" and self.model is None:
+                raise ValueError(
+                    f"{where}.at: site {load.at!r} is not allowed without an MJCF 'model'; "
+                    "allowed: 'tip' or a distance from the pivot (m)"
+                )
+            if self.model is not None and not (isinstance(load.at, str) and load.at != "tip"):
+                raise ValueError(
+                    f"{where}.at: {load.at!r} is not allowed with an MJCF 'model'; allowed: "
+                    "the name of a site of the model on that limb"
+                )
+            if not load.known and self.backend == "mjx" and self.planner.kind != "held":
+                if self.planner.mjx_scoring == "quadratic":
+                    raise ValueError(
+                        f"{where}.known: value False is not allowed with a receding planner "
+                        "on an MJX model with mjx_scoring 'quadratic' (its model of every "
+                        "window is fitted once per episode, so it would see the load in "
+                        "advance); allowed: true, or planner.mjx_scoring: exact"
+                    )
 
     def _warn_suspicious(self) -> None:
         """One warning per legal but unlikely value (a fraction for a percent, ...)."""

@@ -31,6 +31,7 @@ from srl_jax.task.objective import KINDS, TERMS
 
 __all__ = [
     "CaseConfig",
+    "ContactConfig",
     "DisturbanceConfig",
     "HumanConfig",
     "JointConfig",
@@ -39,6 +40,7 @@ __all__ = [
     "ModelConfig",
     "ObjectiveConfig",
     "ObjectiveTerm",
+    "PayloadConfig",
     "PlanConfig",
     "PlannerSettings",
     "RefineConfig",
@@ -427,3 +429,83 @@ class CaseConfig(StrictModel):
     theta0_deg: tuple[ranged("angle_deg"), ...]
     omega0_deg_s: tuple[ranged("rate_deg_s"), ...]
     compensate: Annotated[bool, Field(strict=True)] = True
+
+
+LoadPoint = (
+    Literal["tip"] | Annotated[float, Field(strict=True, ge=0, le=10.0, allow_inf_nan=False)]
+)
+"""Where a load sits: ``tip``, a distance (m) from the limb's pivot along the limb, or a site."""
+
+EventTime = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
+
+
+class PayloadConfig(StrictModel):
+    """A payload a limb picks up (and maybe sets down): a point mass held at a point.
+
+    Attributes:
+        limb: the limb (a joint of an MJCF model) that holds it.
+        mass_kg: its mass (kg, >= 0).
+        at: ``tip`` (the closed form's limb length from the pivot), a distance along the
+            limb from its pivot (m), or a site of an MJCF model.
+        pick_s: when it is picked up (s from the episode's start).
+        place_s: when it is set down (s; default: held to the end).
+        known: whether the planner knows in advance (part of the robot's task); false: it
+            sees the payload only when it is picked up (an unplanned load, such as a part
+            handed over), and expects it to stay.
+    """
+
+    limb: Annotated[str, Field(min_length=1)]
+    mass_kg: NonNegativeReal
+    at: LoadPoint | Annotated[str, Field(min_length=1)] = "tip"
+    pick_s: EventTime
+    place_s: EventTime | None = None
+    known: Annotated[bool, Field(strict=True)] = True
+
+    @model_validator(mode="after")
+    def _check(self) -> PayloadConfig:
+        if self.place_s is not None and self.place_s <= self.pick_s:
+            raise ValueError(
+                f"place_s: value {self.place_s:g} is not allowed; allowed: after pick_s "
+                f"({self.pick_s:g} s)"
+            )
+        return self
+
+
+class ContactConfig(StrictModel):
+    """A force the surroundings push on a limb at a point (a tool against a wall).
+
+    Attributes:
+        limb: the limb (a joint of an MJCF model) it pushes on.
+        force_n: the force on the limb (N), in ``frame``.
+        frame: ``world`` (the body frame H: x forward, y left, z up) or ``limb`` (turning
+            with the limb: x along it from pivot to tip, y the direction of increasing
+            angle, z the hinge axis; on an MJCF model the site's own frame).
+        at: as a payload's.
+        start_s, end_s: when it acts (s).
+        ramp_s: a smooth (minimum-jerk) rise over this long after ``start_s`` and the same
+            fall before ``end_s`` (0: a step).
+        known: as a payload's.
+    """
+
+    limb: Annotated[str, Field(min_length=1)]
+    force_n: Vector3
+    frame: Literal["world", "limb"] = "world"
+    at: LoadPoint | Annotated[str, Field(min_length=1)] = "tip"
+    start_s: EventTime
+    end_s: EventTime
+    ramp_s: NonNegativeReal = 0.0
+    known: Annotated[bool, Field(strict=True)] = True
+
+    @model_validator(mode="after")
+    def _check(self) -> ContactConfig:
+        if self.end_s <= self.start_s:
+            raise ValueError(
+                f"end_s: value {self.end_s:g} is not allowed; allowed: after start_s "
+                f"({self.start_s:g} s)"
+            )
+        if 2 * self.ramp_s > self.end_s - self.start_s:
+            raise ValueError(
+                f"ramp_s: value {self.ramp_s:g} is not allowed; allowed: at most half of "
+                f"end_s - start_s ({(self.end_s - self.start_s) / 2:g} s: a rise and a fall)"
+            )
+        return self

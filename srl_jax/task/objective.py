@@ -38,6 +38,7 @@ from jax import Array
 
 from srl_jax.physics.backend import backend_of, system_wrench
 from srl_jax.physics.dynamics import MomentBasis
+from srl_jax.physics.loads import loads_at
 
 __all__ = [
     "KINDS",
@@ -192,16 +193,20 @@ def objective_terms(config, system, params, result) -> dict[str, Array]:
     """
     if not config.objective:
         return {"t10_moment": result.moment_norm}
-    return objective_terms_at(config, system, params, result.theta, result.omega, result.alpha)
+    load = loads_at(params.loads, result.t)
+    return objective_terms_at(
+        config, system, params, result.theta, result.omega, result.alpha, load
+    )
 
 
-def objective_terms_at(config, system, params, theta, omega, alpha) -> dict[str, Array]:
+def objective_terms_at(config, system, params, theta, omega, alpha, load=None) -> dict[str, Array]:
     """:func:`objective_terms` of full states (T, n) of consecutive steps (an objective's).
 
     The jerk term takes the acceleration before the first step as 0 (the nominal's).
+    ``load``: the loads in the limbs' hands at the T steps, or None.
     """
     obj = params.objective
-    wrench = system_wrench(system, theta, omega, alpha)
+    wrench = system_wrench(system, theta, omega, alpha, load)
     values = safe_norm(term_vectors(config.objective, obj, system, wrench))
     out, wrench_index = {}, 0
     for kind in config.objective:

@@ -51,6 +51,7 @@ from srl_jax.physics.dynamics import (
     moment_components,
     wrench_basis,
 )
+from srl_jax.physics.loads import load_wrench, select_loads, take_rows
 from srl_jax.physics.mjx_backend import mjx_outputs, mjx_wrench
 from srl_jax.physics.mjx_scoring import (
     actuator_limits,
@@ -95,7 +96,11 @@ def fixed_moment(config: PlannerConfig, system: System, nominal: Nominal) -> Arr
     sub = select_limbs(system, others)
     idx = jnp.asarray(others)
     return moment_about_t10(
-        sub, nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx]
+        sub,
+        nominal.theta[:, idx],
+        nominal.omega[:, idx],
+        nominal.alpha[:, idx],
+        select_loads(nominal.load, others),
     )
 
 
@@ -106,7 +111,10 @@ def _fixed_wrench(config: PlannerConfig, system: System, nominal: Nominal) -> Ar
         return jnp.zeros(nominal.theta.shape[:1] + (6,), nominal.theta.dtype)
     sub, idx = select_limbs(system, others), jnp.asarray(others)
     state = (nominal.theta[:, idx], nominal.omega[:, idx], nominal.alpha[:, idx])
-    return jnp.concatenate([moment_about_t10(sub, *state), force_at_t10(sub, *state)], -1)
+    load = select_loads(nominal.load, others)
+    return jnp.concatenate(
+        [moment_about_t10(sub, *state, load), force_at_t10(sub, *state, load)], -1
+    )
 
 
 def term_models(
@@ -132,7 +140,7 @@ def term_models(
     return [(fixed @ k.T, basis) for k, basis in zip(maps, bases, strict=True)]
 
 
-def _limb_major_square(fixed, basis, theta, omega, alpha) -> Array:
+def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None) -> Array:
     """|fixed + basis(state)|^2 (K,) from limb-major states (c, K) each; ``fixed`` (K, 3).
 
     The terms of :func:`~srl_jax.physics.dynamics.moment_components`, summed limb by limb
@@ -140,8 +148,11 @@ def _limb_major_square(fixed, basis, theta, omega, alpha) -> Array:
     same sum as the row-major form in another order: the two agree to round-off
     (``tests/test_objective.py``), and each consumer keeps its order so that its results
     stay as they were to the bit (a receding planner's Adam steps amplify round-off).
+    ``extra`` (K, 3): what loads on the compensating limbs add, or None.
     """
     parts = [fixed[:, k] + basis.constant[k] for k in range(3)]
+    if extra is not None:
+        parts = [part + extra[:, k] for k, part in enumerate(parts)]
     for i in range(theta.shape[0]):
         th, om, al = theta[i], omega[i], alpha[i]
         c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
@@ -161,6 +172,9 @@ class Task(NamedTuple):
         nominal: every limb's nominal motion at the task's R rows.
         terms: analytic backend: each wrench term's (fixed (R, 3), basis), the limbs the
             layer does not change evaluated once; None on an MJX model.
+        loaded: analytic backend with loads on compensating limbs: (the compensating
+            limbs' system, their :class:`~srl_jax.core.types.PointLoads` at the R rows,
+            each term's map of the wrench (3, 6)); None otherwise.
     """
 
     config: Any
@@ -168,6 +182,7 @@ class Task(NamedTuple):
     params: Any
     nominal: Nominal
     terms: tuple | None = None
+    loaded: tuple | None = None
 
     @property
     def has_jerk(self) -> bool:
@@ -192,21 +207,36 @@ class Task(NamedTuple):
         the other limbs are on their nominal. Without an objective: ``(|M|^2,)``.
         """
         if self.terms is not None:
+            extras = self._load_terms(rows, theta, omega, alpha, limb_axis)
             if limb_axis == 0:
                 return tuple(
-                    _limb_major_square(fixed[rows], basis, theta, omega, alpha)
-                    for fixed, basis in self.terms
+                    _limb_major_square(fixed[rows], basis, theta, omega, alpha, extra)
+                    for (fixed, basis), extra in zip(self.terms, extras, strict=True)
                 )
             out = []
-            for fixed_all, basis in self.terms:
+            for (fixed_all, basis), extra in zip(self.terms, extras, strict=True):
                 parts = moment_components(basis, theta, omega, alpha)
                 fixed = fixed_all[rows]
+                if extra is not None:
+                    fixed = fixed + extra
                 out.append(sum((fixed[:, k] + part) ** 2 for k, part in enumerate(parts)))
             return tuple(out)
         if limb_axis == 0:
             theta, omega, alpha = theta.T, omega.T, alpha.T
-        wrench = mjx_wrench(self.system, *self._full(rows, theta, omega, alpha))
+        wrench = mjx_wrench(
+            self.system, *self._full(rows, theta, omega, alpha), take_rows(self.nominal.load, rows)
+        )
         return self.wrench_squares(wrench)
+
+    def _load_terms(self, rows, theta, omega, alpha, limb_axis) -> tuple:
+        """Each term's part (K, 3) from loads on the compensating limbs (or Nones)."""
+        if self.loaded is None:
+            return (None,) * len(self.terms)
+        sub, load, maps = self.loaded
+        if limb_axis == 0:
+            theta, omega, alpha = theta.T, omega.T, alpha.T
+        wrench = load_wrench(sub, take_rows(load, rows), theta, omega, alpha)
+        return tuple(wrench @ k.T for k in maps)
 
     def norm_at(self, rows, theta, omega, alpha) -> Array:
         """The stage cost's wrench part (K,) at the nominal rows, compensating states (K, c).
@@ -216,7 +246,9 @@ class Task(NamedTuple):
         if self.terms is not None:
             values = [jnp.sqrt(x) for x in self.squares(rows, theta, omega, alpha)]
             return functools.reduce(operator.add, values)
-        wrench = mjx_wrench(self.system, *self._full(rows, theta, omega, alpha))
+        wrench = mjx_wrench(
+            self.system, *self._full(rows, theta, omega, alpha), take_rows(self.nominal.load, rows)
+        )
         return self.wrench_norm(wrench)
 
     def _full(self, rows, theta, omega, alpha) -> tuple[Array, Array, Array]:
@@ -224,7 +256,7 @@ class Task(NamedTuple):
         comp = jnp.asarray(self.config.compensating)
         return tuple(
             x[rows].at[:, comp].set(y)
-            for x, y in zip(self.nominal, (theta, omega, alpha), strict=True)
+            for x, y in zip(self.nominal[:3], (theta, omega, alpha), strict=True)
         )
 
     def wrench_norm(self, wrench: Array) -> Array:
@@ -250,12 +282,18 @@ class Task(NamedTuple):
         """The stage cost (T,) along full states (T, n) of consecutive control steps.
 
         The jerk term (if any) takes the acceleration before the first step as 0 (the
-        nominal's), as an episode reports it.
+        nominal's), as an episode reports it. The states are the task's first T rows' (the
+        loads in the limbs' hands are those rows').
         """
+        load = self._first_rows_load(theta.shape[0])
         if not self.config.objective:
-            return jnp.linalg.norm(system_moment(self.system, theta, omega, alpha), axis=-1)
-        terms = objective_terms_at(self.config, self.system, self.params, theta, omega, alpha)
+            return jnp.linalg.norm(system_moment(self.system, theta, omega, alpha, load), axis=-1)
+        terms = objective_terms_at(self.config, self.system, self.params, theta, omega, alpha, load)
         return functools.reduce(operator.add, terms.values())
+
+    def _first_rows_load(self, n_rows: int):
+        """The loads at the task's first ``n_rows`` rows (None without loads)."""
+        return take_rows(self.nominal.load, slice(0, n_rows))
 
     def limits(self, dtype) -> Array:
         """(m,) the actuator force limits of the joints with one, in order (m = 0: none)."""
@@ -268,8 +306,12 @@ class Task(NamedTuple):
         return torque_excess(forces, self.limits(forces.dtype))
 
     def joint_forces(self, theta: Array, omega: Array, alpha: Array) -> Array:
-        """(..., m) the inverse-dynamics forces of the joints with a limit, full states."""
-        outputs = mjx_outputs(self.system, theta, omega, alpha)
+        """(T, m) the actuators' forces of the joints with a limit, full states (T, n).
+
+        The states are the task's first T rows' (as :meth:`series`).
+        """
+        load = self._first_rows_load(theta.shape[0])
+        outputs = mjx_outputs(self.system, theta, omega, alpha, load)
         out = select_outputs(self.config, self.system, outputs)
         return out[..., wrench_size(self.config) :]
 
@@ -284,7 +326,15 @@ def make_task(config: PlannerConfig, system, params: PlannerParams, nominal: Nom
     The backend is the system's (:func:`~srl_jax.physics.backend.backend_of`): in closed
     form the limbs the layer does not change are evaluated here, once.
     """
-    terms = None
+    terms, loaded = None, None
     if backend_of(system).closed_form:
         terms = tuple(term_models(config, system, params, nominal))
-    return Task(config, system, params, nominal, terms)
+        load = select_loads(nominal.load, config.compensating)
+        if load is not None:
+            sub = select_limbs(system, config.compensating)
+            if config.objective:
+                maps = tuple(term_maps(config.objective, params.objective, system))
+            else:
+                maps = (jnp.eye(3, 6, dtype=nominal.theta.dtype),)
+            loaded = (sub, load, maps)
+    return Task(config, system, params, nominal, terms, loaded)

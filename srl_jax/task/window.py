@@ -37,6 +37,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.physics.feasibility import filter_plan, period_interval, predict, stopping_point
+from srl_jax.physics.loads import take_rows
 from srl_jax.physics.mjx_backend import mjx_outputs
 from srl_jax.physics.mjx_scoring import select_outputs, window_outputs, wrench_size
 from srl_jax.task.task import Task
@@ -132,8 +133,11 @@ def _mjx_window(task: Task, model=None) -> Callable[..., tuple]:
                 jnp.concatenate([x, y]) for x, y in zip((dev, v, r), extra[1:], strict=True)
             )
         if model is None:
-            state = [x[rows].at[:, comp].add(y) for x, y in zip(nominal, (dev, v, r), strict=True)]
-            out = select_outputs(config, system, mjx_outputs(system, *state))
+            state = [
+                x[rows].at[:, comp].add(y) for x, y in zip(nominal[:3], (dev, v, r), strict=True)
+            ]
+            load = take_rows(nominal.load, rows)
+            out = select_outputs(config, system, mjx_outputs(system, *state, load))
         else:
             out = window_outputs(jax.tree.map(lambda x: x[rows], model), dev, v, r)
         wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
