@@ -8,6 +8,7 @@ nav:
   - Planners compared: planners.md
   - Performance: performance.md
   - Scaling: scaling.md
+  - Loads in the hands: loads.md
   - Reliability: reliability.md
   - Architecture: architecture.md
   - API reference: api.md

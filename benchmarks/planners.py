@@ -202,9 +202,13 @@ def optima(path, theta0, omega0, starts, workers: int) -> np.ndarray:
     return np.asarray(out)
 
 
-def latency(static_name: str, n_episodes: int = 3) -> dict:
-    """Median and 99th percentile (ms) of one control step, every step of a few episodes."""
-    config = srl_jax.load_config(CONFIGS / "recommended.yaml")
+def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommended.yaml") -> dict:
+    """Median and 99th percentile (ms) of one control step, every step of a few episodes.
+
+    ``config_name``: the config whose system, parameters and loads the step runs on
+    (benchmarks/loads.py times configs/handover.yaml and drilling.yaml with it).
+    """
+    config = srl_jax.load_config(CONFIGS / config_name)
     base, params = srl_jax.build_planner(config)
     paper_static, _ = srl_jax.build_planner(srl_jax.load_config(CONFIGS / "paper.yaml"))
     static = planners(paper_static, base)[static_name]

@@ -350,6 +350,41 @@ FIGURES: dict[str, Callable[[], str]] = {
     ),
     # benchmarks/scaling.py (scaling_cpu.json)
     "scaling.episodes": lambda: f"{_json('scaling_cpu.json')['episodes']:,}",
+    # benchmarks/loads.py (loads.json): random payloads and forces, issue 29
+    "loads.episodes": lambda: f"{_json('loads.json')['meta']['episodes']:,}",
+    "loads.optimum_episodes": lambda: f"{_json('loads.json')['known']['optimum_episodes']:,}",
+    **{
+        f"loads.{known}.{field}": (
+            lambda known=known, field=field: str(_json("loads.json")[known][field])
+        )
+        for known in ("known", "unknown")
+        for field in ("above_max", "above_mean")
+    },
+    **{
+        f"loads.{known}.{field}": (
+            lambda known=known, field=field: f"{_json('loads.json')[known][field]:.3f}"
+        )
+        for known in ("known", "unknown")
+        for field in (
+            "worst_max_ratio",
+            "worst_mean_ratio",
+            "median_ratio",
+            "p95_ratio",
+            "worst_ratio",
+        )
+    },
+    **{
+        f"loads.{known}.{field}": (
+            lambda known=known, field=field: f"{100 * _json('loads.json')[known][field]:.1f} %"
+        )
+        for known in ("known", "unknown")
+        for field in (
+            "median_mean_reduction",
+            "median_max_reduction",
+            "median_mean_reduction_on_those",
+            "optimum_median_mean_reduction",
+        )
+    },
 }
 
 

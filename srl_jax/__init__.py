@@ -13,9 +13,11 @@ from srl_jax.control.rollout import Summary, episode, rollout, summarize
 from srl_jax.core.checks import InputError, InputTypeError, LimitsWarning, SuspiciousValueWarning
 from srl_jax.core.types import (
     LayerState,
+    LoadSchedule,
     Nominal,
     PlannerConfig,
     PlannerParams,
+    PointLoads,
     Result,
     Scenario,
     StepInfo,
@@ -27,8 +29,9 @@ from srl_jax.io.results import open_results, population_summary, result_dataset,
 from srl_jax.physics.backend import force, moment, moment_norm
 from srl_jax.physics.dynamics import force_at_t10, moment_about_t10
 from srl_jax.physics.kinematics import com_acceleration, com_position, com_velocity
+from srl_jax.physics.loads import loads_at
 from srl_jax.physics.mjcf import to_mjcf
-from srl_jax.setup.build import Built, build, build_planner, build_system
+from srl_jax.setup.build import Built, build, build_loads, build_planner, build_system
 from srl_jax.setup.config import Config, ConfigError, load_config, parse_config, replace
 from srl_jax.task.objective import Objective, objective_series, objective_terms
 from srl_jax.task.step import StepProblem, score_candidates, step_problem
@@ -43,11 +46,13 @@ __all__ = [
     "InputError",
     "InputTypeError",
     "LayerState",
+    "LoadSchedule",
     "Nominal",
     "Objective",
     "OfflinePlan",
     "PlannerConfig",
     "PlannerParams",
+    "PointLoads",
     "Result",
     "Scenario",
     "Summary",
@@ -59,6 +64,7 @@ __all__ = [
     "System",
     "Task",
     "build",
+    "build_loads",
     "build_planner",
     "build_system",
     "com_acceleration",
@@ -72,6 +78,7 @@ __all__ = [
     "layer_step",
     "load_config",
     "load_sweep",
+    "loads_at",
     "make_task",
     "moment",
     "moment_about_t10",

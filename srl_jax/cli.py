@@ -21,7 +21,7 @@ from srl_jax.app.sweep_spec import load_sweep
 from srl_jax.app.sweeps import run_sweep
 from srl_jax.core.checks import InputError
 from srl_jax.io import files
-from srl_jax.io.figures import plot_sweep
+from srl_jax.io.figures import load_events, plot_sweep
 from srl_jax.io.render import render_episode_gif, render_fig1
 from srl_jax.io.report import (
     format_summary,
@@ -30,7 +30,7 @@ from srl_jax.io.report import (
     write_paper_outputs,
 )
 from srl_jax.io.results import format_population, population_summary
-from srl_jax.setup.build import build_system
+from srl_jax.setup.build import build_loads, build_system
 from srl_jax.setup.config import load_config
 from srl_jax.setup.models import torque_report
 
@@ -161,13 +161,20 @@ def _report_episode(label: str, result, config=None) -> None:
         f"largest deviation {math.degrees(dev.max()):.3f} deg, "
         f"fallback steps {int(np.asarray(result.fallback).sum())}"
     )
+    if config is not None and (config.payloads or config.contacts):
+        instants, spans = load_events(config)
+        events = [f"{label} at {t:g} s" for t, label in instants]
+        events += [f"{label} from {a:g} to {b:g} s" for a, b, label in spans]
+        print(f"  loads: {'; '.join(events)}")
     report = objective_report(config, result) if config is not None else {}
     if report:
         terms = ", ".join(f"{k} {v:.4g}" for k, v in report.items() if k != "objective")
         print(f"  objective (mean) {report['objective']:.4f} N m: {terms}")
     if config is not None and config.backend == "mjx":
         with jax.enable_x64(np.asarray(result.theta).dtype == np.float64):
-            rows = torque_report(build_system(config, dtype=np.asarray(result.theta).dtype), result)
+            dtype = np.asarray(result.theta).dtype
+            loads = build_loads(config, dtype=dtype)
+            rows = torque_report(build_system(config, dtype=dtype), result, loads)
         if rows:
             top = rows[0]
             print(

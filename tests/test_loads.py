@@ -509,3 +509,11 @@ def test_the_episode_figure_marks_the_load_events():
     assert (span.get_x(), span.get_x() + span.get_width()) == pytest.approx((0.2, 2.0))
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "limb #2 picks 2 kg" in legend and "50 N on limb #1, unplanned" in legend
+
+
+def test_the_command_line_names_the_loads(capsys):
+    from srl_jax import cli
+
+    assert cli.main(["simulate", "--config", str(CONFIGS / "handover.yaml"), "--case", "1-1"]) == 0
+    out = capsys.readouterr().out
+    assert "  loads: limb #2 picks 2 kg at 0.5 s\n" in out, out

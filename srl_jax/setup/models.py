@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from srl_jax.core.checks import ModelError
+from srl_jax.physics.loads import loads_at
 from srl_jax.physics.mjcf import joint_names
 from srl_jax.physics.mjx_backend import mjx_outputs
 
@@ -270,36 +271,38 @@ def resolve_joints(config) -> list[tuple[str, str]]:
     )
 
 
-def joint_forces(system, result):
+def joint_forces(system, result, loads=None):
     """(T, n) each joint's inverse-dynamics force over an episode (N m or N).
 
     What each actuator gives (gravity, inertia and the motion), at the states and
-    accelerations of the :class:`~srl_jax.Result`.
+    accelerations of the :class:`~srl_jax.Result`; ``loads``: the episode's
+    :class:`~srl_jax.core.types.LoadSchedule` (``params.loads``), whose payloads and forces
+    the actuators carry too, or None.
     """
     import jax.numpy as jnp
 
-    return _joint_forces(
-        system, *(jnp.asarray(x) for x in (result.theta, result.omega, result.alpha))
-    )
+    state = [jnp.asarray(x) for x in (result.theta, result.omega, result.alpha)]
+    return _joint_forces(system, *state, loads_at(loads, jnp.asarray(result.t)))
 
 
 @functools.cache
 def _forces_fn():
     import jax
 
-    return jax.jit(lambda system, q, v, a: mjx_outputs(system, q, v, a)[..., 6:])
+    return jax.jit(lambda system, q, v, a, load: mjx_outputs(system, q, v, a, load)[..., 6:])
 
 
-def _joint_forces(system, q, v, a):
-    return _forces_fn()(system, q, v, a)
+def _joint_forces(system, q, v, a, load=None):
+    return _forces_fn()(system, q, v, a, load)
 
 
-def torque_report(system, result) -> list[dict]:
+def torque_report(system, result, loads=None) -> list[dict]:
     """Per joint with an actuator limit: the episode's largest |force| against the limit.
 
     Rows ``{"joint", "max", "limit", "share"}`` (share = max / limit), largest share first.
+    ``loads``: as :func:`joint_forces`'.
     """
-    forces = np.abs(np.asarray(joint_forces(system, result))).max(axis=0)
+    forces = np.abs(np.asarray(joint_forces(system, result, loads))).max(axis=0)
     rows = [
         {"joint": name, "max": float(f), "limit": float(lim), "share": float(f / lim)}
         for name, f, lim in zip(system.joint_names, forces, system.torque_limit, strict=True)
