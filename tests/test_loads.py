@@ -310,35 +310,6 @@ def test_an_unknown_payload_is_seen_only_when_it_is_picked_up():
     np.testing.assert_array_equal(np.asarray(now.load.mass), 3.0)
 
 
-def test_an_mjx_episode_with_loads_matches_the_closed_form():
-    """The held planner on the paper's system, a payload on limb 2 and a force turning with
-    limb 1 (a compensating limb): the MJX backend against the closed form."""
-    loads = {
-        "payloads": [{"limb": "2", "mass_kg": 2.0, "pick_s": 0.5}],
-        "contacts": [
-            {
-                "limb": "1",
-                "force_n": [0.0, 30.0, 0.0],
-                "frame": "limb",
-                "start_s": 0.3,
-                "end_s": 1.8,
-                "ramp_s": 0.1,
-            }
-        ],
-        "planner.n_candidates": 512,
-    }
-    analytic = srl_jax.replace(load_config(CONFIGS / "paper.yaml"), loads)
-    mjx = srl_jax.replace(load_config(CONFIGS / "paper_mjx.yaml"), loads)
-    a, b = (srl_jax.simulate(c, "2-1", dtype=jnp.float64) for c in (analytic, mjx))
-    np.testing.assert_allclose(
-        np.asarray(b.moment_norm_off), np.asarray(a.moment_norm_off), rtol=1e-9
-    )
-    for stat in (np.max, np.mean):
-        x, y = float(stat(np.asarray(a.moment_norm))), float(stat(np.asarray(b.moment_norm)))
-        assert abs(x - y) / x < 1e-2
-    assert np.max(np.abs(np.asarray(b.theta - b.theta_nominal))) <= np.radians(20.0) + 1e-6
-
-
 @pytest.mark.parametrize(
     ("update", "message"),
     [
@@ -517,3 +488,83 @@ def test_the_command_line_names_the_loads(capsys):
     assert cli.main(["simulate", "--config", str(CONFIGS / "handover.yaml"), "--case", "1-1"]) == 0
     out = capsys.readouterr().out
     assert "  loads: limb #2 picks 2 kg at 0.5 s\n" in out, out
+
+
+def test_a_tip_payload_sits_at_each_wearers_own_reach_in_a_population_sweep():
+    """Sweep rows over wearers with a payload at the tip equal simulate() on that body."""
+    from srl_jax.app.sweep_inputs import episode_keys
+    from srl_jax.setup.anthropometry import body_of_subject
+
+    config = srl_jax.replace(
+        load_config(CONFIGS / "paper.yaml"),
+        {
+            "planner.n_candidates": 64,
+            "planner.n_steps": 120,
+            "payloads": [{"limb": "2", "mass_kg": 4.0, "pick_s": 0.3}],
+        },
+    )
+    spec = dict(
+        mode="random",
+        episodes=4,
+        seed=2,
+        chunk_size=4,
+        batch=4,
+        base_case="2-1",
+        axes={"subject": {"population": "ansur2_male"}},
+    )
+    ds = srl_jax.sweep(config, spec, dtype=jnp.float64)
+    reaches = set()
+    for i in range(4):
+        row = ds.isel(episode=i)
+        body = body_of_subject(int(row.subject))
+        reaches.add(body.thumb_tip_reach)
+        wearer = srl_jax.replace(config, {"human.overrides": body._asdict()})
+        on = srl_jax.simulate(wearer, "2-1", key=episode_keys(2, 0, i), dtype=jnp.float64)
+        np.testing.assert_allclose(float(row.max_moment_nm), np.max(on.moment_norm), rtol=1e-9)
+        np.testing.assert_allclose(
+            float(row.mean_moment_off_nm), np.mean(on.moment_norm_off), rtol=1e-9
+        )
+    assert len(reaches) == 4
+
+
+@pytest.mark.parametrize("backend", ["paper", "paper_mjx"])
+def test_the_planner_predicts_what_the_loads_do(backend):
+    """Held planner, horizon 1: each step's predicted cost is the next step's |M|, with a
+    payload and a turning force on compensating limbs (the Task's own loads) and a payload
+    on the disturbing limb (its fixed part)."""
+    config = srl_jax.replace(
+        load_config(CONFIGS / f"{backend}.yaml"),
+        {
+            "planner.n_candidates": 64,
+            "payloads": [
+                {"limb": "3", "mass_kg": 3.0, "at": 0.6, "pick_s": 0.4, "place_s": 1.6},
+                {"limb": "2", "mass_kg": 2.0, "pick_s": 1.0},
+            ],
+            "contacts": [
+                {
+                    "limb": "1",
+                    "force_n": [0.0, 50.0, 0.0],
+                    "frame": "limb",
+                    "start_s": 0.2,
+                    "end_s": 2.2,
+                    "ramp_s": 0.2,
+                }
+            ],
+        },
+    )
+    result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    _, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    # The state of step k + 1, the compensating limbs still accelerating as chosen at k.
+    comp = np.asarray(result.compensating)
+    alpha = np.where(comp, np.asarray(result.alpha)[:-1], np.asarray(result.alpha)[1:])
+    load = loads_at(params.loads, result.t[1:])
+    expect = np.asarray(
+        srl_jax.moment_norm(system, result.theta[1:], result.omega[1:], jnp.asarray(alpha), load)
+    )
+    planned = ~np.asarray(result.fallback)[:-1]
+    assert planned.sum() > 200
+    cost = np.asarray(result.cost)[:-1]
+    np.testing.assert_allclose(cost[planned], expect[planned], rtol=1e-9)
+    without = srl_jax.moment_norm(system, result.theta[1:], result.omega[1:], jnp.asarray(alpha))
+    assert np.max(np.abs(np.asarray(without) - expect)) > 5.0  # the loads matter here
