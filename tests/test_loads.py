@@ -568,3 +568,53 @@ def test_the_planner_predicts_what_the_loads_do(backend):
     np.testing.assert_allclose(cost[planned], expect[planned], rtol=1e-9)
     without = srl_jax.moment_norm(system, result.theta[1:], result.omega[1:], jnp.asarray(alpha))
     assert np.max(np.abs(np.asarray(without) - expect)) > 5.0  # the loads matter here
+
+
+@pytest.mark.parametrize("name", ["paper", "balance"])
+def test_the_tasks_stage_cost_has_the_loads_in_both_layouts(name):
+    """Task.squares, row-major (the held step) and limb-major (the receding window), with
+    loads on compensating and other limbs, equals the objective's terms of the physics."""
+    from srl_jax.task.objective import term_vectors
+    from srl_jax.task.task import make_task
+
+    config = srl_jax.replace(
+        load_config(CONFIGS / f"{name}.yaml"),
+        {
+            "payloads": [
+                {"limb": "3", "mass_kg": 3.0, "at": 0.6, "pick_s": 0.0},
+                {"limb": "2", "mass_kg": 2.0, "pick_s": 0.0},
+            ],
+            "contacts": [
+                {
+                    "limb": "1",
+                    "force_n": [10.0, 50.0, -20.0],
+                    "frame": "limb",
+                    "start_s": 0.0,
+                    "end_s": 2.5,
+                },
+                {"limb": "4", "force_n": [-30.0, 5.0, 20.0], "start_s": 0.0, "end_s": 2.5},
+            ],
+        },
+    )
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    scenario = Scenario.on_nominal(jnp.asarray([0.3, -0.5, 0.2]), jnp.asarray([0.1, 0.2, -0.3]))
+    rows_t = jnp.linspace(0.0, 2.0, 9)
+    task = make_task(static, system, params, paper_nominal(static, params, scenario, rows_t))
+    rng = np.random.default_rng(11)
+    rows = jnp.asarray(rng.integers(0, 9, 40))
+    th, om, al = (jnp.asarray(rng.normal(size=(40, 3))) for _ in range(3))
+    row_major = task.squares(rows, th, om, al)
+    limb_major = task.squares(rows, th.T, om.T, al.T, limb_axis=0)
+    comp = jnp.asarray(static.compensating)
+    full = [x[rows].at[:, comp].set(y) for x, y in zip(task.nominal[:3], (th, om, al), strict=True)]
+    load = loads_at(params.loads, rows_t[rows])
+    wrench = srl_jax.physics.backend.system_wrench(system, *full, load)
+    if static.objective:
+        expect = jnp.sum(term_vectors(static.objective, params.objective, system, wrench) ** 2, -1)
+        expect = tuple(expect.T)
+    else:
+        expect = (jnp.sum(wrench[:, :3] ** 2, -1),)
+    assert len(row_major) == len(expect)
+    for a, b, c in zip(row_major, limb_major, expect, strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-11)
+        np.testing.assert_allclose(np.asarray(b), np.asarray(c), rtol=1e-11)
