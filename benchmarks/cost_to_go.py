@@ -139,7 +139,8 @@ def cause(static, system, params, scenario) -> None:
         box = (-a_max - alpha_nom, a_max - alpha_nom)
         r, dev_j, rate_j, _ = filter_plan(dev, rate, raw, dt, *box, a_max, params.delta_max)
         q, v, a = (
-            x[:periods].at[:, comp].add(y) for x, y in zip(nominal, (dev_j, rate_j, r), strict=True)
+            x[:periods].at[:, comp].add(y)
+            for x, y in zip(nominal[:3], (dev_j, rate_j, r), strict=True)
         )
         norm = jnp.linalg.norm(jax.vmap(lambda *x: system_moment(system, *x))(q, v, a), axis=-1)
         weight = jnp.arange(periods) < static.n_steps - step

@@ -590,7 +590,9 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
         @jax.jit
         def both(k, theta, omega, plans):
             model = fitted.rows(k, periods + 1)
-            nominal = Nominal(*(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode))
+            nominal = Nominal(
+                *(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3])
+            )
             task = window_task(
                 make_task(static, system, params, nominal),
                 theta,

@@ -282,7 +282,9 @@ def joint_forces(system, result, loads=None):
     import jax.numpy as jnp
 
     state = [jnp.asarray(x) for x in (result.theta, result.omega, result.alpha)]
-    return _joint_forces(system, *state, loads_at(loads, jnp.asarray(result.t)))
+    return _joint_forces(
+        system, *state, None if loads is None else loads_at(loads, jnp.asarray(result.t))
+    )
 
 
 @functools.cache

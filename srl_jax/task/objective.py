@@ -193,7 +193,7 @@ def objective_terms(config, system, params, result) -> dict[str, Array]:
     """
     if not config.objective:
         return {"t10_moment": result.moment_norm}
-    load = loads_at(params.loads, result.t)
+    load = None if params.loads is None else loads_at(params.loads, result.t)
     return objective_terms_at(
         config, system, params, result.theta, result.omega, result.alpha, load
     )
