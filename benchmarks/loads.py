@@ -184,7 +184,7 @@ def latency(episodes_per_config: int) -> str:
 
     rows = []
     for name in ("recommended", "handover", "drilling", "recommended"):
-        r = planners.latency("recommended", episodes_per_config, config_name=f"{name}.yaml")
+        r = planners.latency(planners.RECOMMENDED, episodes_per_config, config_name=f"{name}.yaml")
         rows.append(f"{name + '.yaml':<18} {r['median_ms']:>9.3f} {r['p99_ms']:>8.3f}")
     head = (
         f"# python benchmarks/loads.py --latency --latency-episodes {episodes_per_config}\n"

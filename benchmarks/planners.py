@@ -232,8 +232,9 @@ def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommend
     times = []
     for e in range(n_episodes):
         scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
-        state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=params)
-        dev = v = jnp.zeros(3, jnp.float32)
+        c = len(static.compensating)  # 3, or 2 in configs/drilling.yaml
+        state = srl_jax.init_layer(jax.random.key(e), c, jnp.float32, config=static, params=params)
+        dev = v = jnp.zeros(c, jnp.float32)
         # The peak guard's bound, computed once before the episode (as the rollout does).
         peak = uncompensated_peak(static, system, params, scenario) if static.peak_guard else None
         jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak))  # compile

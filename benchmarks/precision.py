@@ -37,14 +37,20 @@ def _max_mean(result) -> tuple[float, float]:
 
 
 def moved_start(config, case: str, eps: float):
-    """The case's episode (float64) from its start moved by ``eps`` rad in every angle."""
+    """The case's episode (float64) from its start moved by ``eps`` rad in every angle.
+
+    Every compensating limb's angle: a moving limb that does not compensate keeps its
+    nominal start (configs/drilling.yaml's limb 1).
+    """
     scenario = scenario_of(config, case, dtype=jnp.float64)
     theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
+    moving = config.moving_limbs
+    moved = np.asarray([i in config.compensating_limbs for i in moving], float)
     return srl_jax.simulate(
         config,
         theta0=theta0,
         omega0=omega0,
-        theta_start=theta0 + eps,
+        theta_start=theta0 + eps * moved,
         omega_start=omega0,
         compensate=bool(scenario.compensate),
         dtype=jnp.float64,

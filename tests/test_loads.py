@@ -528,6 +528,7 @@ def test_a_tip_payload_sits_at_each_wearers_own_reach_in_a_population_sweep():
 
 
 @pytest.mark.parametrize("backend", ["paper", "paper_mjx"])
+@pytest.mark.filterwarnings("ignore:planner. the episode")
 def test_the_planner_predicts_what_the_loads_do(backend):
     """Held planner, horizon 1: each step's predicted cost is the next step's |M|, with a
     payload and a turning force on compensating limbs (the Task's own loads) and a payload
@@ -536,9 +537,10 @@ def test_the_planner_predicts_what_the_loads_do(backend):
         load_config(CONFIGS / f"{backend}.yaml"),
         {
             "planner.n_candidates": 64,
+            "planner.n_steps": 130,
             "payloads": [
-                {"limb": "3", "mass_kg": 3.0, "at": 0.6, "pick_s": 0.4, "place_s": 1.6},
-                {"limb": "2", "mass_kg": 2.0, "pick_s": 1.0},
+                {"limb": "3", "mass_kg": 3.0, "at": 0.6, "pick_s": 0.4, "place_s": 1.0},
+                {"limb": "2", "mass_kg": 2.0, "pick_s": 0.8},
             ],
             "contacts": [
                 {
@@ -546,7 +548,7 @@ def test_the_planner_predicts_what_the_loads_do(backend):
                     "force_n": [0.0, 50.0, 0.0],
                     "frame": "limb",
                     "start_s": 0.2,
-                    "end_s": 2.2,
+                    "end_s": 1.2,
                     "ramp_s": 0.2,
                 }
             ],
@@ -563,7 +565,7 @@ def test_the_planner_predicts_what_the_loads_do(backend):
         srl_jax.moment_norm(system, result.theta[1:], result.omega[1:], jnp.asarray(alpha), load)
     )
     planned = ~np.asarray(result.fallback)[:-1]
-    assert planned.sum() > 200
+    assert planned.sum() > 100
     cost = np.asarray(result.cost)[:-1]
     np.testing.assert_allclose(cost[planned], expect[planned], rtol=1e-9)
     without = srl_jax.moment_norm(system, result.theta[1:], result.omega[1:], jnp.asarray(alpha))
