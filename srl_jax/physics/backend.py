@@ -140,8 +140,6 @@ def system_moment(system, theta: Array, omega: Array, alpha: Array, load=None) -
     ``load``: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands, or None.
     """
     check_state(system, theta, omega, alpha)
-    if load is None:
-        return backend_of(system).moment(system, theta, omega, alpha)
     return backend_of(system).moment(system, theta, omega, alpha, load)
 
 
@@ -151,8 +149,6 @@ def system_force(system, theta: Array, omega: Array, alpha: Array, load=None) ->
     ``load``: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands, or None.
     """
     check_state(system, theta, omega, alpha)
-    if load is None:
-        return backend_of(system).force(system, theta, omega, alpha)
     return backend_of(system).force(system, theta, omega, alpha, load)
 
 
@@ -162,8 +158,6 @@ def system_wrench(system, theta: Array, omega: Array, alpha: Array, load=None) -
     ``load``: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands, or None.
     """
     check_state(system, theta, omega, alpha)
-    if load is None:
-        return backend_of(system).wrench(system, theta, omega, alpha)
     return backend_of(system).wrench(system, theta, omega, alpha, load)
 
 
