@@ -9,6 +9,7 @@ nav:
   - Performance: performance.md
   - Scaling: scaling.md
   - Loads in the hands: loads.md
+  - A wearer who moves: trunk.md
   - Reliability: reliability.md
   - Architecture: architecture.md
   - API reference: api.md

@@ -31,7 +31,8 @@ from srl_jax.physics.dynamics import force_at_t10, moment_about_t10
 from srl_jax.physics.kinematics import com_acceleration, com_position, com_velocity
 from srl_jax.physics.loads import loads_at
 from srl_jax.physics.mjcf import to_mjcf
-from srl_jax.setup.build import Built, build, build_loads, build_planner, build_system
+from srl_jax.physics.trunk import TrunkSchedule, TrunkState, trunk_at, trunk_motion
+from srl_jax.setup.build import Built, build, build_loads, build_planner, build_system, build_trunk
 from srl_jax.setup.config import Config, ConfigError, load_config, parse_config, replace
 from srl_jax.task.objective import Objective, objective_series, objective_terms
 from srl_jax.task.step import StepProblem, score_candidates, step_problem
@@ -63,10 +64,13 @@ __all__ = [
     "SweepSpec",
     "System",
     "Task",
+    "TrunkSchedule",
+    "TrunkState",
     "build",
     "build_loads",
     "build_planner",
     "build_system",
+    "build_trunk",
     "com_acceleration",
     "com_position",
     "com_velocity",
@@ -107,4 +111,6 @@ __all__ = [
     "summarize",
     "sweep",
     "to_mjcf",
+    "trunk_at",
+    "trunk_motion",
 ]

@@ -21,16 +21,17 @@ from srl_jax.app.sweep_spec import load_sweep
 from srl_jax.app.sweeps import run_sweep
 from srl_jax.core.checks import InputError
 from srl_jax.io import files
-from srl_jax.io.figures import load_events, plot_sweep
+from srl_jax.io.figures import load_events, plot_sweep, trunk_line
 from srl_jax.io.render import render_episode_gif, render_fig1
 from srl_jax.io.report import (
+    balance_metrics,
     format_summary,
     objective_report,
     summary_table,
     write_paper_outputs,
 )
 from srl_jax.io.results import format_population, population_summary
-from srl_jax.setup.build import build_loads, build_system
+from srl_jax.setup.build import build_loads, build_system, build_trunk
 from srl_jax.setup.config import load_config
 from srl_jax.setup.models import torque_report
 
@@ -128,7 +129,7 @@ def _cmd_simulate(args) -> int:
     _report_episode(
         f"case {args.case}{_subset_label(args)}",
         result,
-        with_compensating(config, args.compensating),
+        experiments.for_case(with_compensating(config, args.compensating), args.case),
     )
     return 0
 
@@ -146,6 +147,11 @@ def _subset_label(args) -> str:
     return (
         "" if args.compensating is None else f", limbs {'+'.join(args.compensating)} compensating"
     )
+
+
+def _margin_threshold(config) -> float:
+    balance = None if config is None else config.wearer.balance
+    return 0.05 if balance is None else balance.margin_threshold_m
 
 
 def _report_episode(label: str, result, config=None) -> None:
@@ -166,6 +172,17 @@ def _report_episode(label: str, result, config=None) -> None:
         events = [f"{label} at {t:g} s" for t, label in instants]
         events += [f"{label} from {a:g} to {b:g} s" for a, b, label in spans]
         print(f"  loads: {'; '.join(events)}")
+    if config is not None and config.wearer.motion is not None:
+        print(f"  {trunk_line(config, result)}")
+    balance = balance_metrics(result, _margin_threshold(config))
+    if balance is not None:
+        print(
+            f"  balance: centre of mass from the support's centre max "
+            f"{balance['max_com_support_m']:.3f} m; margin of stability min "
+            f"{balance['min_margin_m']:.3f} m, {balance['time_below_margin_s']:.2f} s below "
+            f"{_margin_threshold(config):g} m; |moment at L5/S1| (wearer and robot) max "
+            f"{balance['max_lumbar_total_nm']:.1f}, mean {balance['mean_lumbar_total_nm']:.1f} N m"
+        )
     report = objective_report(config, result) if config is not None else {}
     if report:
         terms = ", ".join(f"{k} {v:.4g}" for k, v in report.items() if k != "objective")
@@ -174,7 +191,8 @@ def _report_episode(label: str, result, config=None) -> None:
         with jax.enable_x64(np.asarray(result.theta).dtype == np.float64):
             dtype = np.asarray(result.theta).dtype
             loads = build_loads(config, dtype=dtype)
-            rows = torque_report(build_system(config, dtype=dtype), result, loads)
+            trunk = build_trunk(config, dtype=dtype)
+            rows = torque_report(build_system(config, dtype=dtype), result, loads, trunk)
         if rows:
             top = rows[0]
             print(

@@ -25,6 +25,7 @@ from srl_jax.control.offline import (
 from srl_jax.control.rollout import BAND_TOLERANCE, episode, rollout, summarize, uncompensated
 from srl_jax.core.checks import InputError, InputTypeError, check_dtype, check_quantity, prng_key
 from srl_jax.core.types import PlannerConfig, Result, Scenario
+from srl_jax.io.report import balance_metrics
 from srl_jax.physics.backend import backend_of
 from srl_jax.physics.feasibility import stopping_point
 from srl_jax.physics.mjx_backend import mjx_system
@@ -218,7 +219,7 @@ def simulate(
         InputError: (a ValueError) a value out of range, a missing state, a bad dtype.
         InputTypeError: (a TypeError) an argument of the wrong kind.
     """
-    config = with_compensating(validated(config), compensating)
+    config = for_case(with_compensating(validated(config), compensating), case)
     if key is None:
         key = prng_key(seed)
     elif not (isinstance(key, jax.Array) and jnp.issubdtype(key.dtype, jax.dtypes.prng_key)):
@@ -239,6 +240,13 @@ def simulate(
     )
     static, params, system = build_valid(config, dtype=dtype)
     return episode(static, system, params, scenario, key)
+
+
+def for_case(config: Config, case) -> Config:
+    """The config a case runs with: with the case's own ``wearer`` if it has one."""
+    if isinstance(case, str) and case in config.cases and config.cases[case].wearer is not None:
+        return replace(config, {"wearer": config.cases[case].wearer.model_dump()})
+    return config
 
 
 def with_compensating(config: Config, compensating: Sequence[str] | None) -> Config:
@@ -337,11 +345,15 @@ def episode_metrics(
     compensating: Sequence[int],
     limb_names: Sequence[str],
     body_mass: float,
+    margin_threshold: float = 0.05,
 ) -> dict[str, Any]:
     """SPEC section 7's report of one episode against its uncompensated reference.
 
     Returns a JSON-ready dict: max and mean |M| (N m and N m/kg), largest deviation of each
-    compensating limb (deg), steps outside the band, and the reductions (percent).
+    compensating limb (deg), steps outside the band, and the reductions (percent); where
+    the episode reports its wearer's balance, ``balance`` and ``balance_off``
+    (:func:`srl_jax.io.report.balance_metrics`, the margin counted below
+    ``margin_threshold``, m).
     """
     summary = summarize(result, reference, tuple(compensating), delta_max)
     max_m, mean_m = float(summary.max_moment), float(summary.mean_moment)
@@ -358,6 +370,14 @@ def episode_metrics(
         "fallback_steps": int(summary.fallback_steps),
         "reduction_max_percent": 100.0 * (1.0 - max_m / float(summary.max_moment_off)),
         "reduction_mean_percent": 100.0 * (1.0 - mean_m / float(summary.mean_moment_off)),
+        **(
+            {}
+            if result.com_support is None
+            else {
+                "balance": balance_metrics(result, margin_threshold),
+                "balance_off": balance_metrics(reference, margin_threshold),
+            }
+        ),
     }
 
 
@@ -385,13 +405,22 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     from tqdm.auto import tqdm
 
     config, key, dtype = validated(config), prng_key(seed), check_dtype(dtype)
-    static, params, system = build_valid(config, dtype=dtype)
     names = list(config.cases)
-    scenarios = [
-        _scenario_of(config, name, theta0=None, omega0=None, compensate=None, dtype=dtype)
-        for name in names
-    ]
-    batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios)
+    # Cases with their own wearer (a trunk motion of their own) run as their own batch.
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        wearer = config.cases[name].wearer
+        groups.setdefault("" if wearer is None else wearer.model_dump_json(), []).append(name)
+    built = {}
+    for members in groups.values():
+        group_config = for_case(config, members[0])
+        static, params, system = build_valid(group_config, dtype=dtype)
+        scenarios = [
+            _scenario_of(config, name, theta0=None, omega0=None, compensate=None, dtype=dtype)
+            for name in members
+        ]
+        batch = jax.tree.map(lambda *xs: jnp.stack(xs), *scenarios)
+        built[tuple(members)] = (group_config, static, params, system, batch)
     limb_names = config.limb_names
     body_mass = body_of(config).body_mass
     delta_max = float(params.delta_max)
@@ -407,15 +436,20 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
     )
     for pct in masses:
         masses.set_postfix_str(f"{pct:g} %BM")
-        on, off = jax.tree.map(
-            np.asarray, _episodes(static, with_limb_mass(config, system, pct), params, batch, key)
-        )
-        refs = {n: jax.tree.map(lambda x, i=i: x[i], off) for i, n in enumerate(names)}
-        # A case with the layer off is its own reference (the closed form, exactly).
-        results = {
-            n: jax.tree.map(lambda x, i=i: x[i], on) if config.cases[n].compensate else refs[n]
-            for i, n in enumerate(names)
-        }
+        refs, results = {}, {}
+        for members, (group_config, static, params, system, batch) in built.items():
+            on, off = jax.tree.map(
+                np.asarray,
+                _episodes(static, with_limb_mass(group_config, system, pct), params, batch, key),
+            )
+            for i, n in enumerate(members):
+                refs[n] = jax.tree.map(lambda x, i=i: x[i], off)
+                # A case with the layer off is its own reference (the closed form, exactly).
+                results[n] = (
+                    jax.tree.map(lambda x, i=i: x[i], on) if config.cases[n].compensate else refs[n]
+                )
+        refs = {n: refs[n] for n in names}
+        results = {n: results[n] for n in names}
         out["results"][pct], out["references"][pct] = results, refs
         out["metrics"][pct] = {
             n: episode_metrics(
@@ -425,6 +459,9 @@ def paper_study(config: Config, *, seed: int = 0, dtype=None, progress: bool = T
                 compensating=static.compensating,
                 limb_names=limb_names,
                 body_mass=body_mass,
+                margin_threshold=float(params.balance.margin_threshold)
+                if params.balance is not None
+                else 0.05,
             )
             for n in names
         }

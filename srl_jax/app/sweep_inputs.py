@@ -145,9 +145,11 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
     def scalar(name, base):
         return jnp.asarray(columns[name] if name in columns else np.full(size, float(base)), dtype)
 
-    params = jax.tree.map(
-        lambda v: jnp.broadcast_to(jnp.asarray(v, dtype), (size, *jnp.shape(v))), base_params
-    )
+    def batched(v):  # floats in the sweep's dtype; integers (a PRNG key, a latency) kept
+        floating = jnp.issubdtype(jnp.result_type(v), jnp.floating)
+        return jnp.broadcast_to(jnp.asarray(v, dtype if floating else None), (size, *jnp.shape(v)))
+
+    params = jax.tree.map(batched, base_params)
     # A limit axis replaces the config's (per-joint limits of an MJCF model are kept else).
     params = params._replace(
         **{
@@ -171,6 +173,8 @@ def _numeric_inputs(spec, config, columns, size, base_params, base_case, comp, d
 
     if base_params.loads is not None:
         params = params._replace(loads=_swept_loads(config, columns, params.loads, dtype))
+    if base_params.trunk is not None:
+        params = params._replace(trunk=_swept_trunk(columns, params.trunk, dtype))
     theta0 = per_limb("theta0_deg")
     omega0 = per_limb("omega0_deg_s")
     scenario = Scenario(theta0, omega0, jnp.ones(size, bool), theta0, omega0)
@@ -196,6 +200,25 @@ def _swept_loads(config: Config, columns, loads, dtype):
         value = jnp.asarray(columns["contact_force_n"], dtype)[:, None, None]
         force = force.at[:, n_pay:].set(unit * value)
     return dataclasses.replace(loads, mass=mass, start=start, force=force)
+
+
+def _swept_trunk(columns, trunk, dtype):
+    """The batched :class:`~srl_jax.physics.trunk.TrunkSchedule` with the trunk axes applied."""
+    target = trunk.target
+    for k, name in enumerate(("bend_flexion_deg", "bend_lateral_deg", "bend_axial_deg")):
+        if name in columns:
+            target = target.at[:, k].set(jnp.deg2rad(jnp.asarray(columns[name], dtype)))
+    noise = trunk.noise
+    for k, name in enumerate(("imu_noise_deg", "imu_noise_deg_s")):
+        if name in columns:
+            noise = noise.at[:, k].set(jnp.deg2rad(jnp.asarray(columns[name], dtype)))
+    fields = dict(target=target, noise=noise)
+    for field, name in (("start", "bend_start_s"), ("duration", "bend_duration_s")):
+        if name in columns:
+            fields[field] = jnp.asarray(columns[name], dtype)
+    if "imu_latency_steps" in columns:
+        fields["latency"] = jnp.asarray(np.round(columns["imu_latency_steps"]), jnp.int32)
+    return dataclasses.replace(trunk, **fields)
 
 
 def episode_keys(spec_seed: int, seed, index) -> jax.Array:

@@ -23,9 +23,10 @@ from srl_jax.setup.config import (
     format_validation_error,
     load_config,
 )
+from srl_jax.setup.sections import MotionConfig, SensingConfig
 from srl_jax.setup.yaml_file import read_yaml
 
-__all__ = ["SCALAR_AXES", "AxisSpec", "SweepSpec", "check_axes", "load_sweep"]
+__all__ = ["SCALAR_AXES", "TRUNK_AXES", "AxisSpec", "SweepSpec", "check_axes", "load_sweep"]
 
 
 SCALAR_AXES = (
@@ -38,7 +39,28 @@ SCALAR_AXES = (
     "payload_mass_kg",
     "payload_pick_s",
     "contact_force_n",
+    "bend_flexion_deg",
+    "bend_lateral_deg",
+    "bend_axial_deg",
+    "bend_start_s",
+    "bend_duration_s",
+    "imu_noise_deg",
+    "imu_noise_deg_s",
+    "imu_latency_steps",
 )
+TRUNK_AXES = {
+    "bend_flexion_deg": "flexion_deg",
+    "bend_lateral_deg": "lateral_deg",
+    "bend_axial_deg": "axial_deg",
+    "bend_start_s": "start_s",
+    "bend_duration_s": "duration_s",
+    "imu_noise_deg": "noise_deg",
+    "imu_noise_deg_s": "noise_deg_s",
+    "imu_latency_steps": "latency_steps",
+}
+"""The axes of a moving wearer (issue 28) -> their field of ``wearer.motion`` (a ``bend``)
+or ``wearer.sensing`` (a sensed future): the bend's angles and times, the IMU's noise and
+latency."""
 LOAD_AXES = {
     "payload_mass_kg": "payloads",
     "payload_pick_s": "payloads",
@@ -195,6 +217,46 @@ def _check_load_axis(spec: SweepSpec, config: Config, name: str, values) -> None
         )
 
 
+def _check_trunk_axis(spec: SweepSpec, config: Config, name: str, values) -> None:
+    """A bend axis needs a bend, an IMU axis a sensed future; values a config could hold."""
+    field = TRUNK_AXES[name]
+    motion, sensing = config.wearer.motion, config.wearer.sensing
+    if name.startswith("bend_") and (motion is None or motion.kind != "bend"):
+        raise ConfigError(
+            f"{spec.source}: axes.{name}: not allowed: {config.source} has no wearer.motion "
+            "of kind 'bend'; allowed: a base config whose trunk bends"
+        )
+    if name.startswith("imu_") and sensing.future == "known":
+        raise ConfigError(
+            f"{spec.source}: axes.{name}: not allowed: {config.source}'s planner knows the "
+            "trunk's future (wearer.sensing.future 'known'); allowed: 'predicted' or 'still'"
+        )
+    section, model = (
+        (motion, MotionConfig) if name.startswith("bend_") else (sensing, SensingConfig)
+    )
+    for value in (min(values), max(values)):
+        number = int(value) if name == "imu_latency_steps" else float(value)
+        if name == "imu_latency_steps" and number != value:
+            raise ConfigError(
+                f"{spec.source}: axes.{name}: values {list(values)} are not allowed; "
+                "allowed: non-negative integers"
+            )
+        try:
+            model.model_validate({**section.model_dump(), field: number})
+        except pydantic.ValidationError as error:
+            reason = error.errors()[0]["msg"]
+            raise ConfigError(
+                f"{spec.source}: axes.{name}: value {value:g} is not allowed: {reason}"
+            ) from None
+    if name == "bend_start_s":
+        episode_s = config.planner.n_steps * config.planner.control_period_s
+        if max(values) >= episode_s:
+            raise ConfigError(
+                f"{spec.source}: axes.bend_start_s: values {list(values)} are not allowed; "
+                f"allowed: 0 to below {episode_s:g} s (the episode)"
+            )
+
+
 def check_axes(spec: SweepSpec, config: Config) -> None:
     """Refuse, with one line naming the axis, a spec's axes the base config cannot take."""
     system_axes = {"mass_percent_bm", "com_fraction", "body_percentile"} & set(spec.axes)
@@ -291,6 +353,8 @@ def check_axes(spec: SweepSpec, config: Config) -> None:
             )
         if name in LOAD_AXES:
             _check_load_axis(spec, config, name, values)
+        if name in TRUNK_AXES:
+            _check_trunk_axis(spec, config, name, values)
         if name == "com_fraction" and (min(values) <= 0 or max(values) > 1):
             raise ConfigError(
                 f"{spec.source}: axes.com_fraction: values {values} are not "

@@ -30,9 +30,12 @@ from srl_jax.core.types import (
     moving,
 )
 from srl_jax.physics.backend import backend_of, system_moment
-from srl_jax.physics.loads import loads_at, take_rows
+from srl_jax.physics.balance import balance_series
+from srl_jax.physics.loads import loads_at, take_rows, with_trunk
 from srl_jax.physics.mjx_scoring import window_model
 from srl_jax.physics.motion import constant_velocity, disturbance_motion
+from srl_jax.physics.sensing import sense_trunk
+from srl_jax.physics.trunk import trunk_at
 from srl_jax.planners import StepInputs, make_planner
 
 __all__ = [
@@ -50,6 +53,8 @@ __all__ = [
     "summarize",
     "uncompensated",
     "uncompensated_peak",
+    "future_known",
+    "with_balance",
 ]
 
 BAND_TOLERANCE = 1e-6
@@ -67,14 +72,25 @@ def paper_nominal(
 
     Moving limbs (compensating and passive) at constant velocity from (theta0, omega0);
     the disturbing limb from rest to its target at constant acceleration, then still (SPEC
-    section 5). The loads in the limbs' hands (``params.loads``) at the same times, as a
-    planner at ``seen_at`` expects them (:func:`~srl_jax.physics.loads.loads_at`; None:
-    as they are).
+    section 5). The loads in the limbs' hands (``params.loads``) and the trunk's motion
+    (``params.trunk``) at the same times, as a planner at ``seen_at`` expects them
+    (:func:`~srl_jax.physics.loads.loads_at`, :func:`~srl_jax.physics.trunk.trunk_at`;
+    None: as they are). With ``disturbance_future: predicted`` that planner takes the
+    disturbing limb at its state at ``seen_at``, going on at its rate then (its
+    acceleration only at ``seen_at`` itself, where it is measured).
     """
     limbs = moving(config)
     n = len(limbs) + 1 + len(config.fixed)  # fixed joints rest at 0
     th_c, om_c, al_c = constant_velocity(scenario.theta0, scenario.omega0, t)
-    th_d, om_d, al_d = disturbance_motion(params.disturbance_target, params.disturbance_duration, t)
+    target, duration = params.disturbance_target, params.disturbance_duration
+    if config.disturbance_future == "predicted" and seen_at is not None:
+        th_s, om_s, al_s = disturbance_motion(target, duration, seen_at)
+        tau = jnp.asarray(t) - seen_at
+        th_d = th_s + om_s * tau
+        om_d = jnp.broadcast_to(om_s, th_d.shape)
+        al_d = jnp.where(jnp.abs(tau) < 1e-6, al_s, 0.0)
+    else:
+        th_d, om_d, al_d = disturbance_motion(target, duration, t)
     comp = jnp.asarray(limbs)
 
     def assemble(comp_part, disturbance_part):
@@ -85,8 +101,16 @@ def paper_nominal(
         assemble(th_c, th_d),
         assemble(om_c, om_d),
         assemble(al_c, al_d),
-        loads_at(params.loads, t, seen_at),
+        with_trunk(
+            loads_at(params.loads, t, seen_at), trunk_at(params.trunk, t, seen_at, params.dt)
+        ),
     )
+
+
+def future_known(config: PlannerConfig, params: PlannerParams) -> bool:
+    """Whether the planner knows the trunk's and the disturbance's motion in advance (static)."""
+    trunk = params.trunk
+    return config.disturbance_future == "known" and (trunk is None or trunk.future == "known")
 
 
 def uses_window_model(config: PlannerConfig, system) -> bool:
@@ -227,7 +251,13 @@ def rollout(
     scenario: Scenario,
     key: Array,
 ) -> Result:
-    """Run one episode (pure; jit it or use :func:`episode`)."""
+    """Run one episode (pure; jit it or use :func:`episode`).
+
+    A trunk whose future the planner does not know is sensed first: the IMU's readings and
+    the filter's estimates over the episode (:func:`~srl_jax.physics.sensing.sense_trunk`).
+    """
+    if params.trunk is not None and params.trunk.future != "known":
+        params = params._replace(trunk=sense_trunk(params.trunk, config.n_steps, params.dt))
     comp = jnp.asarray(config.compensating)
     dtype = scenario.theta0.dtype
     j = jnp.arange(config.horizon + 1, dtype=dtype)
@@ -245,7 +275,11 @@ def rollout(
         t_k = k.astype(dtype) * params.dt
         return paper_nominal(config, params, scenario, t_k + j * params.dt, seen_at=t_k)
 
-    peak = uncompensated_peak(config, system, params, scenario) if config.peak_guard else None
+    peak = None
+    if config.peak_guard:  # a bound known at the first step only if the future is known
+        peak = uncompensated_peak(config, system, params, scenario)
+        if not future_known(config, params):
+            peak = jnp.asarray(jnp.inf, dtype)
 
     def measure(state, nominal):
         dev, dev_rate = state
@@ -261,13 +295,16 @@ def rollout(
     def outputs(k, nominal, theta, omega, alpha, info):
         t_k = k.astype(dtype) * params.dt
         load = take_rows(nominal.load, 0)  # the window's first row: the loads as they are
+        if params.trunk is not None:  # and the trunk as it is, not as sensed
+            load = with_trunk(load, trunk_at(params.trunk, t_k))
         m = system_moment(system, theta, omega, alpha, load)
         norm = jnp.linalg.norm(m)
         theta_off = nominal.theta[0].at[comp].add(dev0 + rate0 * t_k)
         omega_off = nominal.omega[0].at[comp].add(rate0)
         m_off = system_moment(system, theta_off, omega_off, nominal.alpha[0], load)
         norm_off = jnp.linalg.norm(m_off)
-        return (t_k, theta, omega, alpha, nominal.theta[0], m, norm, norm_off, *info[:4])
+        out = (t_k, theta, omega, alpha, nominal.theta[0], m, norm, norm_off, *info[:4])
+        return out if load is None or load.trunk is None else (*out, load.trunk.angle)
 
     series = layer_scan(
         config,
@@ -284,7 +321,26 @@ def rollout(
         model,
         peak,
     )
-    return Result(*series, compensating=compensating_mask(config))
+    trunk = series[12] if len(series) > 12 else None
+    result = Result(*series[:12], compensating=compensating_mask(config), trunk=trunk)
+    return with_balance(system, params, result)
+
+
+def with_balance(system, params: PlannerParams, result: Result) -> Result:
+    """The result with its balance series (:mod:`srl_jax.physics.balance`), if reported.
+
+    At the episode's true loads and trunk (``params.balance`` None: the result as it is).
+    """
+    if params.balance is None:
+        return result
+    t = result.t
+    load = with_trunk(loads_at(params.loads, t), trunk_at(params.trunk, t))
+    series = balance_series(system, params.balance, result.theta, result.omega, result.alpha, load)
+    return result._replace(
+        com_support=series.com_support,
+        margin=series.margin,
+        lumbar_total=jnp.linalg.norm(series.lumbar_total, axis=-1),
+    )
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -364,7 +420,7 @@ def evaluate_plan(
     theta, omega, alpha, m = series(alpha_c) if planned else off
     norm, norm_off = jnp.linalg.norm(m, axis=-1), jnp.linalg.norm(off[3], axis=-1)
     n = config.n_steps
-    return Result(
+    result = Result(
         t=t,
         theta=theta,
         omega=omega,
@@ -378,7 +434,11 @@ def evaluate_plan(
         active=jnp.full(n, planned),
         fallback=jnp.zeros(n, bool),
         compensating=compensating_mask(config),
+        trunk=None
+        if nominal.load is None or nominal.load.trunk is None
+        else nominal.load.trunk.angle,
     )
+    return with_balance(system, params, result)
 
 
 def uncompensated(

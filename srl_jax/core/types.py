@@ -84,6 +84,11 @@ class PlannerParams(NamedTuple):
             (:class:`srl_jax.task.objective.Objective`); None: |M| about T10.
         loads: the payloads and contact forces and when they act (:class:`LoadSchedule`);
             None: nothing in the limbs' hands, as the paper.
+        trunk: how the wearer's trunk moves and what the planner senses of it
+            (:class:`srl_jax.physics.trunk.TrunkSchedule`); None: still, as the paper.
+        balance: the wearer's segments and base of support
+            (:class:`srl_jax.physics.balance.BodyModel`), for the balance series; None: not
+            reported.
     """
 
     alpha_max: Array
@@ -97,6 +102,8 @@ class PlannerParams(NamedTuple):
     disturbance_duration: Array
     objective: Any = None
     loads: Any = None
+    trunk: Any = None
+    balance: Any = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,6 +146,10 @@ class PlannerConfig:
             ``quadratic`` (the held planner: a few inverse-dynamics calls a step; receding
             planners: a :class:`~srl_jax.physics.mjx_scoring.WindowModel` per episode to search on)
             or ``exact`` (one per candidate or plan period, the reference).
+        disturbance_future: ``known`` (the disturbing limb's motion is known in advance,
+            the paper's) or ``predicted`` (seen only as it happens, as when the wearer
+            teleoperates it: a planner at t_k takes it at its state at t_k, going on at
+            that rate; :func:`srl_jax.control.rollout.paper_nominal`).
     """
 
     n_candidates: int = 3000
@@ -164,6 +175,7 @@ class PlannerConfig:
     first_steps: int = 0
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
+    disturbance_future: Literal["known", "predicted"] = "known"
 
 
 def moving(config: PlannerConfig) -> tuple[int, ...]:
@@ -186,7 +198,7 @@ def compensating_in_moving(config: PlannerConfig) -> tuple[int, ...]:
 
 @functools.partial(
     jax.tree_util.register_dataclass,
-    data_fields=["mass", "force", "distance"],
+    data_fields=["mass", "force", "distance", "trunk"],
     meta_fields=["limb", "site", "body", "frame"],
 )
 @dataclasses.dataclass(frozen=True)
@@ -197,15 +209,22 @@ class PointLoads:
     pivot along the limb's COM line (pivot to tip), on an MJX model at site ``site[j]``
     (of body ``body[j]``). It carries a point mass ``mass`` (a payload held rigidly there:
     it adds m (g - a) at the point, a the point's acceleration) and a force ``force`` from
-    the surroundings on the limb, given in H (``frame[j] == "world"``) or in the limb's
-    frame at the point (``"limb"``: x along the limb from pivot to tip, y the direction of
-    increasing angle, z the hinge axis; on an MJX model the site's frame). Both reach the
-    trunk through the limb.
+    the surroundings on the limb, given in the world (``frame[j] == "world"``: H's axes
+    when the trunk is upright) or in the limb's frame at the point (``"limb"``: x along the
+    limb from pivot to tip, y the direction of increasing angle, z the hinge axis; on an
+    MJX model the site's frame). Both reach the trunk through the limb.
+
+    ``trunk``: the wearer's trunk in motion at the same instants
+    (:class:`srl_jax.physics.trunk.TrunkState`), or None (still, as the paper's): the
+    inertial load of a moving frame, on the limbs and on these points alike. Loads with
+    L = 0 and a trunk are the trunk's motion alone.
 
     Attributes:
         mass: (..., L) payload masses (kg; 0 where none is held).
         force: (..., L, 3) forces on the limbs (N; 0 where none acts).
         distance: (..., L) each point's distance from its limb's pivot (m; closed form).
+        trunk: the trunk's :class:`~srl_jax.physics.trunk.TrunkState` ((..., 3) values),
+            or None.
         limb, site, body, frame: each load's place (static; ``site`` and ``body`` are -1
             in the closed form).
     """
@@ -213,6 +232,7 @@ class PointLoads:
     mass: Array
     force: Array
     distance: Array
+    trunk: Any = None
     limb: tuple[int, ...] = ()
     site: tuple[int, ...] = ()
     body: tuple[int, ...] = ()
@@ -269,7 +289,8 @@ class Nominal(NamedTuple):
 
     For the limbs the layer does not change this is their actual motion. ``load``: the
     :class:`PointLoads` at the same rows ((H + 1, L) values) as the planner expects them,
-    or None (nothing held).
+    with the trunk's motion if it moves (``load.trunk``), or None (nothing held, a still
+    trunk).
     """
 
     theta: Array
@@ -360,6 +381,13 @@ class Result(NamedTuple):
         fallback: (T,) whether it had to brake.
         compensating: (n,) which limbs the layer may change (the others follow their
             nominal motion).
+        trunk: (T, 3) the wearer's trunk angles (flexion, lateral, axial; rad) where it
+            moves (:mod:`srl_jax.physics.trunk`), else None.
+        com_support: (T,) the whole body's centre of mass from the support's centre,
+            horizontally (m; :mod:`srl_jax.physics.balance`), where the balance is reported.
+        margin: (T,) the margin of stability (m; Hof et al. 2005).
+        lumbar_total: (T,) |the moment at L5/S1 of the wearer's upper body and the robot|
+            (N m).
     """
 
     t: Array
@@ -375,6 +403,10 @@ class Result(NamedTuple):
     active: Array
     fallback: Array
     compensating: Array
+    trunk: Array | None = None
+    com_support: Array | None = None
+    margin: Array | None = None
+    lumbar_total: Array | None = None
 
     def to_xarray(self, config=None):
         """This episode as a labelled :class:`xarray.Dataset` (dims step, limb, axis).

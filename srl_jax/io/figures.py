@@ -22,7 +22,7 @@ import numpy as np
 from srl_jax.io import files
 from srl_jax.io.results import quantity_label
 
-__all__ = ["SweepFigures", "plot", "plot_sweep"]
+__all__ = ["SweepFigures", "load_events", "plot", "plot_sweep", "trunk_line"]
 
 _REDUCTIONS = (
     ("reduction_max_percent", "max |M|", "C0"),
@@ -41,6 +41,10 @@ def _save(fig, path) -> None:
 
 def plot(result, config=None, *, path=None, title: str | None = None):
     """Draw one episode: |M| with and without compensation, and the limbs in their bands.
+
+    Where the wearer's trunk moves (``result.trunk``), a panel of its angles comes second;
+    where the episode reports the wearer's balance, a panel of the centre of mass against
+    the support (its distance from the support's centre and the margin of stability) next.
 
     Args:
         result: a :class:`~srl_jax.core.types.Result` (:func:`srl_jax.simulate`,
@@ -61,8 +65,11 @@ def plot(result, config=None, *, path=None, title: str | None = None):
     limbs = [int(i) for i in np.flatnonzero(np.asarray(result.compensating))]
     names = config.limb_names if config is not None else [str(i) for i in range(theta.shape[1])]
     bands = _bands(config) if config is not None else {}
+    moving = getattr(result, "trunk", None) is not None
+    balance = getattr(result, "com_support", None) is not None
+    rows = 1 + moving + balance + len(limbs)
     fig, axes = plt.subplots(
-        1 + len(limbs), 1, figsize=(8, 2.6 + 2.0 * len(limbs)), sharex=True, squeeze=False
+        rows, 1, figsize=(8, 2.6 + 2.0 * (rows - 1)), sharex=True, squeeze=False
     )
     axes = axes[:, 0]
     on, off = np.asarray(result.moment_norm, float), np.asarray(result.moment_norm_off, float)
@@ -76,7 +83,28 @@ def plot(result, config=None, *, path=None, title: str | None = None):
         _mark_loads(axes[0], config)
     axes[0].legend(fontsize=8)
     axes[0].grid(alpha=0.3)
-    for ax, i in zip(axes[1:], limbs, strict=True):
+    if moving:
+        trunk = np.degrees(np.asarray(result.trunk, float))
+        for k, label in enumerate(("flexion (forward +)", "lateral (right +)", "axial (left +)")):
+            axes[1].plot(t, trunk[:, k], color=f"C{k + 1}", label=label)
+        axes[1].set(ylabel="trunk angle (deg)")
+        axes[1].legend(fontsize=7, loc="best")
+        axes[1].grid(alpha=0.3)
+    if balance:
+        ax = axes[1 + moving]
+        ax.plot(
+            t,
+            np.asarray(result.com_support, float),
+            color="C4",
+            label="centre of mass from the support's centre",
+        )
+        ax.plot(t, np.asarray(result.margin, float), color="C5", label="margin of stability")
+        ax.axhline(0.0, color="0.3", lw=0.8)
+        ax.set(ylabel="balance (m)")
+        ax.legend(fontsize=7, loc="best")
+        ax.grid(alpha=0.3)
+    first = 1 + moving + balance
+    for ax, i in zip(axes[first:], limbs, strict=True):
         if i in bands:
             ax.fill_between(
                 t,
@@ -90,7 +118,7 @@ def plot(result, config=None, *, path=None, title: str | None = None):
         ax.set(ylabel=f"angle of limb #{names[i]} (deg)")
         ax.grid(alpha=0.3)
     if limbs:
-        axes[1].legend(fontsize=7, loc="best")
+        axes[first].legend(fontsize=7, loc="best")
     axes[-1].set(xlabel="time (s)")
     fig.tight_layout()
     if path is not None:
@@ -355,3 +383,34 @@ def _edges(centres: np.ndarray) -> np.ndarray:
         return np.asarray([centres[0] - 0.5, centres[0] + 0.5])
     mid = 0.5 * (centres[1:] + centres[:-1])
     return np.concatenate([[2 * centres[0] - mid[0]], mid, [2 * centres[-1] - mid[-1]]])
+
+
+def trunk_line(config, result=None) -> str:
+    """One line on a config's trunk motion and what its planner senses of it (the CLI's)."""
+    motion, sensing = config.wearer.motion, config.wearer.sensing
+    if motion.kind == "bend":
+        what = (
+            f"bend to flexion {motion.flexion_deg:g}, lateral {motion.lateral_deg:g}, axial "
+            f"{motion.axial_deg:g} deg from {motion.start_s:g} s over {motion.duration_s:g} s, "
+            f"held {motion.hold_s:g} s, and back"
+        )
+    elif motion.kind == "sway":
+        what = (
+            f"sway of {', '.join(f'{a:g}' for a in motion.amplitude_deg)} deg, periods "
+            f"{', '.join(f'{p:g}' for p in motion.period_s)} s"
+        )
+    else:
+        what = f"recorded ({motion.file})"
+    seen = sensing.future
+    if seen != "known":
+        seen += (
+            f" (IMU noise {sensing.noise_deg:g} deg, {sensing.noise_deg_s:g} deg/s, "
+            f"{sensing.latency_steps} step(s) late)"
+        )
+    line = f"trunk: {what}; the planner's future: {seen}"
+    if sensing.disturbance_future != "known":
+        line += "; the disturbance seen as it happens"
+    if result is not None and result.trunk is not None:
+        peak = np.degrees(np.abs(np.asarray(result.trunk)).max(axis=0))
+        line += f"; largest |angle| {', '.join(f'{x:.1f}' for x in peak)} deg"
+    return line

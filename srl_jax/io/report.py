@@ -21,6 +21,7 @@ from srl_jax.setup.build import body_of, build
 from srl_jax.task.objective import objective_terms
 
 __all__ = [
+    "balance_metrics",
     "objective_report",
     "format_summary",
     "plot_fig2a",
@@ -216,3 +217,26 @@ def objective_report(config, result) -> dict[str, float]:
         terms = objective_terms(static, system, params, result)
         means = {k: float(jnp.mean(v)) for k, v in terms.items()}
     return {"objective": float(sum(means.values())), **means}
+
+
+def balance_metrics(result, margin_threshold: float) -> dict[str, float] | None:
+    """The balance series' per-episode figures (issue 28), or None where none is reported.
+
+    Max and mean of ``com_support`` (m) and ``lumbar_total`` (N m); min and mean of the
+    margin of stability (m) and the time it spends below ``margin_threshold`` (s).
+    """
+    if getattr(result, "com_support", None) is None:
+        return None
+    t = np.asarray(result.t, float)
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    support, margin = np.asarray(result.com_support), np.asarray(result.margin)
+    lumbar = np.asarray(result.lumbar_total)
+    return {
+        "max_com_support_m": float(support.max()),
+        "mean_com_support_m": float(support.mean()),
+        "min_margin_m": float(margin.min()),
+        "mean_margin_m": float(margin.mean()),
+        "time_below_margin_s": float(np.sum(margin < margin_threshold) * dt),
+        "max_lumbar_total_nm": float(lumbar.max()),
+        "mean_lumbar_total_nm": float(lumbar.mean()),
+    }

@@ -51,6 +51,13 @@ _SERIES = {
     "compensating": (("limb",), None, "1", "the layer may change this limb (1)"),
 }
 
+# The balance series (issue 28), where a result reports them: name -> (units, description).
+_BALANCE = {
+    "com_support": ("m", "whole-body centre of mass from the support's centre, horizontally"),
+    "margin": ("m", "margin of stability (extrapolated centre of mass, Hof et al. 2005)"),
+    "lumbar_total": ("N m", "|moment at L5/S1| of the wearer's upper body and the robot"),
+}
+
 _SWEEP = {
     "max_moment_nm": ("N m", "max |M| about T10, compensated"),
     "mean_moment_nm": ("N m", "mean |M| about T10, compensated"),
@@ -75,6 +82,14 @@ _SWEEP = {
     "case": ("", "case"),
     "subject": ("1", "subject (row of the ANSUR II men)"),
     "body_mass_kg": ("kg", "wearer's body mass"),
+    "bend_flexion_deg": ("deg", "the trunk's bend: flexion"),
+    "bend_lateral_deg": ("deg", "the trunk's bend: lateral bending"),
+    "bend_axial_deg": ("deg", "the trunk's bend: axial rotation"),
+    "bend_start_s": ("s", "the trunk's bend: start"),
+    "bend_duration_s": ("s", "the trunk's bend: duration of the move"),
+    "imu_noise_deg": ("deg", "the IMU's noise on the angles"),
+    "imu_noise_deg_s": ("deg/s", "the IMU's noise on the rates"),
+    "imu_latency_steps": ("1", "the IMU's latency in control periods"),
     "stature_m": ("m", "wearer's stature"),
 }
 _PER_LIMB = {"theta0_deg": ("deg", "initial angle"), "omega0_deg_s": ("deg/s", "initial rate")}
@@ -88,14 +103,20 @@ def _roles(config, compensating: np.ndarray) -> list[str]:
     return [roles[i] for i in range(len(config.limb_names))]
 
 
-def result_dataset(result, config=None):
+TRUNK_AXES = ["flexion", "lateral", "axial"]
+"""The trunk's angles, in the order they are applied (:mod:`srl_jax.physics.trunk`)."""
+
+
+def result_dataset(result, config=None, trunk: bool | None = None, balance: bool | None = None):
     """One episode's :class:`~srl_jax.core.types.Result` as an :class:`xarray.Dataset`.
 
     Dims ``step``, ``limb``, ``axis``; coordinates ``t`` (s), the limb names and (with the
     config) each limb's ``role`` (compensating, passive, disturbing, fixed; which limbs
     compensated is the result's own); every variable
     has ``units`` and ``long_name``. Angles in degrees. Without ``config`` the limbs are
-    named by index.
+    named by index. Where the wearer's trunk moves, ``trunk`` (step, trunk_axis) holds its
+    angles; ``trunk=True`` adds it (zeros) for a still one too (a study's cases side by side).
+    The balance series, where reported; ``balance=True`` adds them (NaN) where not.
     """
     import xarray as xr
 
@@ -109,12 +130,28 @@ def result_dataset(result, config=None):
             value * scale if scale else value,
             {"units": units, "long_name": description},
         )
+    steps = np.asarray(result.t).shape[-1]
+    if trunk or (trunk is None and result.trunk is not None):
+        angle = np.zeros((steps, 3)) if result.trunk is None else np.asarray(result.trunk)
+        data["trunk"] = (
+            ("step", "trunk_axis"),
+            np.degrees(angle),
+            {"units": "deg", "long_name": "the wearer's trunk angles about its pivot"},
+        )
+    for name, (units, description) in _BALANCE.items():
+        value = getattr(result, name, None)
+        if value is None and balance:
+            value = np.full(steps, np.nan)
+        if value is not None:
+            data[name] = ("step", np.asarray(value), {"units": units, "long_name": description})
     coords = {
-        "step": np.arange(np.asarray(result.t).shape[-1]),
+        "step": np.arange(steps),
         "t": ("step", np.asarray(result.t, dtype=float), {"units": "s", "long_name": "time"}),
         "limb": [str(i) for i in range(n)] if config is None else list(config.limb_names),
         "axis": ["x", "y", "z"],
     }
+    if "trunk" in data:
+        coords["trunk_axis"] = TRUNK_AXES
     attrs = {"frame": FRAME}
     if config is not None:
         coords["role"] = ("limb", _roles(config, np.asarray(result.compensating)))
@@ -135,9 +172,15 @@ def study_dataset(study: dict, config):
     import xarray as xr
 
     pcts, names = study["mass_percent_bm"], study["cases"]
+    results = [r for per in study["results"].values() for r in per.values()]
+    moving = any(r.trunk is not None for r in results)
+    balance = any(r.com_support is not None for r in results)
     per_mass = [
         xr.concat(
-            [result_dataset(study["results"][p][n], config) for n in names],
+            [
+                result_dataset(study["results"][p][n], config, trunk=moving, balance=balance)
+                for n in names
+            ],
             dim="case",
             coords="minimal",
             compat="override",

@@ -19,8 +19,9 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.core.types import System
-from srl_jax.physics.kinematics import com_acceleration, com_position, swing_frame
-from srl_jax.physics.loads import load_wrench, no_loads
+from srl_jax.physics.kinematics import com_acceleration, com_position, com_velocity, swing_frame
+from srl_jax.physics.loads import no_loads, point_wrench
+from srl_jax.physics.trunk import frame_gravity
 
 __all__ = [
     "MomentBasis",
@@ -34,9 +35,17 @@ __all__ = [
 ]
 
 
-def _loads(system: System, theta: Array, omega: Array, alpha: Array) -> tuple[Array, Array]:
+def _loads(system: System, theta: Array, omega: Array, alpha: Array, load=None):
+    """The COMs r_i and what each limb pushes on the trunk, m_i (g - a_i) (..., n, 3).
+
+    With a moving trunk (``load.trunk``) g is the frame's g_eff(r_i, v_i)
+    (:func:`srl_jax.physics.trunk.frame_gravity`).
+    """
     r = com_position(system, theta)
-    f = system.mass[..., None] * (system.gravity - com_acceleration(system, theta, omega, alpha))
+    g = system.gravity
+    if load is not None and load.trunk is not None:
+        g = frame_gravity(load.trunk, g, r, com_velocity(system, theta, omega))
+    f = system.mass[..., None] * (g - com_acceleration(system, theta, omega, alpha))
     return r, f
 
 
@@ -51,31 +60,33 @@ def moment_about_t10(system: System, theta: Array, omega: Array, alpha: Array, l
         load: :class:`~srl_jax.core.types.PointLoads` in the limbs' hands (values
             broadcasting against the batch), or None (:mod:`srl_jax.physics.loads`).
 
-    Leading dimensions broadcast; the result has the inputs' floating dtype.
+    Leading dimensions broadcast; the result has the inputs' floating dtype. With
+    ``load.trunk`` (the wearer's trunk moving, :mod:`srl_jax.physics.trunk`) M and F are in
+    H's axes, which turn with the trunk.
     """
-    r, f = _loads(system, theta, omega, alpha)
+    r, f = _loads(system, theta, omega, alpha, load)
     m = jnp.sum(jnp.cross(r, f), axis=-2)
     if no_loads(load):
         return m
-    return m + load_wrench(system, load, theta, omega, alpha)[..., :3]
+    return m + point_wrench(system, load, theta, omega, alpha)[..., :3]
 
 
 def wrench_at_t10(system: System, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """(M, F) (..., 6) at T10: :func:`moment_about_t10`, then :func:`force_at_t10`."""
-    r, f = _loads(system, theta, omega, alpha)
+    r, f = _loads(system, theta, omega, alpha, load)
     w = jnp.concatenate([jnp.sum(jnp.cross(r, f), axis=-2), jnp.sum(f, axis=-2)], -1)
     if no_loads(load):
         return w
-    return w + load_wrench(system, load, theta, omega, alpha)
+    return w + point_wrench(system, load, theta, omega, alpha)
 
 
 def force_at_t10(system: System, theta: Array, omega: Array, alpha: Array, load=None) -> Array:
     """The force F (..., 3) the limbs apply to the human at T10, in N."""
-    _, f = _loads(system, theta, omega, alpha)
+    _, f = _loads(system, theta, omega, alpha, load)
     out = jnp.sum(f, axis=-2)
     if no_loads(load):
         return out
-    return out + load_wrench(system, load, theta, omega, alpha)[..., 3:]
+    return out + point_wrench(system, load, theta, omega, alpha)[..., 3:]
 
 
 class MomentBasis(NamedTuple):

@@ -15,7 +15,10 @@ import numpy as np
 from srl_jax.core.checks import InputError, ModelError
 from srl_jax.core.types import System
 
-__all__ = ["POINT_MASS_INERTIA", "joint_names", "to_mjcf"]
+__all__ = ["POINT_MASS_INERTIA", "TRUNK_JOINTS", "joint_names", "to_mjcf"]
+
+TRUNK_JOINTS = ("trunk_flexion", "trunk_lateral", "trunk_axial")
+"""The driven hinges of a moving trunk, in qpos order (:func:`to_mjcf`'s ``trunk_pivot``)."""
 
 POINT_MASS_INERTIA = 1e-13
 """Rotational inertia (kg m^2) given to each point mass: MuJoCo needs it positive."""
@@ -25,13 +28,16 @@ def _vec(x) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.ravel(x))
 
 
-def _human_geoms(body, t10_height: float) -> str:
-    """Massless world geoms of a standing human sized from the anthropometry (pictures)."""
+def _human_geoms(body, t10_height: float) -> tuple[str, str]:
+    """Massless geoms of a standing human sized from the anthropometry (pictures).
+
+    (upper body, legs and floor): the first turn with a moving trunk.
+    """
     z = lambda height: height - t10_height  # noqa: E731
     shoulder, hip = z(body.acromial_height), z(body.iliocristale_height)
     half_width, depth = body.biacromial_breadth / 2, body.chest_depth
     head_r = 0.1
-    geoms = [
+    upper = [
         f'<geom name="torso" type="box" pos="0.02 0 {(shoulder + hip) / 2:.4f}" '
         f'size="{depth / 2:.4f} {half_width * 0.8:.4f} {(shoulder - hip) / 2:.4f}"/>',
         f'<geom name="head" type="sphere" pos="0.02 0 {z(body.stature) - head_r:.4f}" '
@@ -39,27 +45,32 @@ def _human_geoms(body, t10_height: float) -> str:
         f'<geom name="neck" type="capsule" fromto="0.02 0 {shoulder:.4f} 0.02 0 '
         f'{z(body.stature) - 2 * head_r:.4f}" size="0.045"/>',
     ]
+    lower = []
     for side in (-1, 1):
         y = side * half_width
-        geoms.append(
+        upper.append(
             f'<geom type="capsule" fromto="0.02 {y:.4f} {shoulder - 0.03:.4f} 0.05 '
             f'{y * 1.05:.4f} {shoulder - 0.62:.4f}" size="0.045"/>'
         )
         yl = side * body.hip_breadth / 4
-        geoms.append(
+        lower.append(
             f'<geom type="capsule" fromto="0.02 {yl:.4f} {hip - 0.05:.4f} 0.02 '
             f'{yl:.4f} {z(0.08):.4f}" size="0.065"/>'
         )
-    geoms.append(
+    lower.append(
         f'<geom name="floor" type="plane" pos="0 0 {z(0.0):.4f}" size="2 2 0.1" '
         'rgba="0.85 0.85 0.85 1"/>'
     )
-    return "\n    ".join(
-        g.replace("<geom ", '<geom contype="0" conaffinity="0" rgba="0.72 0.62 0.55 1" ', 1)
-        if "rgba" not in g
-        else g.replace("<geom ", '<geom contype="0" conaffinity="0" ', 1)
-        for g in geoms
-    )
+
+    def joined(geoms):
+        return "\n    ".join(
+            g.replace("<geom ", '<geom contype="0" conaffinity="0" rgba="0.72 0.62 0.55 1" ', 1)
+            if "rgba" not in g
+            else g.replace("<geom ", '<geom contype="0" conaffinity="0" ', 1)
+            for g in geoms
+        )
+
+    return joined(upper), joined(lower)
 
 
 def to_mjcf(
@@ -69,6 +80,7 @@ def to_mjcf(
     body=None,
     t10_height: float | None = None,
     load_sites: tuple[tuple[int, float], ...] = (),
+    trunk_pivot=None,
 ) -> str:
     """The MJCF (XML string) of an unbatched :class:`System`.
 
@@ -81,6 +93,12 @@ def to_mjcf(
     that limb's COM line at that distance from the pivot, its x axis along the limb (the
     zero direction at angle 0), y the direction of increasing angle, z the hinge axis (the
     frame of a load's force in ``limb`` frame). Sites carry no mass.
+
+    ``trunk_pivot`` (a point of H, m): the trunk, the harness and the upper body's geoms
+    form body ``trunk``, which turns about that point on three driven hinges, the first
+    coordinates of qpos: ``trunk_flexion`` (about y), ``trunk_lateral`` (about x) and
+    ``trunk_axial`` (about z), in that order (:mod:`srl_jax.physics.trunk`). The sensors
+    then read in the turning frame H.
     """
     system = System(*(np.asarray(x, dtype=float) for x in system))
     if system.mass.ndim != 1:
@@ -109,12 +127,32 @@ def to_mjcf(
         )
     limbs_xml = "\n".join(limbs)
     if body is not None and t10_height is not None:
-        human = _human_geoms(body, t10_height)
+        human, legs = _human_geoms(body, t10_height)
     else:
-        human = (
-            '<geom name="trunk" type="box" pos="0 0 0" size="0.12 0.18 0.3" '
-            'rgba="0.6 0.6 0.7 1" contype="0" conaffinity="0"/>'
+        human, legs = (
+            (
+                '<geom name="trunk" type="box" pos="0 0 0" size="0.12 0.18 0.3" '
+                'rgba="0.6 0.6 0.7 1" contype="0" conaffinity="0"/>'
+            ),
+            "",
         )
+    harness = f"""    {human}
+    <body name="harness" pos="0 0 0">
+      <site name="t10" pos="0 0 0" size="0.02" rgba="0.1 0.3 1 1"/>
+{limbs_xml}
+    </body>"""
+    if trunk_pivot is not None:
+        c = np.asarray(trunk_pivot, float)
+        harness = f"""    <body name="trunk" pos="{_vec(c)}">
+      <joint name="trunk_flexion" type="hinge" axis="0 1 0"/>
+      <joint name="trunk_lateral" type="hinge" axis="1 0 0"/>
+      <joint name="trunk_axial" type="hinge" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="{POINT_MASS_INERTIA:g}"
+                diaginertia="{_vec([POINT_MASS_INERTIA] * 3)}"/>
+      <frame pos="{_vec(-c)}">
+{harness}
+      </frame>
+    </body>"""
     return f"""<mujoco model="{name}">
   <compiler angle="radian" autolimits="true"/>
   <visual><global offwidth="1920" offheight="1080"/></visual>
@@ -123,11 +161,8 @@ def to_mjcf(
   </option>
   <worldbody>
     <light pos="0 -2 3" dir="0 1 -1.2"/>
-    {human}
-    <body name="harness" pos="0 0 0">
-      <site name="t10" pos="0 0 0" size="0.02" rgba="0.1 0.3 1 1"/>
-{limbs_xml}
-    </body>
+    {legs}
+{harness}
   </worldbody>
   <sensor>
     <force name="t10_force" site="t10"/>

@@ -10,6 +10,11 @@ accelerations (qpos, qvel, qacc), inverse dynamics (``mjx.inverse``) fills the s
 
 (the sensors report what the trunk exerts on the harness; SPEC section 3). Everything is
 jit- and vmap-able; leading batch dimensions are vmapped.
+
+A moving trunk (issue 28) is a body ``trunk`` on three driven hinges, the model's first
+coordinates (:data:`~srl_jax.physics.mjcf.TRUNK_JOINTS`, ``to_mjcf(..., trunk_pivot=)``):
+its angles, rates and accelerations come from ``load.trunk`` and go into the same inverse
+dynamics call; the sensors on the harness then read in the turning frame H.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from srl_jax.physics.mjcf import joint_names, to_mjcf
+from srl_jax.physics.mjcf import TRUNK_JOINTS, joint_names, to_mjcf
 
 __all__ = [
     "MjxSystem",
@@ -58,6 +63,7 @@ def _import_mjx():
         "joint_names",
         "joint_range",
         "torque_limit",
+        "trunk_dofs",
     ],
 )
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +79,8 @@ class MjxSystem:
         joint_names: the joints, in qpos order.
         joint_range: each joint's (low, high) range (rad or m), -inf/inf where unlimited.
         torque_limit: each joint's actuator force limit (N m or N), inf where none.
+        trunk_dofs: 3 where the model's first coordinates are a moving trunk's hinges
+            (not counted in ``n_limbs``, ``joint_names``, ranges or limits), else 0.
     """
 
     model: object
@@ -82,6 +90,7 @@ class MjxSystem:
     joint_names: tuple[str, ...]
     joint_range: tuple[tuple[float, float], ...] = ()
     torque_limit: tuple[float, ...] = ()
+    trunk_dofs: int = 0
 
     @property
     def limited(self) -> bool:
@@ -135,14 +144,16 @@ def mjx_system_from_model(model, sensors) -> MjxSystem:
             adr[sensor] = int(model.sensor_adr[sid])
     joints = tuple(joint_names(model))
     ranges, limit = _joint_limits(model)
+    k = len(TRUNK_JOINTS) if joints[: len(TRUNK_JOINTS)] == TRUNK_JOINTS else 0
     return MjxSystem(
         model=mjx.put_model(model),
         torque_adr=tuple(adr[t] for _, t in sensors),
         force_adr=tuple(adr[f] for f, _ in sensors),
-        n_limbs=int(model.nq),
-        joint_names=joints,
-        joint_range=tuple(tuple(map(float, r)) for r in ranges),
-        torque_limit=tuple(map(float, limit)),
+        n_limbs=int(model.nq) - k,
+        joint_names=joints[k:],
+        joint_range=tuple(tuple(map(float, r)) for r in ranges[k:]),
+        torque_limit=tuple(map(float, limit[k:])),
+        trunk_dofs=k,
     )
 
 
@@ -157,13 +168,15 @@ def mjx_system_from_xml(xml: str) -> MjxSystem:
     return mjx_system_from_model(mujoco.MjModel.from_xml_string(xml), [("t10_force", "t10_torque")])
 
 
-def mjx_system(system, load_sites: tuple[tuple[int, float], ...] = ()) -> MjxSystem:
+def mjx_system(
+    system, load_sites: tuple[tuple[int, float], ...] = (), trunk_pivot=None
+) -> MjxSystem:
     """The :class:`MjxSystem` of an analytic :class:`~srl_jax.System` (via its MJCF).
 
-    ``load_sites``: (limb, distance) of each load's site ``load{j}``
-    (:func:`~srl_jax.physics.mjcf.to_mjcf`).
+    ``load_sites``: (limb, distance) of each load's site ``load{j}``; ``trunk_pivot``: the
+    point of H a moving trunk turns about, or None (:func:`~srl_jax.physics.mjcf.to_mjcf`).
     """
-    return mjx_system_from_xml(to_mjcf(system, load_sites=load_sites))
+    return mjx_system_from_xml(to_mjcf(system, load_sites=load_sites, trunk_pivot=trunk_pivot))
 
 
 def _load_forces(msys: MjxSystem, load, q, v, a):
@@ -209,8 +222,21 @@ def _inverse(
     """
     mjx = _import_mjx()
     loaded = load is not None and load.n_loads > 0
+    moving = load is not None and load.trunk is not None
+    k = msys.trunk_dofs
+    if moving and not k:
+        raise ValueError(
+            "load.trunk: a moving trunk is not allowed on this model; allowed: a model with "
+            "the trunk's hinges (srl_jax.physics.mjcf.to_mjcf's trunk_pivot)"
+        )
 
-    def one(q, v, a, mass=None, force=None):
+    def one(q, v, a, mass=None, force=None, tq=None, tv=None, ta=None):
+        if k:  # the trunk's hinges first: still unless the trunk moves
+            zero = jnp.zeros(q.shape[:-1] + (k,), q.dtype)
+            q, v, a = (
+                jnp.concatenate([zero if x is None else x.astype(q.dtype), y], -1)
+                for x, y in ((tq, q), (tv, v), (ta, a))
+            )
         data = mjx.make_data(msys.model).replace(qpos=q, qvel=v, qacc=a)
         if loaded:
             values = dataclasses.replace(load, mass=mass, force=force)
@@ -222,24 +248,26 @@ def _inverse(
         qfrc = data.qfrc_inverse
         if loaded:
             qfrc = qfrc - jax.vjp(position, q)[1](total)[0]
-        return jnp.concatenate([data.sensordata, qfrc])
+        return jnp.concatenate([data.sensordata, qfrc[k:]])
 
     states = [theta, omega, alpha]
+    ranks = [1, 1, 1]
     if loaded:
         states += [load.mass, load.force]
+        ranks += [1, 2]
+    if moving:
+        trunk = load.trunk
+        states += [trunk.angle, trunk.rate, trunk.acceleration]
+        ranks += [1, 1, 1]
     batch = jnp.broadcast_shapes(
-        theta.shape[:-1],
-        omega.shape[:-1],
-        alpha.shape[:-1],
-        *([load.mass.shape[:-1], load.force.shape[:-2]] if loaded else []),
+        *(x.shape[: x.ndim - r] for x, r in zip(states, ranks, strict=True))
     )
     flat = [
-        jnp.broadcast_to(x, batch + x.shape[len(x.shape) - k :]).reshape(
-            (-1,) + x.shape[len(x.shape) - k :]
-        )
-        for x, k in zip(states, (1, 1, 1, 1, 2), strict=False)
+        jnp.broadcast_to(x, batch + x.shape[x.ndim - r :]).reshape((-1,) + x.shape[x.ndim - r :])
+        for x, r in zip(states, ranks, strict=True)
     ]
-    out = jax.vmap(one)(*flat)
+    args = flat[:3] + (flat[3:5] if loaded else [None, None]) + (flat[-3:] if moving else [])
+    out = jax.vmap(one)(*args)
     # The model's dtype follows jax_enable_x64; the result takes the inputs' dtype.
     return out.reshape(batch + out.shape[-1:]).astype(jnp.result_type(theta, omega, alpha))
 

@@ -19,9 +19,13 @@ from srl_jax.core.checks import ModelError, SuspiciousValueWarning, check_dtype
 from srl_jax.core.types import LoadSchedule, PlannerConfig, PlannerParams, System
 from srl_jax.physics.mjcf import to_mjcf
 from srl_jax.physics.mjx_backend import mjx_system, mjx_system_from_model
+from srl_jax.physics.trunk import TrunkSchedule
 from srl_jax.setup.anthropometry import Body, body_from_table
+from srl_jax.setup.balance import body_model
 from srl_jax.setup.config import Config, ConfigError, LimbConfig, validated
 from srl_jax.setup.models import compiled_model, inertia_warnings, model_path
+from srl_jax.setup.motion_file import motion_path, read_motion_file
+from srl_jax.setup.sections import BalanceConfig
 from srl_jax.task.objective import TERMS, Objective
 
 __all__ = [
@@ -33,10 +37,12 @@ __all__ = [
     "build_loads",
     "build_planner",
     "build_system",
+    "build_trunk",
     "build_valid",
     "l5s1_height",
     "mount_point",
     "t10_height",
+    "trunk_pivot",
 ]
 
 
@@ -100,7 +106,9 @@ def _system_of(config: Config, dtype):
         return _mjcf_system(config)
     system = build_analytic_system(config, dtype=dtype)
     if config.backend == "mjx":
-        return mjx_system(system, _load_sites(config, body_of(config)))
+        body = body_of(config)
+        pivot = None if config.wearer.motion is None else trunk_pivot(config, body)
+        return mjx_system(system, _load_sites(config, body), trunk_pivot=pivot)
     return system
 
 
@@ -322,6 +330,7 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         first_steps=p.plan.first_steps,
         objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
         mjx_scoring=p.mjx_scoring,
+        disturbance_future=config.wearer.sensing.disturbance_future,
     )
     alpha_max, delta_max = p.alpha_max_deg_s2, p.delta_max_deg
     joints = config.joint_list
@@ -342,8 +351,112 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         disturbance_duration=jnp.asarray(config.disturbance.duration_s, dtype=dtype),
         objective=build_objective(config, body=body, dtype=dtype),
         loads=_loads_schedule(config, dtype, body),
+        trunk=_trunk_schedule(config, dtype, body),
+        balance=_body_model(config, dtype, body),
     )
     return static, params
+
+
+def trunk_pivot(config: Config, body: Body | None = None) -> tuple[float, float, float]:
+    """The point of H (m) the wearer's trunk turns about: ``pivot_m``, or L5/S1."""
+    motion = config.wearer.motion
+    if motion is not None and motion.pivot_m is not None:
+        return tuple(motion.pivot_m)
+    body = body or body_of(config)
+    return (0.0, 0.0, l5s1_height(config, body) - t10_height(config, body))
+
+
+def smoothed(x, sigma: float):
+    """The samples x (K, ...) smoothed along their first axis by a Gaussian of ``sigma`` samples.
+
+    Zero phase, the ends padded with their values; ``sigma`` 0 returns x. A recorded
+    motion's rates and accelerations are central differences of it: without smoothing, a
+    reading's jitter of e on a period dt becomes accelerations of order e / dt^2.
+    """
+    import numpy as np
+
+    if sigma <= 0:
+        return x
+    half = int(math.ceil(4 * sigma))
+    k = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma) ** 2)
+    k /= k.sum()
+    padded = np.concatenate([np.repeat(x[:1], half, 0), x, np.repeat(x[-1:], half, 0)])
+    return np.stack([np.convolve(padded[:, i], k, mode="valid") for i in range(x.shape[1])], -1)
+
+
+def _trunk_schedule(config: Config, dtype, body: Body | None) -> TrunkSchedule | None:
+    """The :class:`~srl_jax.physics.trunk.TrunkSchedule` of ``wearer`` (None: still)."""
+    import jax
+    import numpy as np
+
+    motion, sensing = config.wearer.motion, config.wearer.sensing
+    if motion is None:
+        return None
+    dt = config.planner.control_period_s
+
+    def array(x):
+        return jnp.asarray(x, dtype=dtype)
+
+    table = np.zeros((0, 3, 3))
+    if motion.kind == "recorded":
+        try:
+            t, angles = read_motion_file(motion_path(config), config.planner)
+        except ValueError as error:
+            raise ConfigError(f"{config.source}: wearer.motion.file: {error}") from None
+        grid = np.arange(0.0, t[-1] + 0.5 * dt, dt)
+        angle = np.stack([np.interp(grid, t, angles[:, i]) for i in range(3)], -1)
+        angle = smoothed(angle, motion.smoothing_s / dt)
+        rate = np.gradient(angle, dt, axis=0)
+        table = np.stack([angle, rate, np.gradient(rate, dt, axis=0)], -1)
+    return TrunkSchedule(
+        target=array(np.deg2rad([motion.flexion_deg, motion.lateral_deg, motion.axial_deg])),
+        start=array(motion.start_s),
+        duration=array(motion.duration_s),
+        hold=array(motion.hold_s),
+        amplitude=array(np.deg2rad(motion.amplitude_deg)),
+        period=array(motion.period_s),
+        table=array(table),
+        table_dt=array(dt),
+        pivot=array(trunk_pivot(config, body)),
+        estimate=array(np.zeros((0, 3, 2))),
+        estimate_lag=array(0.0),
+        rate_time=array(sensing.rate_time_s),
+        rate_std=array(math.radians(sensing.rate_std_deg_s)),
+        noise=array(np.deg2rad([sensing.noise_deg, sensing.noise_deg_s])),
+        latency=jnp.asarray(sensing.latency_steps, jnp.int32),
+        key=jax.random.PRNGKey(sensing.seed),
+        kind=motion.kind,
+        future=sensing.future,
+    )
+
+
+def _body_model(config: Config, dtype, body: Body | None):
+    """The wearer's :class:`~srl_jax.physics.balance.BodyModel` (None: not reported)."""
+    wearer = config.wearer
+    body_term = config.objective is not None and any(
+        TERMS[t.kind].body for t in config.objective.terms
+    )
+    if wearer.motion is None and wearer.balance is None and not body_term:
+        return None
+    balance = wearer.balance or BalanceConfig()
+    body = body or body_of(config)
+    return body_model(
+        body,
+        t10_height(config, body),
+        trunk_pivot(config, body),
+        stance_width=balance.stance_width_m,
+        foot_length=balance.foot_length_m,
+        margin_threshold=balance.margin_threshold_m,
+        dtype=dtype,
+    )
+
+
+def build_trunk(config: Config, *, dtype=None, body: Body | None = None) -> TrunkSchedule | None:
+    """The :class:`~srl_jax.physics.trunk.TrunkSchedule` of a config's ``wearer`` (None: still).
+
+    ``body``: the wearer (L5/S1, the default pivot).
+    """
+    return _trunk_schedule(validated(config), check_dtype(dtype), body)
 
 
 def l5s1_height(config, body=None) -> float:

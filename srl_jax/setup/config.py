@@ -35,6 +35,7 @@ from srl_jax.setup.fields import (
     ranged,
 )
 from srl_jax.setup.models import resolve_joints
+from srl_jax.setup.motion_file import motion_path, read_motion_file
 from srl_jax.setup.sections import (
     CaseConfig,
     ContactConfig,
@@ -51,6 +52,7 @@ from srl_jax.setup.sections import (
     PlannerSettings,
     RefineConfig,
     SamplerConfig,
+    WearerConfig,
 )
 from srl_jax.setup.yaml_file import read_yaml
 
@@ -94,6 +96,8 @@ class Config(StrictModel):
             |M| about T10, as the paper.
         payloads: masses the limbs pick up and set down (:class:`PayloadConfig`).
         contacts: forces from the surroundings on the limbs (:class:`ContactConfig`).
+        wearer: the wearer's trunk in motion and what the planner senses of it
+            (:class:`~srl_jax.setup.sections.WearerConfig`; default: still, known).
     """
 
     name: str = "srl"
@@ -110,6 +114,7 @@ class Config(StrictModel):
     objective: ObjectiveConfig | None = None
     payloads: tuple[PayloadConfig, ...] = ()
     contacts: tuple[ContactConfig, ...] = ()
+    wearer: WearerConfig = WearerConfig()
     cases: dict[str, CaseConfig] = Field(default_factory=dict)
     mass_sweep_percent_bm: tuple[ranged("mass_percent_bm"), ...] = (5.0, 10.0, 15.0, 20.0)
 
@@ -177,6 +182,7 @@ class Config(StrictModel):
                 "allowed with planner.kind 'held'; allowed: 0, or a receding planner (rh_*)"
             )
         self._check_loads()
+        self._check_wearer()
         n_comp = len(self.moving_limbs)
         for case_name, case in self.cases.items():
             for field in ("theta0_deg", "omega0_deg_s"):
@@ -234,6 +240,53 @@ class Config(StrictModel):
                         "window is fitted once per episode, so it would see the load in "
                         "advance); allowed: true, or planner.mjx_scoring: exact"
                     )
+
+    def _check_wearer(self) -> None:
+        """The trunk's motion and sensing against the episode, the model and the planner.
+
+        The config's ``wearer`` and each case's own.
+        """
+        self._check_one_wearer("wearer", self.wearer)
+        for name, case in self.cases.items():
+            if case.wearer is not None:
+                self._check_one_wearer(f"cases.{name}.wearer", case.wearer)
+
+    def _check_one_wearer(self, where: str, wearer) -> None:
+        motion, sensing = wearer.motion, wearer.sensing
+        episode_s = self.planner.n_steps * self.planner.control_period_s
+        if motion is not None and motion.kind == "bend" and motion.start_s >= episode_s:
+            raise ValueError(
+                f"{where}.motion.start_s: value {motion.start_s:g} is outside the episode; "
+                f"allowed: 0 to {episode_s:g} s"
+            )
+        if motion is not None and motion.kind == "recorded":
+            try:
+                read_motion_file(motion_path(self, motion), self.planner)
+            except ValueError as error:
+                raise ValueError(f"{where}.motion.file: {error}") from None
+        if motion is not None and self.model is not None:
+            raise ValueError(
+                f"{where}.motion: a moving trunk is not allowed with an MJCF 'model' yet; "
+                "allowed: a config with 'limbs' (either backend)"
+            )
+        if sensing.future != "known" and motion is None:
+            raise ValueError(
+                f"{where}.sensing.future: value {sensing.future!r} is not allowed without "
+                f"{where}.motion; allowed: 'known' (a still trunk has nothing to sense)"
+            )
+        unknown = sensing.future != "known" or sensing.disturbance_future != "known"
+        if (
+            unknown
+            and self.backend == "mjx"
+            and self.planner.kind != "held"
+            and self.planner.mjx_scoring == "quadratic"
+        ):
+            raise ValueError(
+                f"{where}.sensing: a future that is not known is not allowed with a receding "
+                "planner on an MJX model with mjx_scoring 'quadratic' (its model of every "
+                "window is fitted once per episode, so it would see the future); allowed: "
+                "future and disturbance_future 'known', or planner.mjx_scoring: exact"
+            )
 
     def _warn_suspicious(self) -> None:
         """One warning per legal but unlikely value (a fraction for a percent, ...)."""

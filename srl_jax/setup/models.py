@@ -27,9 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from srl_jax.core.checks import ModelError
-from srl_jax.physics.loads import loads_at
+from srl_jax.physics.loads import loads_at, with_trunk
 from srl_jax.physics.mjcf import joint_names
 from srl_jax.physics.mjx_backend import mjx_outputs
+from srl_jax.physics.trunk import trunk_motion
 
 __all__ = [
     "PLACEHOLDER_GYRATION_M",
@@ -271,20 +272,25 @@ def resolve_joints(config) -> list[tuple[str, str]]:
     )
 
 
-def joint_forces(system, result, loads=None):
+def joint_forces(system, result, loads=None, trunk=None):
     """(T, n) each joint's inverse-dynamics force over an episode (N m or N).
 
     What each actuator gives (gravity, inertia and the motion), at the states and
     accelerations of the :class:`~srl_jax.Result`; ``loads``: the episode's
     :class:`~srl_jax.core.types.LoadSchedule` (``params.loads``), whose payloads and forces
-    the actuators carry too, or None.
+    the actuators carry too, or None; ``trunk``: its
+    :class:`~srl_jax.physics.trunk.TrunkSchedule` (``params.trunk``), the trunk's true
+    motion, or None (still).
     """
     import jax.numpy as jnp
 
     state = [jnp.asarray(x) for x in (result.theta, result.omega, result.alpha)]
-    return _joint_forces(
-        system, *state, None if loads is None else loads_at(loads, jnp.asarray(result.t))
+    t = jnp.asarray(result.t)
+    load = with_trunk(
+        None if loads is None else loads_at(loads, t),
+        None if trunk is None else trunk_motion(trunk, t),
     )
+    return _joint_forces(system, *state, load)
 
 
 @functools.cache
@@ -298,13 +304,13 @@ def _joint_forces(system, q, v, a, load=None):
     return _forces_fn()(system, q, v, a, load)
 
 
-def torque_report(system, result, loads=None) -> list[dict]:
+def torque_report(system, result, loads=None, trunk=None) -> list[dict]:
     """Per joint with an actuator limit: the episode's largest |force| against the limit.
 
     Rows ``{"joint", "max", "limit", "share"}`` (share = max / limit), largest share first.
-    ``loads``: as :func:`joint_forces`'.
+    ``loads``, ``trunk``: as :func:`joint_forces`'.
     """
-    forces = np.abs(np.asarray(joint_forces(system, result, loads))).max(axis=0)
+    forces = np.abs(np.asarray(joint_forces(system, result, loads, trunk))).max(axis=0)
     rows = [
         {"joint": name, "max": float(f), "limit": float(lim), "share": float(f / lim)}
         for name, f, lim in zip(system.joint_names, forces, system.torque_limit, strict=True)

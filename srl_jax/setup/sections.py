@@ -30,6 +30,7 @@ from srl_jax.setup.fields import (
 from srl_jax.task.objective import KINDS, TERMS
 
 __all__ = [
+    "BalanceConfig",
     "CaseConfig",
     "ContactConfig",
     "DisturbanceConfig",
@@ -38,6 +39,7 @@ __all__ = [
     "JointPatterns",
     "LimbConfig",
     "ModelConfig",
+    "MotionConfig",
     "ObjectiveConfig",
     "ObjectiveTerm",
     "PayloadConfig",
@@ -45,6 +47,9 @@ __all__ = [
     "PlannerSettings",
     "RefineConfig",
     "SamplerConfig",
+    "SensingConfig",
+    "TRUNK_RANGES_DEG",
+    "WearerConfig",
 ]
 
 
@@ -423,20 +428,156 @@ class ObjectiveConfig(StrictModel):
         return self
 
 
+EventTime = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
+
+
+TRUNK_RANGES_DEG = {"flexion": (-40.0, 100.0), "lateral": (-45.0, 45.0), "axial": (-60.0, 60.0)}
+"""Physiological ranges of the trunk's angles about L5/S1 (deg): extension to forward
+flexion of the trunk with the hips, lateral bending, axial rotation (whole-trunk ranges of
+standing adults; a motion beyond them is refused)."""
+
+
+def _trunk_angle(axis: str):
+    low, high = TRUNK_RANGES_DEG[axis]
+    return Annotated[float, Field(strict=True, ge=low, le=high, allow_inf_nan=False)]
+
+
+class MotionConfig(StrictModel):
+    """How the wearer's trunk moves (issue 28): it turns about a pivot, L5/S1 by default.
+
+    Angles: flexion (forward +), lateral bending (right +), axial rotation (left +), applied
+    in that order (:mod:`srl_jax.physics.trunk`).
+
+    Attributes:
+        kind: ``bend`` (a minimum-jerk move to the angles from ``start_s`` over
+            ``duration_s``, a hold of ``hold_s``, and the same move back), ``sway``
+            (``amplitude_deg sin(2 pi t / period_s)`` per axis) or ``recorded`` (``file``: a
+            CSV of ``t_s, flexion_deg, lateral_deg, axial_deg``, resampled to the control
+            period).
+        flexion_deg, lateral_deg, axial_deg: the bend's angles.
+        start_s, duration_s, hold_s: the bend's times.
+        amplitude_deg, period_s: the sway's, per axis (flexion, lateral, axial).
+        file: the recorded motion (relative to the config file's folder).
+        smoothing_s: the recorded motion, resampled to the control period, is smoothed by a
+            zero-phase Gaussian of this standard deviation before its rates and
+            accelerations are taken (central differences); 0: as it is.
+        pivot_m: the point of H the trunk turns about (m; default: L5/S1, from the body).
+    """
+
+    kind: Literal["bend", "sway", "recorded"]
+    flexion_deg: _trunk_angle("flexion") = 0.0
+    lateral_deg: _trunk_angle("lateral") = 0.0
+    axial_deg: _trunk_angle("axial") = 0.0
+    start_s: EventTime = 0.0
+    duration_s: Annotated[float, Field(strict=True, gt=0, le=60, allow_inf_nan=False)] = 1.0
+    hold_s: Annotated[float, Field(strict=True, ge=0, le=3600, allow_inf_nan=False)] = 0.0
+    amplitude_deg: tuple[
+        Annotated[float, Field(strict=True, ge=0, le=40, allow_inf_nan=False)], ...
+    ] = (0.0, 0.0, 0.0)
+    period_s: tuple[
+        Annotated[float, Field(strict=True, gt=0.1, le=60, allow_inf_nan=False)], ...
+    ] = (
+        2.0,
+        2.0,
+        2.0,
+    )
+    file: Annotated[str, Field(min_length=1)] | None = None
+    smoothing_s: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.05
+    pivot_m: tuple[Coordinate, Coordinate, Coordinate] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> MotionConfig:
+        for field in ("amplitude_deg", "period_s"):
+            if len(getattr(self, field)) != 3:
+                raise ValueError(
+                    f"{field}: value {list(getattr(self, field))} is not allowed; allowed: 3 "
+                    "values (flexion, lateral, axial)"
+                )
+        if (self.kind == "recorded") != (self.file is not None):
+            raise ValueError(
+                f"file: value {self.file!r} is not allowed with kind {self.kind!r}; allowed: "
+                "a file for kind 'recorded' (and only for it)"
+            )
+        return self
+
+
+class SensingConfig(StrictModel):
+    """What the planner knows of the trunk's and the disturbing limb's future (issue 28).
+
+    Attributes:
+        future: ``known`` (the oracle: the trunk's motion to the episode's end), ``predicted``
+            (a Kalman filter on a simulated IMU, its prediction over the planning window) or
+            ``still`` (the trunk assumed to stay at the filter's current angles).
+        noise_deg, noise_deg_s: the IMU's white noise on angles and rates (standard
+            deviations).
+        latency_steps: control periods between a motion and its reading.
+        rate_time_s, rate_std_deg_s: the filter's model of the trunk: rates that decay with
+            this correlation time, of this standard deviation (:mod:`srl_jax.physics.sensing`).
+        seed: the IMU noise's seed.
+        disturbance_future: ``known`` (the paper's) or ``predicted``: the disturbing limb's
+            motion seen only as it happens (as when the wearer teleoperates it).
+    """
+
+    future: Literal["known", "predicted", "still"] = "known"
+    noise_deg: Annotated[float, Field(strict=True, ge=0, le=30, allow_inf_nan=False)] = 0.5
+    noise_deg_s: Annotated[float, Field(strict=True, ge=0, le=300, allow_inf_nan=False)] = 2.0
+    latency_steps: Annotated[int, Field(strict=True, ge=0, le=1000)] = 1
+    rate_time_s: Annotated[float, Field(strict=True, gt=0, le=60, allow_inf_nan=False)] = 0.5
+    rate_std_deg_s: Annotated[float, Field(strict=True, gt=0, le=1000, allow_inf_nan=False)] = 30.0
+    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+    disturbance_future: Literal["known", "predicted"] = "known"
+
+
+class BalanceConfig(StrictModel):
+    """The wearer's own body and base of support, for the balance series (issue 28).
+
+    Attributes:
+        stance_width_m: the feet's outer width (default: the hip breadth).
+        foot_length_m: the foot's length (default: de Leva's, scaled to the stature).
+        margin_threshold_m: a margin of stability below this counts as time near the edge.
+    """
+
+    stance_width_m: Annotated[float, Field(strict=True, gt=0, le=2, allow_inf_nan=False)] | None = (
+        None
+    )
+    foot_length_m: Annotated[float, Field(strict=True, gt=0, le=1, allow_inf_nan=False)] | None = (
+        None
+    )
+    margin_threshold_m: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.05
+
+
+class WearerConfig(StrictModel):
+    """The wearer in motion: how the trunk moves and what the planner senses of it.
+
+    Attributes:
+        motion: the trunk's motion (:class:`MotionConfig`); None: still, as the paper's.
+        sensing: :class:`SensingConfig`.
+        balance: the wearer's body and support (:class:`BalanceConfig`); the balance series
+            are reported where it is given or the trunk moves.
+    """
+
+    motion: MotionConfig | None = None
+    sensing: SensingConfig = SensingConfig()
+    balance: BalanceConfig | None = None
+
+
 class CaseConfig(StrictModel):
-    """Initial state of the moving limbs (config order), and whether to compensate."""
+    """Initial state of the moving limbs (config order), and whether to compensate.
+
+    ``wearer``: the case's own trunk motion and sensing, in place of the config's (a
+    lateral bend beside a forward one); None: the config's.
+    """
 
     theta0_deg: tuple[ranged("angle_deg"), ...]
     omega0_deg_s: tuple[ranged("rate_deg_s"), ...]
     compensate: Annotated[bool, Field(strict=True)] = True
+    wearer: WearerConfig | None = None
 
 
 LoadPoint = (
     Literal["tip"] | Annotated[float, Field(strict=True, ge=0, le=10.0, allow_inf_nan=False)]
 )
 """Where a load sits: ``tip``, a distance (m) from the limb's pivot along the limb, or a site."""
-
-EventTime = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
 
 
 class PayloadConfig(StrictModel):

@@ -11,6 +11,10 @@ apply to the wearer at T10 (:func:`srl_jax.physics.dynamics.system_wrench`):
   below T10 (the ankles' vertical), and W the weight the feet carry statically, the
   wearer's and the limbs' (a rigid wearer standing still on flat ground, his own centre of
   mass over O; see docs/model.md);
+* ``lumbar_total``: |A (M - P x F + B)|, the moment about L5/S1 (P) of everything above it:
+  the robot's, and B = sum_j (r_j - P) x m_j g_eff(r_j) of the wearer's upper body
+  (:mod:`srl_jax.physics.balance`; in a moving trunk's frame), a part no choice of the
+  planner changes but which sets where the minimum is (N m);
 * ``jerk``: |alpha_k - alpha_{k-1}| / dt over the compensating limbs (rad/s^3), the
   acceleration before the episode being 0 (the nominal's).
 
@@ -38,7 +42,8 @@ from jax import Array
 
 from srl_jax.physics.backend import backend_of, system_wrench
 from srl_jax.physics.dynamics import MomentBasis
-from srl_jax.physics.loads import loads_at
+from srl_jax.physics.loads import loads_at, with_trunk
+from srl_jax.physics.trunk import frame_gravity, trunk_at
 
 __all__ = [
     "KINDS",
@@ -49,9 +54,11 @@ __all__ = [
     "objective_series",
     "objective_terms",
     "objective_terms_at",
+    "has_body_terms",
     "safe_norm",
     "term_bases",
     "term_maps",
+    "term_offsets",
     "term_vectors",
     "wrench_kinds",
 ]
@@ -69,11 +76,14 @@ class TermKind(NamedTuple):
         to_term: ``(about, objective, system) -> (3, 6)``, the term's linear map of the
             wrench from ``about`` = [I, -[P]x] (the moment about the point P, M - P x F),
             before the weights; None for the jerk.
+        body: whether the wearer's upper body's moment about P adds to the term's vector
+            (:func:`term_offsets`; it needs the wearer's body, ``params.balance``).
     """
 
     unit: str
     point: str | None
     to_term: Callable[..., Array] | None
+    body: bool = False
 
 
 def _moment_about(about: Array, objective, system) -> Array:
@@ -92,6 +102,7 @@ TERMS: dict[str, TermKind] = {
     "l5s1_moment": TermKind("N m", "l5s1", _moment_about),
     "moment": TermKind("N m", "given", _moment_about),
     "cop_shift": TermKind("m", "floor", _cop_shift),
+    "lumbar_total": TermKind("N m", "l5s1", _moment_about, body=True),
     "jerk": TermKind("rad/s^3", None, None),
 }
 """The objective's term kinds: a new wrench term is one entry here (and its test against
@@ -168,6 +179,37 @@ def term_vectors(kinds: tuple[str, ...], objective: Objective, system, wrench: A
     return jnp.einsum("tij,...j->...ti", term_maps(kinds, objective, system), wrench)
 
 
+def has_body_terms(kinds: tuple[str, ...]) -> bool:
+    """Whether a term adds the wearer's own upper body (``lumbar_total``; static)."""
+    return any(TERMS[k].body for k in kinds)
+
+
+def term_offsets(kinds: tuple[str, ...], objective: Objective, system, body, trunk, rows: int):
+    """(W, R, 3) what the wearer's upper body adds to each wrench term's vector at R rows.
+
+    A_t w_t sum_j (r_j - P_t) x m_j g_eff(r_j) for a ``body`` term (P_t its point), 0 for
+    the others; ``body`` the :class:`~srl_jax.physics.balance.BodyModel`, ``trunk`` the
+    trunk's :class:`~srl_jax.physics.trunk.TrunkState` at the rows (None: still, g).
+    """
+    g = backend_of(system).gravity(system).astype(objective.weight.dtype)
+    points = body.upper_point
+    if trunk is None:
+        geff = jnp.broadcast_to(g, (rows,) + points.shape)
+    else:
+        geff = frame_gravity(
+            trunk, g, jnp.broadcast_to(points, (rows,) + points.shape), 0.0 * points
+        )
+    out = []
+    for t, kind in enumerate(wrench_kinds(kinds)):
+        if not TERMS[kind].body:
+            out.append(jnp.zeros((rows, 3), geff.dtype))
+            continue
+        arm = points - objective.point[t]
+        moment = jnp.sum(jnp.cross(arm, body.upper_mass[:, None] * geff), -2)
+        out.append(objective.weight[t] * objective.axis_weights[t] * moment)
+    return jnp.stack(out)
+
+
 def term_bases(maps: Array, basis: MomentBasis) -> list[MomentBasis]:
     """Each term's :class:`MomentBasis` (3 columns) from a wrench basis (6 columns)."""
     return [MomentBasis(constant=k @ basis.constant, basis=basis.basis @ k.T) for k in maps]
@@ -193,7 +235,14 @@ def objective_terms(config, system, params, result) -> dict[str, Array]:
     """
     if not config.objective:
         return {"t10_moment": result.moment_norm}
-    load = None if params.loads is None else loads_at(params.loads, result.t)
+    # The loads and the trunk as they were (the episode's truth, not a planner's view);
+    # only where there are some (a result without times, as a test's stand-in, needs none).
+    load = None
+    if params.loads is not None or params.trunk is not None:
+        load = with_trunk(
+            None if params.loads is None else loads_at(params.loads, result.t),
+            trunk_at(params.trunk, result.t),
+        )
     return objective_terms_at(
         config, system, params, result.theta, result.omega, result.alpha, load
     )
@@ -207,7 +256,12 @@ def objective_terms_at(config, system, params, theta, omega, alpha, load=None) -
     """
     obj = params.objective
     wrench = system_wrench(system, theta, omega, alpha, load)
-    values = safe_norm(term_vectors(config.objective, obj, system, wrench))
+    vectors = term_vectors(config.objective, obj, system, wrench)
+    if has_body_terms(config.objective):  # the wearer's upper body, at the same rows
+        trunk = None if load is None else load.trunk
+        offsets = term_offsets(config.objective, obj, system, params.balance, trunk, theta.shape[0])
+        vectors = vectors + jnp.moveaxis(offsets, 0, -2)
+    values = safe_norm(vectors)
     out, wrench_index = {}, 0
     for kind in config.objective:
         name = kind

@@ -153,7 +153,9 @@ def _mjx_step_problem(task: Task, theta, omega, tau, free, lo, hi, jerk):
 
     def evaluate(alpha: Array) -> tuple[Array, Array]:
         wrench, forces = outputs(alpha)
-        value = jnp.mean(task.wrench_norm(wrench)) + jerk(alpha)
+        # The wrench's rows are the nominal's 1..H (the predicted states).
+        rows = jnp.arange(1, wrench.shape[-2] + 1)
+        value = jnp.mean(task.wrench_norm(wrench, rows)) + jerk(alpha)
         excess = task.excess(forces) if limited else jnp.asarray(-1.0, value.dtype)
         return value, excess
 

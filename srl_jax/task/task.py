@@ -33,6 +33,7 @@ of an augmented Lagrangian.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import operator
@@ -51,7 +52,14 @@ from srl_jax.physics.dynamics import (
     moment_components,
     wrench_basis,
 )
-from srl_jax.physics.loads import load_wrench, select_loads, take_rows
+from srl_jax.physics.loads import (
+    load_wrench,
+    point_wrench,
+    select_loads,
+    take_rows,
+    trunk_basis,
+    trunk_extra,
+)
 from srl_jax.physics.mjx_backend import mjx_outputs, mjx_wrench
 from srl_jax.physics.mjx_scoring import (
     actuator_limits,
@@ -61,11 +69,14 @@ from srl_jax.physics.mjx_scoring import (
     torque_excess,
     wrench_size,
 )
+from srl_jax.physics.trunk import frame_motion
 from srl_jax.task.objective import (
+    has_body_terms,
     jerk_term,
     objective_terms_at,
     term_bases,
     term_maps,
+    term_offsets,
     term_vectors,
 )
 
@@ -118,13 +129,15 @@ def _fixed_wrench(config: PlannerConfig, system: System, nominal: Nominal) -> Ar
 
 
 def term_models(
-    config: PlannerConfig, system: System, params: PlannerParams, nominal: Nominal
+    config: PlannerConfig, system: System, params: PlannerParams, nominal: Nominal, offsets=None
 ) -> list[tuple[Array, MomentBasis]]:
     """Each wrench term of the objective as (fixed (R, 3), :class:`MomentBasis`).
 
     Analytic backend only: the term's value at a state is |fixed[row] + basis(state)| with
     the compensating limbs' features in the basis. Without an objective: the moment about
     T10 (:func:`fixed_moment`, :func:`~srl_jax.physics.dynamics.moment_basis`).
+    ``offsets``: (W, R, 3) what the wearer's upper body adds to each term
+    (:func:`~srl_jax.task.objective.term_offsets`), or None.
     """
     if not config.objective:
         return [
@@ -137,7 +150,10 @@ def term_models(
     maps = term_maps(config.objective, params.objective, system)
     fixed = _fixed_wrench(config, system, nominal)
     bases = term_bases(maps, wrench_basis(select_limbs(system, config.compensating)))
-    return [(fixed @ k.T, basis) for k, basis in zip(maps, bases, strict=True)]
+    parts = [fixed @ k.T for k in maps]
+    if offsets is not None:
+        parts = [part + offset for part, offset in zip(parts, offsets, strict=True)]
+    return list(zip(parts, bases, strict=True))
 
 
 def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None) -> Array:
@@ -172,9 +188,12 @@ class Task(NamedTuple):
         nominal: every limb's nominal motion at the task's R rows.
         terms: analytic backend: each wrench term's (fixed (R, 3), basis), the limbs the
             layer does not change evaluated once; None on an MJX model.
-        loaded: analytic backend with loads on compensating limbs: (the compensating
-            limbs' system, their :class:`~srl_jax.core.types.PointLoads` at the R rows,
-            each term's map of the wrench (3, 6)); None otherwise.
+        loaded: analytic backend with loads on compensating limbs or a moving trunk: (the
+            compensating limbs' system, their :class:`~srl_jax.core.types.PointLoads` at the
+            R rows, each term's map of the wrench (3, 6), the moving frame's
+            :class:`~srl_jax.physics.loads.TrunkBasis` or None); None otherwise.
+        offsets: (W, R, 3) what the wearer's upper body adds to each wrench term's vector
+            at the rows (an objective with ``lumbar_total``); None otherwise.
     """
 
     config: Any
@@ -183,6 +202,7 @@ class Task(NamedTuple):
     nominal: Nominal
     terms: tuple | None = None
     loaded: tuple | None = None
+    offsets: Array | None = None
 
     @property
     def has_jerk(self) -> bool:
@@ -226,17 +246,28 @@ class Task(NamedTuple):
         wrench = mjx_wrench(
             self.system, *self._full(rows, theta, omega, alpha), take_rows(self.nominal.load, rows)
         )
-        return self.wrench_squares(wrench)
+        return self.wrench_squares(wrench, rows)
 
     def _load_terms(self, rows, theta, omega, alpha, limb_axis) -> tuple:
         """Each term's part (K, 3) from loads on the compensating limbs (or Nones)."""
         if self.loaded is None:
             return (None,) * len(self.terms)
-        sub, load, maps = self.loaded
+        sub, load, maps, frame = self.loaded
         if limb_axis == 0:
             theta, omega, alpha = theta.T, omega.T, alpha.T
-        wrench = load_wrench(sub, take_rows(load, rows), theta, omega, alpha)
-        return tuple(wrench @ k.T for k in maps)
+        if frame is None:
+            wrench = load_wrench(sub, take_rows(load, rows), theta, omega, alpha)
+            return tuple(wrench @ k.T for k in maps)
+        # The moving frame's part by its basis (its constant is in the terms' fixed part),
+        # and the point loads' (if any).
+        outputs = 6 if self.config.objective else 3
+        wrench = trunk_extra(frame, rows, theta, omega, outputs, constant=False)
+        if load.n_loads:
+            wrench = (
+                wrench
+                + point_wrench(sub, take_rows(load, rows), theta, omega, alpha)[..., :outputs]
+            )
+        return tuple(wrench @ k[:, :outputs].T for k in maps)
 
     def norm_at(self, rows, theta, omega, alpha) -> Array:
         """The stage cost's wrench part (K,) at the nominal rows, compensating states (K, c).
@@ -249,7 +280,7 @@ class Task(NamedTuple):
         wrench = mjx_wrench(
             self.system, *self._full(rows, theta, omega, alpha), take_rows(self.nominal.load, rows)
         )
-        return self.wrench_norm(wrench)
+        return self.wrench_norm(wrench, rows)
 
     def _full(self, rows, theta, omega, alpha) -> tuple[Array, Array, Array]:
         """Every limb's state at the rows, the compensating limbs' replaced."""
@@ -259,18 +290,31 @@ class Task(NamedTuple):
             for x, y in zip(self.nominal[:3], (theta, omega, alpha), strict=True)
         )
 
-    def wrench_norm(self, wrench: Array) -> Array:
-        """(...) the stage cost's wrench part of wrenches (..., 3 or 6)."""
+    def wrench_norm(self, wrench: Array, rows=None) -> Array:
+        """(...) the stage cost's wrench part of wrenches (..., 3 or 6) at the nominal's rows.
+
+        ``rows`` (the wrenches' last batch axis): where the wearer's upper body's part of a
+        ``lumbar_total`` term is taken (:attr:`offsets`); needed only with one.
+        """
         if not self.config.objective:
             return jnp.linalg.norm(wrench[..., :3], axis=-1)
-        vectors = term_vectors(self.config.objective, self.params.objective, self.system, wrench)
+        vectors = self._vectors(wrench, rows)
         return jnp.sum(jnp.linalg.norm(vectors, axis=-1), -1)
 
-    def wrench_squares(self, wrench: Array) -> tuple[Array, ...]:
-        """Each wrench term's square (...) of wrenches (..., 3 or 6)."""
+    def _vectors(self, wrench: Array, rows) -> Array:
+        vectors = term_vectors(self.config.objective, self.params.objective, self.system, wrench)
+        if self.offsets is not None:
+            vectors = vectors + jnp.moveaxis(self.offsets[:, rows], 0, -2)
+        return vectors
+
+    def wrench_squares(self, wrench: Array, rows=None) -> tuple[Array, ...]:
+        """Each wrench term's square (...) of wrenches (..., 3 or 6).
+
+        ``rows``: as :meth:`wrench_norm`'s.
+        """
         if not self.config.objective:
             return (jnp.sum(wrench[..., :3] ** 2, axis=-1),)
-        vectors = term_vectors(self.config.objective, self.params.objective, self.system, wrench)
+        vectors = self._vectors(wrench, rows)
         squares = jnp.sum(vectors**2, axis=-1)
         return tuple(jnp.moveaxis(squares, -1, 0))
 
@@ -326,15 +370,34 @@ def make_task(config: PlannerConfig, system, params: PlannerParams, nominal: Nom
     The backend is the system's (:func:`~srl_jax.physics.backend.backend_of`): in closed
     form the limbs the layer does not change are evaluated here, once.
     """
-    terms, loaded = None, None
+    terms, loaded, offsets = None, None, None
+    if has_body_terms(config.objective):
+        trunk = None if nominal.load is None else nominal.load.trunk
+        offsets = term_offsets(
+            config.objective,
+            params.objective,
+            system,
+            params.balance,
+            trunk,
+            nominal.theta.shape[0],
+        )
     if backend_of(system).closed_form:
-        terms = tuple(term_models(config, system, params, nominal))
+        terms = tuple(term_models(config, system, params, nominal, offsets))
         load = select_loads(nominal.load, config.compensating)
         if load is not None:
             sub = select_limbs(system, config.compensating)
+            frame = None
             if config.objective:
                 maps = tuple(term_maps(config.objective, params.objective, system))
             else:
                 maps = (jnp.eye(3, 6, dtype=nominal.theta.dtype),)
-            loaded = (sub, load, maps)
-    return Task(config, system, params, nominal, terms, loaded)
+            if load.trunk is not None:  # the frame's matrices and basis once for the rows
+                load = dataclasses.replace(load, trunk=frame_motion(load.trunk, system.gravity))
+                frame = trunk_basis(sub, load.trunk)
+                constant = jnp.sum(frame.coefficient[:, :, 0, :], 1)  # (R, 6)
+                terms = tuple(
+                    (fixed + constant @ k.T, basis)
+                    for (fixed, basis), k in zip(terms, maps, strict=True)
+                )
+            loaded = (sub, load, maps, frame)
+    return Task(config, system, params, nominal, terms, loaded, offsets)

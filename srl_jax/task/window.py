@@ -141,7 +141,7 @@ def _mjx_window(task: Task, model=None) -> Callable[..., tuple]:
         else:
             out = window_outputs(jax.tree.map(lambda x: x[rows], model), dev, v, r)
         wrench, forces = out[:periods, :n_wrench], out[:, n_wrench:]
-        return task.wrench_squares(wrench), forces
+        return task.wrench_squares(wrench, rows[:periods]), forces
 
     return outputs
 

@@ -1,0 +1,393 @@
+"""A wearer who moves (issue 28): the moving frame against MuJoCo, and planning on a sensed trunk.
+
+    python benchmarks/trunk.py [--episodes 200] [--seed 0] [--states 200] [--out FILE]
+        # output: benchmarks/results/trunk.{json,log}
+    python benchmarks/trunk.py --latency [--latency-episodes 3]
+        # the control step on one core, with prediction (appended to the log)
+    python benchmarks/trunk.py --write-motion
+        # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
+
+**The physics.** --states random states of the paper's four limbs (angles in +-180 deg,
+rates in +-3 rad/s, accelerations in +-10 rad/s^2) and of the trunk (angles in +-0.8 rad,
+rates in +-2 rad/s, accelerations in +-8 rad/s^2) about L5/S1, with a payload and a force in
+the limbs' hands: M and F at T10 of the closed form and of the MJX backend against
+``mujoco.mj_inverse``'s T10 sensors on the trunk's driven hinges (float64).
+
+**Planning on a sensed trunk.** --episodes random bends during limb 2's swing, each from a
+random start of limbs #1, #3, #4 (angles in [-60, 60], [-90, 30], [-60, 60] deg, rates in
++-20 deg/s, as benchmarks/planners.py draws them). A bend: flexion U[10, 60] deg, lateral
+U[-20, 20] deg, axial U[-20, 20] deg, from U[0, 1] s over U[0.5, 1.5] s, held U[0, 1] s and
+back. configs/bending.yaml's system and planner (the recommended one), float64, with the
+planner knowing the trunk's future (``known``, the oracle), predicting it from the IMU with
+the Kalman filter (``predicted``: noise 0.5 deg and 2 deg/s, latency one period, each
+episode's own noise seed) and assuming it still (``still``); and without compensation (the
+twin). The disturbance is known in advance, as in the paper.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+if __name__ == "__main__" and "--latency" in sys.argv:  # pinned before JAX starts
+    os.sched_setaffinity(0, sorted(os.sched_getaffinity(0))[:1])
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+RESULTS = ROOT / "benchmarks" / "results"
+FUTURES = ("known", "predicted", "still")
+
+
+def physics(n: int, seed: int) -> dict:
+    """Worst relative error of both backends against mj_inverse's sensors."""
+    import mujoco
+
+    import srl_jax
+    from srl_jax.core.types import PointLoads
+    from srl_jax.physics.dynamics import wrench_at_t10
+    from srl_jax.physics.mjx_backend import mjx_system, mjx_wrench
+    from srl_jax.physics.trunk import TrunkState
+    from srl_jax.setup.build import trunk_pivot
+
+    config = srl_jax.load_config(CONFIGS / "paper.yaml")
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    pivot = np.asarray(trunk_pivot(config))
+    places = ((1, 0.811), (0, 0.5))
+    xml = srl_jax.to_mjcf(system, load_sites=places, trunk_pivot=pivot)
+    spec = mujoco.MjSpec.from_string(xml)
+    plain = spec.compile()
+    sites = tuple(plain.site(f"load{j}").id for j in range(2))
+    bodies = tuple(int(plain.site_bodyid[s]) for s in sites)
+    msys = mjx_system(system, load_sites=places, trunk_pivot=pivot)
+    rng = np.random.default_rng(seed)
+    tq, tv, ta = (rng.uniform(-x, x, (n, 3)) for x in (0.8, 2.0, 8.0))
+    q, v, a = (rng.uniform(-x, x, (n, 4)) for x in (np.pi, 3.0, 10.0))
+    mass, force = rng.uniform(0.0, 4.0, (n, 2)), rng.normal(0.0, 30.0, (n, 2, 3))
+    trunk = TrunkState(*(jnp.asarray(x) for x in (tq, tv, ta)), jnp.broadcast_to(pivot, (n, 3)))
+    frames = ("world", "limb")
+    common = dict(mass=jnp.asarray(mass), force=jnp.asarray(force), trunk=trunk, frame=frames)
+    closed = PointLoads(distance=jnp.broadcast_to(jnp.asarray([0.811, 0.5]), (n, 2)),
+                        limb=(1, 0), site=(-1, -1), body=(-1, -1), **common)  # fmt: skip
+    on_sites = PointLoads(distance=jnp.zeros((n, 2)), limb=(1, 0), site=sites, body=bodies,
+                          **common)  # fmt: skip
+    state = [jnp.asarray(x) for x in (q, v, a)]
+    got = np.asarray(jax.jit(wrench_at_t10)(system, *state, closed))
+    mjx = np.asarray(jax.jit(mjx_wrench)(msys, *state, on_sites))
+    worst = {"analytic": 0.0, "mjx": 0.0}
+    for k in range(n):
+        ref_spec = spec.copy()
+        for j, m in enumerate(mass[k]):
+            site = ref_spec.site(f"load{j}")
+            body = site.parent.add_body(name=f"payload{j}")
+            body.pos, body.ipos = list(site.pos), [0.0, 0.0, 0.0]
+            body.mass, body.inertia, body.explicitinertial = float(m), [1e-15] * 3, True
+        model = ref_spec.compile()
+        data = mujoco.MjData(model)
+        data.qpos[:] = np.concatenate([tq[k], q[k]])
+        data.qvel[:] = np.concatenate([tv[k], v[k]])
+        data.qacc[:] = np.concatenate([ta[k], a[k]])
+        mujoco.mj_kinematics(model, data)
+        for j, frame in enumerate(frames):
+            s = model.site(f"load{j}").id
+            b = model.site_bodyid[s]
+            f = data.site_xmat[s].reshape(3, 3) @ force[k, j] if frame == "limb" else force[k, j]
+            data.xfrc_applied[b, :3] += f
+            data.xfrc_applied[b, 3:] += np.cross(data.site_xpos[s] - data.xipos[b], f)
+        mujoco.mj_inverse(model, data)
+        t, fo = model.sensor("t10_torque").adr[0], model.sensor("t10_force").adr[0]
+        expect = -np.concatenate([data.sensordata[t : t + 3], data.sensordata[fo : fo + 3]])
+        scale = np.max(np.abs(expect))
+        worst["analytic"] = max(worst["analytic"], float(np.max(np.abs(got[k] - expect)) / scale))
+        worst["mjx"] = max(worst["mjx"], float(np.max(np.abs(mjx[k] - expect)) / scale))
+    return dict(states=n, seed=seed, worst_relative=worst)
+
+
+def draws(n: int, seed: int) -> list[dict]:
+    """n episodes' starts (deg) and bends."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        theta = rng.uniform([-60.0, -90.0, -60.0], [60.0, 30.0, 60.0])
+        omega = rng.uniform(-20.0, 20.0, 3)
+        bend = dict(
+            kind="bend",
+            flexion_deg=float(rng.uniform(10.0, 60.0)),
+            lateral_deg=float(rng.uniform(-20.0, 20.0)),
+            axial_deg=float(rng.uniform(-20.0, 20.0)),
+            start_s=float(rng.uniform(0.0, 1.0)),
+            duration_s=float(rng.uniform(0.5, 1.5)),
+            hold_s=float(rng.uniform(0.0, 1.0)),
+        )
+        out.append(dict(theta0_deg=theta.tolist(), omega0_deg_s=omega.tolist(), motion=bend))
+    return out
+
+
+def episodes(base, rows: list[dict], future: str, objective: dict | None = None) -> list[dict]:
+    """Max and mean |M| of each draw, the layer on and its uncompensated twin.
+
+    One compiled episode for all draws: they change only traced numbers (the start, the
+    bend's angles and times, the IMU noise's key).
+    """
+    import srl_jax
+    import srl_jax.app.experiments
+    from srl_jax.app.experiments import scenario_of
+
+    def config_of(row, i):
+        sensing = dict(base.wearer.sensing.model_dump(), future=future, seed=i)
+        update = {"wearer": {"motion": row["motion"], "sensing": sensing}}
+        if objective is not None:
+            update.update(objective=objective, **{"planner.plan.peak_guard": False})
+        return srl_jax.replace(base, update)
+
+    config = config_of(rows[0], 0)
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    out = []
+    for i, row in enumerate(rows):
+        trunk = srl_jax.build_trunk(config_of(row, i), dtype=jnp.float64)
+        theta0, omega0 = np.radians(row["theta0_deg"]), np.radians(row["omega0_deg_s"])
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        p = params._replace(trunk=trunk)
+        result = srl_jax.episode(static, system, p, scenario, jax.random.key(i))
+        on, off = np.asarray(result.moment_norm), np.asarray(result.moment_norm_off)
+        twin = srl_jax.app.experiments.uncompensated(static, system, p, scenario)
+        out.append(dict(max=float(on.max()), mean=float(on.mean()),
+                        max_off=float(off.max()), mean_off=float(off.mean()),
+                        lumbar=float(np.mean(result.lumbar_total)),
+                        lumbar_off=float(np.mean(twin.lumbar_total))))  # fmt: skip
+    return out
+
+
+def lumbar_summary(t10: list[dict], lumbar: list[dict]) -> dict:
+    """Mean |moment at L5/S1| (wearer and robot): no compensation, |M| at T10, lumbar_total."""
+    n = len(lumbar)
+    off = np.asarray([r["lumbar_off"] for r in lumbar])
+    by_t10 = np.asarray([r["lumbar"] for r in t10[:n]])
+    by_lumbar = np.asarray([r["lumbar"] for r in lumbar])
+    return dict(
+        episodes=n,
+        median_lumbar_off_nm=float(np.median(off)),
+        median_reduction_lumbar_objective=float(np.median(1 - by_lumbar / off)),
+        median_reduction_t10_objective=float(np.median(1 - by_t10 / off)),
+        lumbar_objective_below_off=int(np.sum(by_lumbar < off)),
+        t10_objective_below_off=int(np.sum(by_t10 < off)),
+    )
+
+
+def summary(runs: dict[str, list[dict]]) -> dict:
+    """Per future: against the oracle's mean |M|, and episodes above no compensation."""
+    oracle = np.asarray([r["mean"] for r in runs["known"]])
+    off = np.asarray([r["mean_off"] for r in runs["known"]])
+    peak_off = np.asarray([r["max_off"] for r in runs["known"]])
+    out = {}
+    for name, rows in runs.items():
+        mean = np.asarray([r["mean"] for r in rows])
+        peak = np.asarray([r["max"] for r in rows])
+        ratio = mean / oracle
+        out[name] = dict(
+            median_ratio_to_oracle=float(np.median(ratio)),
+            p95_ratio_to_oracle=float(np.percentile(ratio, 95)),
+            worst_ratio_to_oracle=float(np.max(ratio)),
+            within_5_percent=int(np.sum(ratio <= 1.05)),
+            above_uncompensated_mean=int(np.sum(mean > off * (1 + 1e-9))),
+            above_uncompensated_max=int(np.sum(peak > peak_off * (1 + 1e-9))),
+            median_mean_reduction=float(np.median(1 - mean / off)),
+        )
+    ratio = off / oracle
+    out["none"] = dict(
+        median_ratio_to_oracle=float(np.median(ratio)),
+        p95_ratio_to_oracle=float(np.percentile(ratio, 95)),
+        worst_ratio_to_oracle=float(np.max(ratio)),
+        within_5_percent=int(np.sum(ratio <= 1.05)),
+        above_uncompensated_mean=0,
+        above_uncompensated_max=0,
+        median_mean_reduction=0.0,
+    )
+    return out
+
+
+def table(results: dict) -> str:
+    p = results["physics"]
+    meta = results["meta"]
+    lines = [
+        f"moving frame vs mujoco.mj_inverse's T10 sensors, {p['states']} random states and "
+        f"trunk motions with loads (float64): worst relative error analytic "
+        f"{p['worst_relative']['analytic']:.2e}, mjx {p['worst_relative']['mjx']:.2e}",
+        f"{meta['episodes']} random bends with limb 2's swing (seed {meta['seed']}), "
+        "configs/bending.yaml's planner; mean |M| against the oracle's (future known)",
+        f"{'planner sees':>13} {'median':>8} {'p95':>8} {'worst':>8} {'<= 5 %':>7} "
+        f"{'above uncomp. (mean, max)':>26} {'median reduction':>17}",
+    ]
+    for name in (*FUTURES, "none"):
+        s = results["summary"][name]
+        label = "no comp." if name == "none" else name
+        lines.append(
+            f"{label:>13} {s['median_ratio_to_oracle']:>8.4f} {s['p95_ratio_to_oracle']:>8.4f} "
+            f"{s['worst_ratio_to_oracle']:>8.4f} {s['within_5_percent']:>7d} "
+            f"{s['above_uncompensated_mean']:>13d} {s['above_uncompensated_max']:>12d} "
+            f"{100 * s['median_mean_reduction']:>16.1f} %"
+        )
+    lum = results["lumbar"]
+    lines.append(
+        f"the wearer's total moment at L5/S1 (upper body and robot), mean over the episode, on "
+        f"the first {lum['episodes']} bends (future known): median reduction against no "
+        f"compensation {100 * lum['median_reduction_lumbar_objective']:.1f} % with the "
+        f"lumbar_total objective ({lum['lumbar_objective_below_off']} of {lum['episodes']} "
+        f"below), {100 * lum['median_reduction_t10_objective']:.1f} % with |M| at T10 "
+        f"({lum['t10_objective_below_off']} below); no compensation's median "
+        f"{lum['median_lumbar_off_nm']:.1f} N m"
+    )
+    return "\n".join(lines)
+
+
+def _step_times(name: str, future: str | None, n_episodes: int) -> str:
+    """One row of :func:`latency`: a config's step, every step of a few episodes."""
+    import srl_jax
+    from srl_jax.control.rollout import paper_nominal, uncompensated_peak
+    from srl_jax.core.types import Scenario
+    from srl_jax.physics.sensing import sense_trunk
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from planners import random_states
+
+    config = srl_jax.load_config(CONFIGS / f"{name}.yaml")
+    if future is not None:
+        config = srl_jax.replace(config, {"wearer.sensing.future": future})
+    static, params = srl_jax.build_planner(config)
+    system = srl_jax.build_system(config)
+    comp = jnp.asarray(static.compensating)
+    j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
+    sensed = future not in (None, "known")
+
+    @jax.jit
+    def step(state, k, dev, v, scenario, peak, params):
+        t_k = k.astype(jnp.float32) * params.dt
+        nominal = paper_nominal(static, params, scenario, t_k + j * params.dt, seen_at=t_k)
+        th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
+        alpha, state, _ = srl_jax.layer_step(
+            static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
+        )
+        extra = alpha - nominal.alpha[0, comp]
+        return state, dev + v * params.dt + 0.5 * extra * params.dt**2, v + extra * params.dt
+
+    sense = jax.jit(lambda trunk: sense_trunk(trunk, static.n_steps, params.dt))
+    theta, omega = random_states(n_episodes, 1)
+    times, filter_times = [], []
+    for e in range(n_episodes):
+        scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
+        p = params
+        if sensed:
+            jax.block_until_ready(sense(params.trunk))  # compile
+            start = time.perf_counter()
+            p = params._replace(trunk=jax.block_until_ready(sense(params.trunk)))
+            filter_times.append(time.perf_counter() - start)
+        state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=p)
+        dev = v = jnp.zeros(3, jnp.float32)
+        peak = uncompensated_peak(static, system, p, scenario) if static.peak_guard else None
+        if peak is not None and sensed:  # as the rollout: no bound on a sensed future
+            peak = jnp.asarray(jnp.inf, jnp.float32)
+        jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak, p))
+        for k in range(static.n_steps):
+            start = time.perf_counter()
+            state, dev, v = jax.block_until_ready(
+                step(state, jnp.asarray(k), dev, v, scenario, peak, p)
+            )
+            times.append(time.perf_counter() - start)
+    ms = 1e3 * np.asarray(times)
+    filt = f" {1e3 * np.median(filter_times) / static.n_steps:>14.4f}" if filter_times else ""
+    label = f"{name}.yaml" + (f" ({future})" if future else "")
+    return f"{label:<26} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f}{filt}"
+
+
+def latency(episodes_per_config: int) -> str:
+    """The step's median and 99th percentile (ms) on one core, with the trunk predicted."""
+    runs = [("recommended", None), ("bending", "predicted"), ("bending", "still"),
+            ("bending", "known"), ("recommended", None)]  # fmt: skip
+    rows = [_step_times(name, future, episodes_per_config) for name, future in runs]
+    head = (
+        f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}\n"
+        f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
+        f"{platform.node()}, {episodes_per_config} episodes each; the filter's episode "
+        "(run once before the scan) per step\n"
+        f"{'config':<26} {'median ms':>9} {'p99 ms':>8} {'filter ms/step':>14}"
+    )
+    return head + "\n" + "\n".join(rows)
+
+
+def write_motion() -> Path:
+    """configs/motions/bend_and_turn.csv: a synthetic stand-in for a recording (seeded)."""
+    rng = np.random.default_rng(28)
+    t = np.arange(0.0, 3.0 + 1e-9, 0.02)
+
+    def smooth(x):
+        x = np.clip(x, 0, 1)
+        return x**3 * (10 - 15 * x + 6 * x**2)
+
+    flexion = 35 * (smooth((t - 0.1) / 1.1) - smooth((t - 1.6) / 1.1))
+    lateral = 6 * np.sin(2 * np.pi * t / 2.4)
+    axial = 8 * smooth((t - 0.3) / 1.5) - 8 * smooth((t - 1.9) / 1.0)
+    jitter = rng.normal(0, 0.2, (3, t.size))
+    rows = np.stack([t, flexion + jitter[0], lateral + jitter[1], axial + jitter[2]], 1)
+    path = CONFIGS / "motions" / "bend_and_turn.csv"
+    lines = ["t_s,flexion_deg,lateral_deg,axial_deg"]
+    lines += [f"{r[0]:.2f},{r[1]:.3f},{r[2]:.3f},{r[3]:.3f}" for r in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--states", type=int, default=200)
+    parser.add_argument("--lumbar", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=str(RESULTS / "trunk.json"))
+    parser.add_argument("--latency", action="store_true")
+    parser.add_argument("--latency-episodes", type=int, default=3)
+    parser.add_argument("--write-motion", action="store_true")
+    args = parser.parse_args()
+    if args.write_motion:
+        print(write_motion())
+        return
+    if args.latency:
+        print(latency(args.latency_episodes))
+        return
+    jax.config.update("jax_enable_x64", True)
+    import srl_jax
+
+    base = srl_jax.load_config(CONFIGS / "bending.yaml")
+    results = {"meta": dict(episodes=args.episodes, seed=args.seed, jax=jax.__version__,
+                            machine=platform.node())}  # fmt: skip
+    start = time.perf_counter()
+    results["physics"] = physics(args.states, args.seed)
+    results["meta"]["seconds_physics"] = time.perf_counter() - start
+    rows = draws(args.episodes, args.seed)
+    runs = {}
+    for future in FUTURES:
+        start = time.perf_counter()
+        runs[future] = episodes(base, rows, future)
+        results["meta"][f"seconds_{future}"] = time.perf_counter() - start
+    results["summary"] = summary(runs)
+    start = time.perf_counter()
+    lumbar_rows = episodes(base, rows[: args.lumbar], "known",
+                           {"terms": [{"kind": "lumbar_total", "weight": 1.0}]})  # fmt: skip
+    results["meta"]["seconds_lumbar"] = time.perf_counter() - start
+    results["lumbar"] = lumbar_summary(runs["known"], lumbar_rows)
+    results["rows"] = [dict(draw=d, **{f: runs[f][i] for f in FUTURES}) for i, d in enumerate(rows)]
+    Path(args.out).write_text(json.dumps(results, indent=1) + "\n")
+    print(f"# python benchmarks/trunk.py --episodes {args.episodes} --seed {args.seed} "
+          f"--states {args.states} --lumbar {args.lumbar}")  # fmt: skip
+    print(table(results))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,700 @@
+"""A wearer who moves (issue 28): the trunk turning about L5/S1, sensed and predicted.
+
+The reference is MuJoCo's own: the trunk a body on three driven hinges at the pivot, the
+harness and the limbs below it, M and F read off the T10 sensors of ``mj_inverse``.
+"""
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import srl_jax
+from srl_jax.control.rollout import paper_nominal
+from srl_jax.core.types import PointLoads
+from srl_jax.physics.dynamics import moment_about_t10, wrench_at_t10
+from srl_jax.physics.loads import load_wrench, with_trunk
+from srl_jax.physics.mjx_backend import mjx_outputs, mjx_system
+from srl_jax.physics.sensing import imu_readings, sense_trunk
+from srl_jax.physics.trunk import TrunkState, angular_motion, rotation, trunk_at, trunk_motion
+from srl_jax.setup.build import build_trunk
+from srl_jax.setup.config import ConfigError, load_config
+
+CONFIGS = ROOT / "configs"
+PIVOT = np.array([0.0, 0.0, -0.209])
+
+
+def _mujoco_wrench(model, q, v, a, xfrc=None):
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:], data.qacc[:] = q, v, a
+    if xfrc is not None:
+        data.xfrc_applied[:] = xfrc
+    mujoco.mj_inverse(model, data)
+    t, f = model.sensor("t10_torque").adr[0], model.sensor("t10_force").adr[0]
+    return -np.concatenate([data.sensordata[t : t + 3], data.sensordata[f : f + 3]]), data
+
+
+def test_angular_velocity_is_that_of_the_rotation():
+    """w in H from the Cardan rates equals vee(R^T dR/dt), by differentiating R itself."""
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        q, v, a = (jnp.asarray(rng.uniform(-1, 1, 3)) for _ in range(3))
+        r, dr = jax.jvp(rotation, (q,), (v,))
+        skew = r.T @ dr
+        w = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+        state = TrunkState(q, v, a, jnp.zeros(3))
+        got, alpha = angular_motion(state)
+        np.testing.assert_allclose(got, w, atol=1e-14)
+
+        def w_of(t, q=q, v=v, a=a):
+            qt, vt = q + v * t + 0.5 * a * t**2, v + a * t
+            rt, drt = jax.jvp(rotation, (qt,), (vt,))
+            m = rt.T @ drt
+            return jnp.array([m[2, 1], m[0, 2], m[1, 0]])
+
+        numeric = jax.jvp(w_of, (0.0,), (1.0,))[1]
+        np.testing.assert_allclose(alpha, numeric, atol=1e-12)
+
+
+def test_rotation_order_and_signs():
+    """Flexion tips the head forward, lateral bending to the right, axial turns the front left."""
+    up, front = np.array([0, 0, 1.0]), np.array([1.0, 0, 0])
+    assert (np.asarray(rotation(jnp.array([0.3, 0, 0]))) @ up)[0] > 0  # forward (+x)
+    assert (np.asarray(rotation(jnp.array([0, 0.3, 0]))) @ up)[1] < 0  # right (-y)
+    assert (np.asarray(rotation(jnp.array([0, 0, 0.3]))) @ front)[1] > 0  # left (+y)
+    q = jnp.array([0.4, -0.2, 0.7])
+    rx = np.asarray(rotation(jnp.array([0, -0.2, 0])))
+    ry = np.asarray(rotation(jnp.array([0.4, 0, 0])))
+    rz = np.asarray(rotation(jnp.array([0, 0, 0.7])))
+    np.testing.assert_allclose(rotation(q), ry @ rx @ rz, atol=1e-15)
+
+
+def test_moving_frame_matches_mujoco_on_both_backends(paper_config):
+    """Closed form and MJX against mj_inverse on the trunk's hinges: 30 random states and
+    trunk motions, with payloads and forces in both frames, within 1e-9 (float64)."""
+    system = srl_jax.build_system(paper_config, dtype=jnp.float64)
+    places = ((1, 0.811), (0, 0.5))
+    frames = ("world", "limb")
+    xml = srl_jax.to_mjcf(system, load_sites=places, trunk_pivot=PIVOT)
+    model = mujoco.MjModel.from_xml_string(xml)
+    assert [model.joint(j).name for j in range(3)] == [
+        "trunk_flexion",
+        "trunk_lateral",
+        "trunk_axial",
+    ]
+    msys = mjx_system(system, load_sites=places, trunk_pivot=PIVOT)
+    assert msys.n_limbs == 4 and msys.trunk_dofs == 3
+    names = ["load0", "load1"]
+    sites = tuple(model.site(n).id for n in names)
+    bodies = tuple(int(model.site_bodyid[s]) for s in sites)
+    rng = np.random.default_rng(28)
+    count = 30
+    tq = rng.uniform(-0.8, 0.8, (count, 3))
+    tv, ta = rng.uniform(-2, 2, (count, 3)), rng.uniform(-8, 8, (count, 3))
+    q = rng.uniform(-np.pi, np.pi, (count, 4))
+    v, a = rng.uniform(-3, 3, (count, 4)), rng.uniform(-10, 10, (count, 4))
+    mass = rng.uniform(0.0, 4.0, (count, 2))
+    force = rng.normal(0.0, 30.0, (count, 2, 3))
+    trunk = TrunkState(*(jnp.asarray(x) for x in (tq, tv, ta)), jnp.broadcast_to(PIVOT, (count, 3)))
+    common = dict(mass=jnp.asarray(mass), force=jnp.asarray(force), trunk=trunk, frame=frames)
+    closed = PointLoads(
+        distance=jnp.broadcast_to(jnp.asarray([d for _, d in places]), (count, 2)),
+        limb=(1, 0),
+        site=(-1, -1),
+        body=(-1, -1),
+        **common,
+    )
+    on_sites = PointLoads(
+        distance=jnp.zeros((count, 2)), limb=(1, 0), site=sites, body=bodies, **common
+    )
+    only_trunk = with_trunk(None, trunk)
+    state = [jnp.asarray(x) for x in (q, v, a)]
+    got = np.asarray(wrench_at_t10(system, *state, closed))
+    bare = np.asarray(wrench_at_t10(system, *state, only_trunk))
+    out = np.asarray(jax.jit(mjx_outputs)(msys, *state, on_sites))
+    worst = 0.0
+    spec = mujoco.MjSpec.from_string(xml)
+    for k in range(count):
+        full = (np.concatenate([tq[k], q[k]]), np.concatenate([tv[k], v[k]]))
+        acc = np.concatenate([ta[k], a[k]])
+        plain, _ = _mujoco_wrench(model, *full, acc)
+        worst = max(worst, np.max(np.abs(bare[k] - plain)) / np.max(np.abs(plain)))
+        # Payloads welded at their sites, forces applied there (the world frame: world).
+        ref_spec = spec.copy()
+        for name, m in zip(names, mass[k], strict=True):
+            site = ref_spec.site(name)
+            body = site.parent.add_body(name=f"payload_{name}")
+            body.pos, body.ipos = list(site.pos), [0.0, 0.0, 0.0]
+            body.mass, body.inertia, body.explicitinertial = float(m), [1e-15] * 3, True
+        ref = ref_spec.compile()
+        data = mujoco.MjData(ref)
+        data.qpos[:], data.qvel[:] = full
+        mujoco.mj_kinematics(ref, data)
+        xfrc = np.zeros((ref.nbody, 6))
+        for name, frame, f in zip(names, frames, force[k], strict=True):
+            s = ref.site(name).id
+            b = ref.site_bodyid[s]
+            f = data.site_xmat[s].reshape(3, 3) @ f if frame == "limb" else f
+            xfrc[b, :3] += f
+            xfrc[b, 3:] += np.cross(data.site_xpos[s] - data.xipos[b], f)
+        expect, _ = _mujoco_wrench(ref, *full, acc, xfrc)
+        scale = np.max(np.abs(expect))
+        worst = max(worst, np.max(np.abs(got[k] - expect)) / scale)
+        worst = max(worst, np.max(np.abs(out[k, :6] - expect)) / scale)
+    assert worst < 1e-9, worst
+
+
+def test_joint_forces_with_a_moving_trunk_replay_through_mujoco(paper_config):
+    """MJX's joint forces on a moving trunk: forward dynamics with them (and the trunk's
+    own hinge forces) gives back the limbs' accelerations."""
+    system = srl_jax.build_system(paper_config, dtype=jnp.float64)
+    xml = srl_jax.to_mjcf(system, trunk_pivot=PIVOT)
+    model = mujoco.MjModel.from_xml_string(xml)
+    msys = mjx_system(system, trunk_pivot=PIVOT)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        full = [rng.uniform(-1, 1, 7) for _ in range(3)]
+        trunk = TrunkState(*(jnp.asarray(x[:3]) for x in full), jnp.asarray(PIVOT))
+        out = np.asarray(
+            mjx_outputs(msys, *(jnp.asarray(x[3:]) for x in full), with_trunk(None, trunk))
+        )
+        _, data = _mujoco_wrench(model, *full)
+        np.testing.assert_allclose(out[6:], data.qfrc_inverse[3:], rtol=1e-10, atol=1e-10)
+
+
+def test_a_trunk_held_at_an_angle_is_the_still_trunk_with_gravity_turned(paper_config):
+    """Exactly (bit for bit): zero rates and accelerations leave only R^T g."""
+    system = srl_jax.build_system(paper_config, dtype=jnp.float64)
+    rng = np.random.default_rng(1)
+    q = jnp.asarray(rng.uniform(-np.pi, np.pi, (50, 4)))
+    v, a = jnp.asarray(rng.uniform(-3, 3, (50, 4))), jnp.asarray(rng.uniform(-9, 9, (50, 4)))
+    for angle in ([0.7, 0.0, 0.0], [0.3, -0.4, 0.9]):
+        angle = jnp.asarray(angle)
+        held = TrunkState(angle, jnp.zeros(3), jnp.zeros(3), jnp.asarray(PIVOT))
+        turned = system._replace(gravity=rotation(angle).T @ system.gravity)
+        got = moment_about_t10(system, q, v, a, with_trunk(None, held))
+        np.testing.assert_array_equal(got, moment_about_t10(turned, q, v, a))
+        # The planners' fast model (still basis plus the frame's part) agrees to round-off.
+        extra = load_wrench(system, with_trunk(None, held), q, v, a)[..., :3]
+        np.testing.assert_allclose(moment_about_t10(system, q, v, a) + extra, got, atol=1e-12)
+
+
+def test_the_recommended_bending_config_runs_and_is_never_worse(paper_config):
+    """configs/bending.yaml, case 2-1 with the trunk predicted: mean |M| at or below no
+    compensation; every step's |M| equals the moving-frame sums in NumPy at the true trunk."""
+    config = load_config(CONFIGS / "bending.yaml")
+    result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    assert float(result.moment_norm.mean()) < float(result.moment_norm_off.mean())
+    np.testing.assert_allclose(np.rad2deg(np.max(result.trunk[:, 0])), 40.0, atol=1e-9)
+    _, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    truth = trunk_motion(params.trunk, result.t)
+    np.testing.assert_allclose(result.trunk, truth.angle, atol=1e-12)
+    moment = _numpy_moment(system, truth, result.theta, result.omega, result.alpha)
+    np.testing.assert_allclose(result.moment, moment, atol=1e-10)
+
+
+def _numpy_moment(system, trunk, theta, omega, alpha):
+    """SPEC section 3 in a frame turning about the pivot, written out in NumPy."""
+    p, u, d = (np.asarray(x) for x in (system.pivot, system.axis, system.zero_direction))
+    e = np.cross(u, d)
+    l, m, g0 = np.asarray(system.com_distance), np.asarray(system.mass), np.asarray(system.gravity)
+    out = []
+    for k in range(theta.shape[0]):
+        q, qd, qdd = (np.asarray(x[k]) for x in (trunk.angle, trunk.rate, trunk.acceleration))
+        c = np.asarray(trunk.pivot[k])
+        cx, sx, cy, sy, cz, sz = (
+            np.cos(q[1]),
+            np.sin(q[1]),
+            np.cos(q[0]),
+            np.sin(q[0]),
+            np.cos(q[2]),
+            np.sin(q[2]),
+        )
+        ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        w = rz.T @ rx.T @ (qd[0] * np.array([0, 1.0, 0])) + rz.T @ (qd[1] * np.array([1.0, 0, 0]))
+        w = w + qd[2] * np.array([0, 0, 1.0])
+        h = 1e-6  # alpha by a central difference of w along the motion
+        ws = []
+        for s in (-h, h):
+            qs, qds = q + qd * s + 0.5 * qdd * s * s, qd + qdd * s
+            r = np.asarray(trunk_state_w(qs, qds))
+            ws.append(r)
+        alpha_t = (ws[1] - ws[0]) / (2 * h)
+        g = (ry @ rx @ rz).T @ g0
+        total = np.zeros(3)
+        th, om, al = (np.asarray(x[k]) for x in (theta, omega, alpha))
+        for i in range(len(m)):
+            radial = np.cos(th[i]) * d[i] + np.sin(th[i]) * e[i]
+            tangent = -np.sin(th[i]) * d[i] + np.cos(th[i]) * e[i]
+            r = p[i] + l[i] * radial
+            v = l[i] * om[i] * tangent
+            a = l[i] * al[i] * tangent - l[i] * om[i] ** 2 * radial
+            rho = r - c
+            acc = a + np.cross(alpha_t, rho) + np.cross(w, np.cross(w, rho)) + 2 * np.cross(w, v)
+            total += np.cross(r, m[i] * (g - acc))
+        out.append(total)
+    return np.asarray(out)
+
+
+def trunk_state_w(q, qd):
+    """w (3,) in H of Cardan angles q and rates qd (the test's own NumPy)."""
+    cx, sx, cz, sz = np.cos(q[1]), np.sin(q[1]), np.cos(q[2]), np.sin(q[2])
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz.T @ rx.T @ np.array([0, qd[0], 0]) + rz.T @ np.array([qd[1], 0, 0]) + [0, 0, qd[2]]
+
+
+def test_no_wearer_block_and_a_zero_bend_give_todays_episode(paper_config):
+    """A config without ``wearer`` is today's; a bend of 0 deg goes through the moving
+    frame's code and gives the same episode (a still trunk's terms are exact zeros)."""
+    config = srl_jax.replace(paper_config, {"planner.n_steps": 60, "planner.n_candidates": 300})
+    base = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    assert base.trunk is None
+    zero = srl_jax.replace(config, {"wearer": {"motion": {"kind": "bend", "flexion_deg": 0.0}}})
+    moved = srl_jax.simulate(zero, "2-1", dtype=jnp.float64)
+    np.testing.assert_allclose(moved.moment_norm, base.moment_norm, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(moved.theta, base.theta, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(moved.trunk, np.zeros((60, 3)))
+
+
+def test_bend_sway_and_recorded_motions(paper_config):
+    """Each kind's angles, and rates and accelerations that are their derivatives."""
+    cases = {
+        "bend": {"kind": "bend", "flexion_deg": 30, "lateral_deg": -10, "start_s": 0.3,
+                 "duration_s": 0.8, "hold_s": 0.4},
+        "sway": {"kind": "sway", "amplitude_deg": [10, 5, 0], "period_s": [1.5, 2.0, 2.0]},
+    }  # fmt: skip
+    t = jnp.linspace(0.0, 2.5, 251)
+    for name, motion in cases.items():
+        config = srl_jax.replace(paper_config, {"wearer": {"motion": motion}})
+        schedule = build_trunk(config, dtype=jnp.float64)
+        state = trunk_motion(schedule, t)
+        rate = jax.vmap(jax.jacfwd(lambda s, m=schedule: trunk_motion(m, s).angle))(t)
+        acc = jax.vmap(jax.jacfwd(lambda s, m=schedule: trunk_motion(m, s).rate))(t)
+        np.testing.assert_allclose(state.rate, rate, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(state.acceleration, acc, atol=1e-7, err_msg=name)
+    bend = trunk_motion(
+        build_trunk(
+            srl_jax.replace(paper_config, {"wearer": {"motion": cases["bend"]}}), dtype=jnp.float64
+        ),
+        jnp.asarray([0.0, 0.3, 1.1, 1.5, 2.3, 2.5]),
+    )
+    np.testing.assert_allclose(np.rad2deg(bend.angle[:, 0]), [0, 0, 30, 30, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(np.rad2deg(bend.angle[2, 1]), -10, atol=1e-9)
+    config = load_config(CONFIGS / "bending.yaml")
+    recorded = srl_jax.replace(config, {"wearer": config.cases["recorded"].wearer.model_dump()})
+    schedule = build_trunk(recorded, dtype=jnp.float64)
+    csv = np.loadtxt(CONFIGS / "motions" / "bend_and_turn.csv", delimiter=",", skiprows=1)
+    state = trunk_motion(schedule, jnp.asarray(csv[:, 0]))
+    # Smoothed by 0.05 s: within a degree of the file's samples, whose jitter is 0.2 deg.
+    assert np.max(np.abs(np.rad2deg(state.angle) - csv[:, 1:])) < 1.0
+    assert state.angle.shape == (csv.shape[0], 3)
+
+
+def test_the_filter_tracks_the_trunk_and_the_planner_sees_only_the_past(paper_config):
+    """The IMU's readings are the truth latency steps late plus noise; the filter's error
+    is below the readings'; a planner's window at t_k depends on nothing after t_k."""
+    config = srl_jax.replace(
+        paper_config,
+        {
+            "wearer": {
+                "motion": {"kind": "bend", "flexion_deg": 40, "start_s": 0.2, "duration_s": 1.0},
+                "sensing": {"future": "predicted", "noise_deg": 0.5, "noise_deg_s": 2.0,
+                            "latency_steps": 3},
+            }
+        },
+    )  # fmt: skip
+    schedule = build_trunk(config, dtype=jnp.float64)
+    dt = jnp.asarray(0.01)
+    n = 250
+    readings = np.asarray(imu_readings(schedule, n, dt))
+    seen = np.maximum(np.arange(n) - 3, 0) * 0.01
+    truth = trunk_motion(schedule, jnp.asarray(seen))
+    clean = np.concatenate([truth.angle, truth.rate], -1)
+    noise = readings - clean
+    assert 0.3 < np.rad2deg(noise[:, :3].std()) < 0.7 and 1.2 < np.rad2deg(noise[:, 3:].std()) < 2.8
+    sensed = sense_trunk(schedule, n, dt)
+    assert float(sensed.estimate_lag) == pytest.approx(0.03)
+    error = np.asarray(sensed.estimate[:, :, 0]) - np.asarray(truth.angle)
+    assert np.sqrt(np.mean(error[50:] ** 2)) < np.sqrt(np.mean(noise[50:, :3] ** 2))
+    # The window at step k from its estimate alone: changing the motion after t_k changes
+    # no reading up to k, so no estimate up to k.
+    k = 60
+    later = srl_jax.replace(config, {"wearer.motion.hold_s": 5.0})  # differs only after 1.2 s
+    other = sense_trunk(build_trunk(later, dtype=jnp.float64), n, dt)
+    np.testing.assert_array_equal(other.estimate[:k], sensed.estimate[:k])
+    window = trunk_at(sensed, 0.6 + jnp.arange(5) * 0.01, seen_at=jnp.asarray(0.6), dt=0.01)
+    assert window.angle.shape == (5, 3)
+    still = srl_jax.replace(config, {"wearer.sensing.future": "still"})
+    held = trunk_at(
+        sense_trunk(build_trunk(still, dtype=jnp.float64), n, dt),
+        0.6 + jnp.arange(5) * 0.01,
+        seen_at=jnp.asarray(0.6),
+        dt=0.01,
+    )
+    np.testing.assert_array_equal(held.angle, jnp.broadcast_to(held.angle[0], (5, 3)))
+    np.testing.assert_array_equal(held.rate, np.zeros((5, 3)))
+
+
+def test_a_disturbance_seen_only_as_it_happens(paper_config):
+    """``disturbance_future: predicted``: the planner's window holds the limb's current
+    rate; the episode moves the limb on its true motion and reports its true moment."""
+    config = srl_jax.replace(
+        paper_config,
+        {"wearer": {"sensing": {"disturbance_future": "predicted"}}, "planner.n_steps": 100},
+    )
+    static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    assert static.disturbance_future == "predicted"
+    from srl_jax.core.types import Scenario
+
+    scenario = Scenario.on_nominal(jnp.zeros(3), jnp.zeros(3))
+    t = 0.5 + jnp.arange(4) * 0.01
+    window = paper_nominal(static, params, scenario, t, seen_at=jnp.asarray(0.5))
+    truth = paper_nominal(static, params, scenario, t)
+    d = static.disturbing
+    np.testing.assert_allclose(window.theta[0, d], truth.theta[0, d], atol=1e-15)
+    np.testing.assert_allclose(window.omega[:, d], truth.omega[0, d], atol=1e-15)
+    assert float(window.alpha[1, d]) == 0.0 and float(window.alpha[0, d]) > 0.0
+    assert float(window.theta[3, d]) < float(truth.theta[3, d])  # it was speeding up
+    result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    base = srl_jax.simulate(srl_jax.replace(paper_config, {"planner.n_steps": 100}), "2-1",
+                            dtype=jnp.float64)  # fmt: skip
+    np.testing.assert_array_equal(result.theta[:, d], base.theta[:, d])
+    np.testing.assert_array_equal(result.moment_norm_off, base.moment_norm_off)
+    assert float(result.moment_norm.mean()) < float(result.moment_norm_off.mean())
+
+
+@pytest.mark.parametrize(
+    ("lines", "message"),
+    [
+        (["0,0,0,0", "0.5,1,0,0", "0.4,2,0,0"], "line 4: time 0.4 s is not allowed"),
+        (["0,0,0,0", "1,nan,0,0", "3,0,0,0"], "line 3: ['1', 'nan', '0', '0'] is not allowed"),
+        (["0,0,0,0", "1,0,50,0", "3,0,0,0"], "line 3: lateral 50 deg is not allowed"),
+        (["0,0,0,0", "1,0,0,0"], "it covers 0 to 1 s; allowed: a recording from 0 s"),
+        (["0,0,0"], "line 2: ['0', '0', '0'] is not allowed"),
+    ],
+)
+def test_a_bad_motion_file_is_refused_in_one_line(tmp_path, paper_config, lines, message):
+    path = tmp_path / "motion.csv"
+    path.write_text("t_s,flexion_deg,lateral_deg,axial_deg\n" + "\n".join(lines) + "\n")
+    config_path = tmp_path / "config.yaml"
+    text = (CONFIGS / "paper.yaml").read_text()
+    config_path.write_text(text + "\nwearer:\n  motion: {kind: recorded, file: motion.csv}\n")
+    with pytest.raises(ConfigError) as error:
+        load_config(config_path)
+    text = str(error.value)
+    assert "\n" not in text and "wearer.motion.file" in text and message in text, text
+
+
+def test_wearer_inputs_are_checked(paper_config):
+    bad = [
+        ({"wearer": {"sensing": {"future": "predicted"}}}, "not allowed without wearer.motion"),
+        ({"wearer": {"motion": {"kind": "bend", "flexion_deg": 120}}}, "flexion_deg"),
+        ({"wearer": {"motion": {"kind": "bend", "start_s": 3.0}}}, "outside the episode"),
+        ({"wearer": {"motion": {"kind": "sway", "file": "x.csv"}}}, "only for it"),
+    ]
+    for update, message in bad:
+        with pytest.raises(ConfigError) as error:
+            srl_jax.replace(paper_config, update)
+        assert message in str(error.value) and "\n" not in str(error.value), str(error.value)
+    model = load_config(CONFIGS / "two_joint.yaml")
+    with pytest.raises(ConfigError, match="not allowed with an MJCF 'model' yet"):
+        srl_jax.replace(model, {"wearer": {"motion": {"kind": "bend", "flexion_deg": 10}}})
+
+
+def test_mjx_backend_episode_on_a_moving_trunk_matches_the_closed_form(paper_config):
+    """The held planner on both backends during a bend: the same episode to round-off."""
+    update = {
+        "planner.n_steps": 20,
+        "planner.n_candidates": 16,
+        "wearer": {"motion": {"kind": "bend", "flexion_deg": 30, "lateral_deg": 10,
+                              "duration_s": 0.3}},
+    }  # fmt: skip
+    config = srl_jax.replace(paper_config, update)
+    closed = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    mjx = srl_jax.simulate(srl_jax.replace(config, {"backend": "mjx"}), "2-1", dtype=jnp.float64)
+    np.testing.assert_allclose(mjx.moment, closed.moment, atol=1e-8)
+    np.testing.assert_allclose(mjx.theta, closed.theta, atol=1e-8)
+
+
+def test_paper_study_runs_each_cases_own_wearer():
+    """configs/bending.yaml's cases with their own motion run as their own batch: each
+    equals simulate() of that case."""
+    config = load_config(CONFIGS / "bending.yaml")
+    small = srl_jax.replace(
+        config,
+        {
+            "planner.kind": "held",
+            "planner.plan.peak_guard": False,
+            "planner.n_steps": 30,
+            "mass_sweep_percent_bm": [10],
+            "planner.n_candidates": 16,
+        },
+    )
+    study = srl_jax.paper_study(small, dtype=jnp.float64, progress=False)
+    for case in ("2-1", "lateral", "recorded"):
+        alone = srl_jax.simulate(small, case, dtype=jnp.float64)
+        np.testing.assert_allclose(
+            study["results"][10][case].moment_norm, alone.moment_norm, atol=1e-9, err_msg=case
+        )
+    assert not np.allclose(study["results"][10]["lateral"].trunk, study["results"][10]["2-1"].trunk)
+    assert Path(CONFIGS / "motions" / "bend_and_turn.csv").exists()
+
+
+def test_sweep_axes_of_the_bend_and_the_imu():
+    """A sweep over the bend's flexion and start and the IMU's latency: each row is
+    simulate() at its values; an axis the config cannot take is refused in one line."""
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"planner.n_steps": 60, "planner.plan.horizon_s": 0.6},
+    )
+    spec = dict(
+        mode="random",
+        episodes=4,
+        seed=3,
+        chunk_size=4,
+        batch=2,
+        base_case="2-1",
+        axes={
+            "bend_flexion_deg": {"low": 10.0, "high": 50.0},
+            "bend_start_s": {"low": 0.0, "high": 0.3},
+            "imu_latency_steps": {"values": [0.0, 3.0]},
+        },
+    )
+    ds = srl_jax.sweep(config, spec, dtype=jnp.float64)
+    for i in (0, 3):
+        row = ds.isel(episode=i)
+        cfg = srl_jax.replace(
+            config,
+            {
+                "wearer.motion.flexion_deg": float(row.bend_flexion_deg),
+                "wearer.motion.start_s": float(row.bend_start_s),
+                "wearer.sensing.latency_steps": int(row.imu_latency_steps),
+            },
+        )
+        key = srl_jax.app.sweep_inputs.episode_keys(3, 0, i)
+        on = srl_jax.simulate(cfg, "2-1", key=key, dtype=jnp.float64)
+        np.testing.assert_allclose(float(row.mean_moment_nm), np.mean(on.moment_norm), rtol=1e-9)
+        np.testing.assert_allclose(float(row.max_moment_nm), np.max(on.moment_norm), rtol=1e-9)
+    paper = load_config(CONFIGS / "paper.yaml")
+    with pytest.raises(ConfigError, match="axes.bend_flexion_deg: not allowed: .* 'bend'"):
+        srl_jax.sweep(paper, {**spec, "axes": {"bend_flexion_deg": {"low": 1.0, "high": 2.0}}})
+    with pytest.raises(ConfigError, match="axes.bend_flexion_deg: value 120 is not allowed"):
+        srl_jax.sweep(config, {**spec, "axes": {"bend_flexion_deg": {"values": [10.0, 120.0]}}})
+    known = srl_jax.replace(config, {"wearer.sensing.future": "known"})
+    with pytest.raises(ConfigError, match="axes.imu_noise_deg: not allowed: .* knows"):
+        srl_jax.sweep(known, {**spec, "axes": {"imu_noise_deg": {"values": [0.5, 1.0]}}})
+
+
+def test_balance_series_match_mujoco(paper_config):
+    """The whole body's centre of mass and its velocity, and the moment at L5/S1 of what is
+    above it, against MuJoCo: the wearer's segments as bodies (the upper body's on the
+    trunk, the lower body's on the world), subtree_com / subtree_linvel of the world, and a
+    torque sensor at the trunk's pivot (it reads minus the moment, as at T10)."""
+    from srl_jax.physics.balance import balance_series
+    from srl_jax.setup.balance import body_model
+    from srl_jax.setup.build import body_of, t10_height, trunk_pivot
+
+    config = srl_jax.replace(paper_config, {"wearer": {"balance": {}}})
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    body = body_of(config)
+    pivot = np.asarray(trunk_pivot(config))
+    model_body = body_model(body, t10_height(config, body), pivot, dtype=jnp.float64)
+    assert float(jnp.sum(model_body.upper_mass) + jnp.sum(model_body.lower_mass)) == (
+        pytest.approx(body.body_mass, rel=1e-3)
+    )
+    spec = mujoco.MjSpec.from_string(
+        srl_jax.to_mjcf(system, load_sites=((1, 0.811),), trunk_pivot=pivot)
+    )
+    trunk_body = spec.body("trunk")
+    for j, (r, m) in enumerate(
+        zip(np.asarray(model_body.upper_point), np.asarray(model_body.upper_mass), strict=True)
+    ):
+        b = trunk_body.add_body(name=f"upper{j}")
+        b.pos, b.ipos = list(r - pivot), [0.0, 0.0, 0.0]
+        b.mass, b.inertia, b.explicitinertial = float(m), [1e-12] * 3, True
+    for j, (r, m) in enumerate(
+        zip(np.asarray(model_body.lower_point), np.asarray(model_body.lower_mass), strict=True)
+    ):
+        b = spec.worldbody.add_body(name=f"lower{j}")
+        b.pos, b.ipos = list(r), [0.0, 0.0, 0.0]
+        b.mass, b.inertia, b.explicitinertial = float(m), [1e-12] * 3, True
+    payload = spec.site("load0").parent.add_body(name="payload")
+    payload.pos, payload.ipos = list(spec.site("load0").pos), [0.0, 0.0, 0.0]
+    payload.mass, payload.inertia, payload.explicitinertial = 2.0, [1e-15] * 3, True
+    trunk_body.add_site(name="l5s1", pos=[0.0, 0.0, 0.0])
+    spec.add_sensor(name="l5s1_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objname="l5s1",
+                    objtype=mujoco.mjtObj.mjOBJ_SITE)  # fmt: skip
+    model = spec.compile()
+    rng = np.random.default_rng(9)
+    count = 12
+    tq, tv, ta = (rng.uniform(-x, x, (count, 3)) for x in (0.6, 1.5, 5.0))
+    q, v, a = (rng.uniform(-x, x, (count, 4)) for x in (np.pi, 2.0, 6.0))
+    trunk = TrunkState(*(jnp.asarray(x) for x in (tq, tv, ta)), jnp.broadcast_to(pivot, (count, 3)))
+    load = PointLoads(mass=jnp.full((count, 1), 2.0), force=jnp.zeros((count, 1, 3)),
+                      distance=jnp.full((count, 1), 0.811), trunk=trunk, limb=(1,), site=(-1,),
+                      body=(-1,), frame=("world",))  # fmt: skip
+    got = balance_series(system, model_body, *(jnp.asarray(x) for x in (q, v, a)), load)
+    worst = dict(com=0.0, vel=0.0, lumbar=0.0)
+    for k in range(count):
+        data = mujoco.MjData(model)
+        data.qpos[:] = np.concatenate([tq[k], q[k]])
+        data.qvel[:] = np.concatenate([tv[k], v[k]])
+        data.qacc[:] = np.concatenate([ta[k], a[k]])
+        mujoco.mj_inverse(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        adr = model.sensor("l5s1_torque").adr[0]
+        worst["com"] = max(worst["com"], np.max(np.abs(got.com[k] - data.subtree_com[0])))
+        worst["vel"] = max(
+            worst["vel"], np.max(np.abs(got.com_velocity[k] - data.subtree_linvel[0]))
+        )
+        lumbar = -data.sensordata[adr : adr + 3]
+        worst["lumbar"] = max(
+            worst["lumbar"], np.max(np.abs(got.lumbar_total[k] - lumbar)) / np.max(np.abs(lumbar))
+        )
+    assert worst["com"] < 1e-9 and worst["vel"] < 1e-9 and worst["lumbar"] < 1e-9, worst
+    # The margin: the extrapolated centre of mass against the foot rectangle, by hand.
+    offset = np.asarray(got.com[:, :2] - model_body.support_center)
+    w0 = np.sqrt(9.81 / (np.asarray(got.com[:, 2]) - float(model_body.floor)))
+    x = offset + np.asarray(got.com_velocity[:, :2]) / w0[:, None]
+    inside = np.asarray(model_body.support_half) - np.abs(x)
+    expect = np.where(
+        inside.min(1) > 0, inside.min(1), -np.linalg.norm(np.maximum(-inside, 0), axis=1)
+    )
+    np.testing.assert_allclose(got.margin, expect, atol=1e-12)
+    np.testing.assert_allclose(got.com_support, np.linalg.norm(offset, axis=1), atol=1e-12)
+
+
+def test_the_episode_reports_the_wearers_balance(capsys):
+    """The balance series in the Result, its dataset (with units), the report's figures
+    and the CLI's line; a still wearer with ``wearer.balance`` reports them too."""
+    from srl_jax import cli
+    from srl_jax.io.report import balance_metrics
+
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"planner.n_steps": 120, "planner.plan.horizon_s": 0.5, "wearer.sensing.future": "known"},
+    )
+    result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    off = srl_jax.simulate(config, "2-1", compensate=False, dtype=jnp.float64)
+    ds = result.to_xarray(config)
+    for name, units in (("com_support", "m"), ("margin", "m"), ("lumbar_total", "N m")):
+        assert ds[name].attrs["units"] == units
+        np.testing.assert_array_equal(ds[name].values, np.asarray(getattr(result, name)))
+    np.testing.assert_allclose(ds["trunk"].values, np.degrees(np.asarray(result.trunk)))
+    figures = balance_metrics(result, 0.05)
+    margin = np.asarray(result.margin)
+    assert figures["time_below_margin_s"] == pytest.approx(np.sum(margin < 0.05) * 0.01)
+    assert figures["max_lumbar_total_nm"] == pytest.approx(float(np.max(result.lumbar_total)))
+    # Bending forward moves the centre of mass and narrows the margin.
+    assert float(np.max(off.com_support)) > 1.2 * float(off.com_support[0])
+    assert float(np.min(off.margin)) < float(off.margin[0]) - 0.01
+    still = srl_jax.replace(config, {"wearer": {"balance": {"margin_threshold_m": 0.2}}})
+    upright = srl_jax.simulate(still, "2-1", compensate=False, dtype=jnp.float64)
+    assert upright.trunk is None and upright.margin is not None
+    assert (
+        cli.main(["simulate", "--config", str(CONFIGS / "bending.yaml"), "--case", "lateral"]) == 0
+    )
+    out = capsys.readouterr().out
+    assert "trunk: bend to flexion 0, lateral 25" in out and "balance: centre of mass" in out
+
+
+def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
+    """``lumbar_total``: the report's term equals |the L5/S1 series| (checked against
+    MuJoCo above); the planners' fast model (closed form) and MJX's inverse dynamics give
+    the same values at the same states as the report's series."""
+    from srl_jax.control.rollout import paper_nominal
+    from srl_jax.core.types import Scenario
+    from srl_jax.task.objective import objective_terms, objective_terms_at
+    from srl_jax.task.task import make_task
+
+    base = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {
+            "planner.kind": "held",
+            "planner.n_candidates": 16,
+            "planner.n_steps": 30,
+            "planner.plan.peak_guard": False,
+            "wearer.sensing.future": "known",
+            "wearer.motion.start_s": 0.0,
+            "wearer.motion.duration_s": 0.2,
+            "objective": {"terms": [{"kind": "lumbar_total", "weight": 1.0},
+                                    {"kind": "t10_moment", "weight": 0.5}]},
+        },
+    )  # fmt: skip
+    for backend in ("analytic", "mjx"):
+        config = srl_jax.replace(base, {"backend": backend})
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+        if backend == "analytic":
+            result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+            terms = objective_terms(static, system, params, result)
+            np.testing.assert_allclose(terms["lumbar_total"], result.lumbar_total, atol=1e-10)
+        # The Task at a window of rows, compensating limbs off their nominal.
+        scenario = Scenario.on_nominal(jnp.radians(jnp.array([40.0, -70, -20])), jnp.zeros(3))
+        t = 0.1 + jnp.arange(6) * 0.01
+        nominal = paper_nominal(static, params, scenario, t)
+        task = make_task(static, system, params, nominal)
+        rng = np.random.default_rng(2)
+        rows = jnp.asarray([0, 2, 5, 5])
+        comp = jnp.asarray(static.compensating)
+        th, om, al = (
+            nominal.theta[rows][:, comp] + rng.normal(0, 0.2, (4, 3)),
+            nominal.omega[rows][:, comp] + rng.normal(0, 0.5, (4, 3)),
+            jnp.asarray(rng.normal(0, 1.0, (4, 3))),
+        )
+        fast = task.norm_at(rows, th, om, al)
+        full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
+        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+        slow = sum(objective_terms_at(static, system, params, *full, load).values())
+        np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=backend)
+
+
+def test_the_lumbar_total_objective_lowers_the_wearers_lumbar_moment():
+    """configs/bending.yaml, case 2-1, the recommended planner minimising lumbar_total:
+    the wearer's mean total L5/S1 moment below no compensation's (benchmarks/trunk.py
+    measures it on random bends)."""
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {
+            "planner.plan.peak_guard": False,
+            "planner.n_steps": 150,
+            "planner.plan.horizon_s": 1.5,
+            "wearer.sensing.future": "known",
+            "objective": {"terms": [{"kind": "lumbar_total", "weight": 1.0}]},
+        },
+    )
+    on = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    off = srl_jax.simulate(config, "2-1", compensate=False, dtype=jnp.float64)
+    assert float(np.mean(on.lumbar_total)) < 0.95 * float(np.mean(off.lumbar_total))
+
+
+def test_the_episode_figure_shows_the_trunk_and_the_balance():
+    """srl_jax.plot: |M|, then the trunk's three angles, then the centre of mass against the
+    support and the margin, then the limbs; each line holds the result's own data."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"planner.kind": "held", "planner.n_candidates": 32, "planner.n_steps": 60,
+         "planner.plan.peak_guard": False, "wearer.sensing.future": "known"},
+    )  # fmt: skip
+    result = srl_jax.simulate(config, "2-1")
+    fig = result.plot(config)
+    assert len(fig.axes) == 3 + 3
+    trunk = {line.get_label(): line.get_ydata() for line in fig.axes[1].get_lines()}
+    np.testing.assert_allclose(
+        trunk["flexion (forward +)"], np.degrees(result.trunk[:, 0]), rtol=1e-6
+    )
+    balance = {line.get_label(): line.get_ydata() for line in fig.axes[2].get_lines()}
+    np.testing.assert_allclose(balance["margin of stability"], result.margin)
+    np.testing.assert_allclose(
+        balance["centre of mass from the support's centre"], result.com_support
+    )
