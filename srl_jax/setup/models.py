@@ -285,11 +285,13 @@ def joint_forces(system, result, loads=None, trunk=None):
     import jax.numpy as jnp
 
     state = [jnp.asarray(x) for x in (result.theta, result.omega, result.alpha)]
-    t = jnp.asarray(result.t)
-    load = with_trunk(
-        None if loads is None else loads_at(loads, t),
-        None if trunk is None else trunk_motion(trunk, t),
-    )
+    load = None
+    if loads is not None or trunk is not None:  # (a result without times needs neither)
+        t = jnp.asarray(result.t)
+        load = with_trunk(
+            None if loads is None else loads_at(loads, t),
+            None if trunk is None else trunk_motion(trunk, t),
+        )
     return _joint_forces(system, *state, load)
 
 
