@@ -253,7 +253,7 @@ def run(mutant: Mutant) -> dict:
         start = time.perf_counter()
         proc = subprocess.run(
             [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-n", "2",
-             *mutant.tests],
+             "-m", "slow or not slow", *mutant.tests],
             cwd=folder,
             env=env,
             capture_output=True,

@@ -527,7 +527,7 @@ def test_a_tip_payload_sits_at_each_wearers_own_reach_in_a_population_sweep():
     assert len(reaches) == 4
 
 
-@pytest.mark.parametrize("backend", ["paper", "paper_mjx"])
+@pytest.mark.parametrize("backend", ["paper", pytest.param("paper_mjx", marks=pytest.mark.slow)])
 @pytest.mark.filterwarnings("ignore:planner. the episode")
 def test_the_planner_predicts_what_the_loads_do(backend):
     """Held planner, horizon 1: each step's predicted cost is the next step's |M|, with a

@@ -446,6 +446,7 @@ def test_the_held_planner_keeps_the_ranges(two_joint_ranged, theta, omega):
     _limits_hold(two_joint_ranged, theta, omega, limited=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=1, deadline=None)
 @given(**_starts)
 # From rest, a 0.2 s window applied 8.39 N m at a step with no plan within the limit.
@@ -506,6 +507,7 @@ def test_the_backpack_example_is_as_published():
     assert tool.planner == config.planner and tool.cases == config.cases
 
 
+@pytest.mark.slow
 def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step(capsys):
     # configs/backpack_7dof_tool.yaml: the backpack's file with a 3 kg tool in the right
     # hand and nothing else changed, where the right arm's limits bind (case 2-1 starts at

@@ -136,6 +136,7 @@ def test_in_memory_sweep_over_processes(spec_path, single, tmp_path):
             np.testing.assert_array_equal(ds[name].values, single[name].values, err_msg=name)
 
 
+@pytest.mark.slow
 def test_killed_process_resumes_with_another_count(spec_path, single, tmp_path):
     # Process 1 of 2 SIGKILLs itself in the middle of writing its 3rd chunk; the job is
     # then cancelled (process 0 killed too, as srun would). Rerun as 3 processes: every

@@ -301,6 +301,7 @@ def recommended_mjx_float32():
     return config, static, params, srl_jax.build_system(config, dtype=jnp.float32)
 
 
+@pytest.mark.slow
 @settings(max_examples=4, deadline=None)
 @given(start_states)
 @example((36.745839723245226, -22.02574951146118, -42.1153699759733,

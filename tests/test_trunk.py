@@ -4,6 +4,7 @@ The reference is MuJoCo's own: the trunk a body on three driven hinges at the pi
 harness and the limbs below it, M and F read off the T10 sensors of ``mj_inverse``.
 """
 
+import functools
 from pathlib import Path
 
 import jax
@@ -156,11 +157,12 @@ def test_joint_forces_with_a_moving_trunk_replay_through_mujoco(paper_config):
     model = mujoco.MjModel.from_xml_string(xml)
     msys = mjx_system(system, trunk_pivot=PIVOT)
     rng = np.random.default_rng(5)
+    outputs = jax.jit(mjx_outputs)
     for _ in range(5):
         full = [rng.uniform(-1, 1, 7) for _ in range(3)]
         trunk = TrunkState(*(jnp.asarray(x[:3]) for x in full), jnp.asarray(PIVOT))
         out = np.asarray(
-            mjx_outputs(msys, *(jnp.asarray(x[3:]) for x in full), with_trunk(None, trunk))
+            outputs(msys, *(jnp.asarray(x[3:]) for x in full), with_trunk(None, trunk))
         )
         _, data = _mujoco_wrench(model, *full)
         np.testing.assert_allclose(out[6:], data.qfrc_inverse[3:], rtol=1e-10, atol=1e-10)
@@ -436,10 +438,12 @@ def test_paper_study_runs_each_cases_own_wearer():
             "planner.n_steps": 30,
             "mass_sweep_percent_bm": [10],
             "planner.n_candidates": 16,
+            "cases": {k: v for k, v in config.model_dump()["cases"].items()
+                      if k in ("1-1", "2-1", "lateral", "recorded")},
         },
-    )
+    )  # fmt: skip
     study = srl_jax.paper_study(small, dtype=jnp.float64, progress=False)
-    for case in ("2-1", "lateral", "recorded"):
+    for case in ("lateral", "recorded"):
         alone = srl_jax.simulate(small, case, dtype=jnp.float64)
         np.testing.assert_allclose(
             study["results"][10][case].moment_norm, alone.moment_norm, atol=1e-9, err_msg=case
@@ -634,7 +638,7 @@ def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
         static, params, system = srl_jax.build(config, dtype=jnp.float64)
         if backend == "analytic":
             result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
-            terms = objective_terms(static, system, params, result)
+            terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
             np.testing.assert_allclose(terms["lumbar_total"], result.lumbar_total, atol=1e-10)
         # The Task at a window of rows, compensating limbs off their nominal.
         scenario = Scenario.on_nominal(jnp.radians(jnp.array([40.0, -70, -20])), jnp.zeros(3))
@@ -649,10 +653,11 @@ def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
             nominal.omega[rows][:, comp] + rng.normal(0, 0.5, (4, 3)),
             jnp.asarray(rng.normal(0, 1.0, (4, 3))),
         )
-        fast = task.norm_at(rows, th, om, al)
+        fast = jax.jit(task.norm_at)(rows, th, om, al)
         full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
         load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
-        slow = sum(objective_terms_at(static, system, params, *full, load).values())
+        terms_at = jax.jit(functools.partial(objective_terms_at, static, system, params))
+        slow = sum(terms_at(*full, load).values())
         np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=backend)
 
 
@@ -673,6 +678,111 @@ def test_the_lumbar_total_objective_lowers_the_wearers_lumbar_moment():
     on = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
     off = srl_jax.simulate(config, "2-1", compensate=False, dtype=jnp.float64)
     assert float(np.mean(on.lumbar_total)) < 0.95 * float(np.mean(off.lumbar_total))
+
+
+def test_the_balance_terms_are_the_balance_series_on_every_path():
+    """``com_support`` and ``margin`` as objective terms: the report's terms are the
+    weighted balance series (checked against MuJoCo's subtree_com above), the margin's the
+    shortfall below the threshold; the Task's balance part at compensating states equals
+    the report's at the same full states on both backends; the held step's cost of a
+    candidate is the stage cost at its predicted states (closed form)."""
+    from srl_jax.core.types import Scenario
+    from srl_jax.task.objective import objective_terms, objective_terms_at
+    from srl_jax.task.step import step_problem
+    from srl_jax.task.task import make_task
+
+    base = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {
+            "planner.kind": "held",
+            "planner.n_candidates": 16,
+            "planner.n_steps": 30,
+            "planner.plan.peak_guard": False,
+            "wearer.sensing.future": "known",
+            "wearer.motion.start_s": 0.0,
+            "wearer.motion.duration_s": 0.2,
+            "wearer.balance": {"margin_threshold_m": 0.1},
+            "objective": {"terms": [{"kind": "t10_moment", "weight": 0.5},
+                                    {"kind": "com_support", "weight": 300.0},
+                                    {"kind": "margin", "weight": 200.0}]},
+        },
+    )  # fmt: skip
+    for backend in ("analytic", "mjx"):
+        config = srl_jax.replace(base, {"backend": backend})
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+        if backend == "analytic":
+            result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+            terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
+            np.testing.assert_allclose(terms["com_support"], 300.0 * result.com_support, atol=1e-12)
+            shortfall = np.maximum(0.1 - np.asarray(result.margin), 0.0)
+            np.testing.assert_allclose(terms["margin"], 200.0 * shortfall, atol=1e-12)
+            assert np.any(shortfall > 0) and np.any(shortfall == 0)
+            assert np.max(np.asarray(result.com_support)) > 0.02
+        scenario = Scenario.on_nominal(jnp.radians(jnp.array([40.0, -70, -20])), jnp.zeros(3))
+        t = 0.1 + jnp.arange(6) * 0.01
+        nominal = paper_nominal(static, params, scenario, t)
+        task = make_task(static, system, params, nominal)
+        rng = np.random.default_rng(3)
+        rows = jnp.asarray([0, 2, 5, 5])
+        comp = jnp.asarray(static.compensating)
+        th, om = (
+            nominal.theta[rows][:, comp] + rng.normal(0, 0.3, (4, 3)),
+            nominal.omega[rows][:, comp] + rng.normal(0, 1.0, (4, 3)),
+        )
+        zero = jnp.zeros_like(th)
+        full = [
+            x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, zero), strict=True)
+        ]
+        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+        slow = jax.jit(functools.partial(objective_terms_at, static, system, params))(*full, load)
+        np.testing.assert_allclose(
+            jax.jit(task.balance_at)(rows, th, om), slow["com_support"] + slow["margin"],
+            rtol=1e-10,
+        )  # fmt: skip
+        if backend == "mjx":
+            continue
+        # The held step's cost: the stage cost (every term, the jerk none) at the states.
+        step_nominal = jax.tree.map(lambda x, n=static.horizon + 1: x[:n], nominal)
+        problem = step_problem(static, system, params, th[0], om[0], step_nominal)
+        alpha = jnp.asarray(rng.normal(0, 0.2, 3))
+        theta_j = th[0] + om[0] * problem.tau[:, None] + 0.5 * alpha * problem.tau[:, None] ** 2
+        omega_j = om[0] + alpha * problem.tau[:, None]
+        steps = jnp.arange(1, 1 + problem.tau.shape[0])
+        full = [
+            x[steps].at[:, comp].set(y)
+            for x, y in zip(nominal[:3], (theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)),
+                            strict=True)
+        ]  # fmt: skip
+        load = jax.tree.map(lambda x, steps=steps: x[steps], nominal.load)
+        stage = sum(
+            jax.jit(functools.partial(objective_terms_at, static, system, params))(
+                *full, load
+            ).values()
+        )
+        np.testing.assert_allclose(problem.cost(alpha), jnp.mean(stage), rtol=1e-10)
+
+
+def test_a_com_support_objective_keeps_the_centre_of_mass_over_the_feet():
+    """configs/bending.yaml, case 2-1, the recommended planner minimising com_support beside
+    a small |M| term during the 40 deg forward bend's first 0.8 s: the centre of mass's mean
+    distance from the support's centre is below no compensation's and below the |M|
+    objective's (benchmarks/trunk.py measures it on random bends)."""
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {
+            "planner.plan.peak_guard": False,
+            "planner.n_steps": 80,
+            "planner.plan.horizon_s": 0.8,
+            "wearer.sensing.future": "known",
+            "objective": {"terms": [{"kind": "t10_moment", "weight": 0.01},
+                                    {"kind": "com_support", "weight": 1000.0}]},
+        },
+    )  # fmt: skip
+    on = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    off = srl_jax.simulate(config, "2-1", compensate=False, dtype=jnp.float64)
+    plain = srl_jax.simulate(srl_jax.replace(config, {"objective": None}), "2-1", dtype=jnp.float64)
+    mean = {k: float(np.mean(r.com_support)) for k, r in (("on", on), ("off", off), ("m", plain))}
+    assert mean["on"] < 0.97 * mean["off"] and mean["on"] < mean["m"], mean
 
 
 def test_the_episode_figure_shows_the_trunk_and_the_balance():

@@ -39,7 +39,14 @@ from srl_jax.physics.kinematics import com_position, com_velocity, swing_frame
 from srl_jax.physics.mjx_backend import _import_mjx
 from srl_jax.physics.trunk import TrunkState, angular_motion, frame_gravity, rotation
 
-__all__ = ["BalanceSeries", "BodyModel", "balance_series", "to_world"]
+__all__ = [
+    "BalanceSeries",
+    "BodyModel",
+    "balance_series",
+    "com_motion",
+    "support_figures",
+    "to_world",
+]
 
 
 @functools.partial(
@@ -175,10 +182,13 @@ def _mjx_points(msys, theta, omega, load):
     return x, u, mass
 
 
-def balance_series(system, body: BodyModel, theta: Array, omega: Array, alpha: Array, load=None):
-    """The :class:`BalanceSeries` at full states (..., n) with their loads and trunk."""
+def com_motion(system, body: BodyModel, theta: Array, omega: Array, load=None):
+    """The whole body's centre of mass (..., 3) in the world and its velocity (..., 3).
+
+    The wearer's segments, the limbs and the payloads, at full states (..., n) with their
+    loads and trunk (``load``).
+    """
     trunk = None if load is None else load.trunk
-    g = backend_of(system).gravity(system).astype(theta.dtype)
     upper = jnp.broadcast_to(body.upper_point, theta.shape[:-1] + body.upper_point.shape)
     xu, vu = to_world(trunk, upper, jnp.zeros_like(upper))
     xr, vr, mr = _robot_points(system, theta, omega, load)
@@ -196,17 +206,42 @@ def balance_series(system, body: BodyModel, theta: Array, omega: Array, alpha: A
     total = jnp.sum(masses, -1, keepdims=True)
     com = jnp.sum(masses[..., None] * points, -2) / total
     vcom = jnp.sum(masses[..., None] * velocity, -2) / total
+    return com, vcom
+
+
+def support_figures(body: BodyModel, gravity: Array, com: Array, vcom: Array):
+    """(com_support, margin) (...) of centres of mass (..., 3) moving at vcom (..., 3).
+
+    ``gravity``: g in the world (3,), whose norm sets the inverted pendulum's w0.
+    """
     offset = com[..., :2] - body.support_center
-    com_support = jnp.linalg.norm(offset, axis=-1)
-    w0 = jnp.sqrt(jnp.linalg.norm(g) / (com[..., 2] - body.floor))
+    com_support = _norm(offset)
+    w0 = jnp.sqrt(jnp.linalg.norm(gravity) / (com[..., 2] - body.floor))
     extrapolated = offset + vcom[..., :2] / w0[..., None]
     inside = body.support_half - jnp.abs(extrapolated)
     margin = jnp.where(
         jnp.all(inside > 0, -1),
         jnp.min(inside, -1),
-        -jnp.linalg.norm(jnp.maximum(-inside, 0.0), axis=-1),
+        -_norm(jnp.maximum(-inside, 0.0)),
     )
+    return com_support, margin
+
+
+def _norm(x: Array) -> Array:
+    """|x| over the last axis with a zero gradient at 0 (``jnp.linalg.norm`` gives NaN)."""
+    square = jnp.sum(x**2, -1)
+    positive = square > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, square, 1.0)), 0.0)
+
+
+def balance_series(system, body: BodyModel, theta: Array, omega: Array, alpha: Array, load=None):
+    """The :class:`BalanceSeries` at full states (..., n) with their loads and trunk."""
+    trunk = None if load is None else load.trunk
+    g = backend_of(system).gravity(system).astype(theta.dtype)
+    com, vcom = com_motion(system, body, theta, omega, load)
+    com_support, margin = support_figures(body, g, com, vcom)
     # The moment at the pivot of what is above it, in H.
+    upper = jnp.broadcast_to(body.upper_point, theta.shape[:-1] + body.upper_point.shape)
     c = body.pivot
     geff = g if trunk is None else frame_gravity(trunk, g, upper, jnp.zeros_like(upper))
     own = jnp.sum(jnp.cross(upper - c[..., None, :], body.upper_mass[:, None] * geff), -2)

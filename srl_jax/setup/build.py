@@ -434,7 +434,7 @@ def _body_model(config: Config, dtype, body: Body | None):
     """The wearer's :class:`~srl_jax.physics.balance.BodyModel` (None: not reported)."""
     wearer = config.wearer
     body_term = config.objective is not None and any(
-        TERMS[t.kind].body for t in config.objective.terms
+        TERMS[t.kind].body or TERMS[t.kind].balance for t in config.objective.terms
     )
     if wearer.motion is None and wearer.balance is None and not body_term:
         return None
@@ -478,8 +478,11 @@ def build_objective(config, *, body=None, dtype=None) -> Objective | None:
 
     body = body or body_of(config)
     t10 = t10_height(config, body)
-    weights, axes, points, jerk = [], [], [], 0.0
+    weights, axes, points, jerk, balance = [], [], [], 0.0, []
     for term in config.objective.terms:
+        if TERMS[term.kind].balance:
+            balance.append(term.weight)
+            continue
         if TERMS[term.kind].to_term is None:  # the jerk
             jerk = term.weight
             continue
@@ -502,6 +505,7 @@ def build_objective(config, *, body=None, dtype=None) -> Objective | None:
         point=array(points, (len(points), 3)),
         body_weight=array(body.body_mass * g, ()),
         jerk_weight=array(jerk, ()),
+        balance_weight=array(balance, (len(balance),)),
     )
 
 

@@ -27,7 +27,7 @@ from srl_jax.setup.fields import (
     Vector3,
     ranged,
 )
-from srl_jax.task.objective import KINDS, TERMS
+from srl_jax.task.objective import KINDS, TERMS, wrench_kinds
 
 __all__ = [
     "BalanceConfig",
@@ -373,8 +373,11 @@ class ObjectiveTerm(StrictModel):
     Attributes:
         kind: ``t10_moment`` (|M| about T10, N m), ``l5s1_moment`` (the moment about
             L5/S1), ``moment`` (about ``point_m``), ``cop_shift`` (the shift of the centre
-            of pressure under the feet, m) or ``jerk`` (the compensating limbs' jerk,
-            rad/s^3).
+            of pressure under the feet, m), ``lumbar_total`` (the moment at L5/S1 of the
+            robot and the wearer's upper body), ``jerk`` (the compensating limbs' jerk,
+            rad/s^3), ``com_support`` (the whole body's centre of mass from the support's
+            centre, m) or ``margin`` (the margin of stability's shortfall below
+            ``wearer.balance.margin_threshold_m``, m).
         weight: the term's weight (N m per unit of the term).
         axis_weights: weights of the x, y, z components (a moment's; the CoP shift's x, y)
             inside the norm; not for ``jerk``.
@@ -424,6 +427,11 @@ class ObjectiveConfig(StrictModel):
         if kinds.count("jerk") > 1:
             raise ValueError(
                 f"terms: kinds {kinds} are not allowed: 'jerk' may appear once (sum the weights)"
+            )
+        if not wrench_kinds(tuple(kinds)):
+            raise ValueError(
+                f"terms: kinds {kinds} are not allowed: at least one moment or CoP term is "
+                f"needed ({', '.join(wrench_kinds(KINDS))})"
             )
         return self
 

@@ -16,7 +16,15 @@ apply to the wearer at T10 (:func:`srl_jax.physics.dynamics.system_wrench`):
   (:mod:`srl_jax.physics.balance`; in a moving trunk's frame), a part no choice of the
   planner changes but which sets where the minimum is (N m);
 * ``jerk``: |alpha_k - alpha_{k-1}| / dt over the compensating limbs (rad/s^3), the
-  acceleration before the episode being 0 (the nominal's).
+  acceleration before the episode being 0 (the nominal's);
+* ``com_support``: the horizontal distance of the whole body's centre of mass (the
+  wearer's, the limbs', the payloads') from the centre of the base of support (m);
+* ``margin``: how far the margin of stability (Hof et al. 2005) falls short of the
+  wearer's ``margin_threshold_m``, max(0, threshold - margin) (m): 0 while the
+  extrapolated centre of mass keeps that far inside the feet.
+
+The last two are balance terms (:func:`balance_terms`, :mod:`srl_jax.physics.balance`):
+functions of every limb's angle and rate and of the wearer's body, not of the wrench.
 
 A = diag(axis weights). The objective of a state is sum_t w_t term_t: each term is
 K_t (M, F) with K_t a (3, 6) matrix (:func:`term_maps`), so on the analytic backend every
@@ -41,6 +49,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.physics.backend import backend_of, system_wrench
+from srl_jax.physics.balance import com_motion, support_figures
 from srl_jax.physics.dynamics import MomentBasis
 from srl_jax.physics.loads import loads_at, with_trunk
 from srl_jax.physics.trunk import frame_gravity, trunk_at
@@ -54,6 +63,9 @@ __all__ = [
     "objective_series",
     "objective_terms",
     "objective_terms_at",
+    "balance_kinds",
+    "balance_terms",
+    "has_balance_terms",
     "has_body_terms",
     "safe_norm",
     "term_bases",
@@ -78,12 +90,15 @@ class TermKind(NamedTuple):
             before the weights; None for the jerk.
         body: whether the wearer's upper body's moment about P adds to the term's vector
             (:func:`term_offsets`; it needs the wearer's body, ``params.balance``).
+        balance: whether the term is a balance term (:func:`balance_terms`: of the
+            states and the wearer's body, ``params.balance``, not of the wrench).
     """
 
     unit: str
     point: str | None
     to_term: Callable[..., Array] | None
     body: bool = False
+    balance: bool = False
 
 
 def _moment_about(about: Array, objective, system) -> Array:
@@ -104,10 +119,13 @@ TERMS: dict[str, TermKind] = {
     "cop_shift": TermKind("m", "floor", _cop_shift),
     "lumbar_total": TermKind("N m", "l5s1", _moment_about, body=True),
     "jerk": TermKind("rad/s^3", None, None),
+    "com_support": TermKind("m", None, None, balance=True),
+    "margin": TermKind("m", None, None, balance=True),
 }
 """The objective's term kinds: a new wrench term is one entry here (and its test against
 MuJoCo's sensors in ``tests/test_objective.py``); the config schema, the default points
-(:func:`srl_jax.setup.build.build_objective`) and the reports read it."""
+(:func:`srl_jax.setup.build.build_objective`) and the reports read it. A new balance term
+is an entry with ``balance=True`` and its value in :func:`balance_terms`."""
 
 KINDS = tuple(TERMS)
 """The objective's term kinds."""
@@ -125,6 +143,8 @@ class Objective(NamedTuple):
             for ``t10_moment``, L5/S1, the given point, the floor below T10.
         body_weight: () the wearer's weight BM |g| (N).
         jerk_weight: () the jerk term's weight (0 without one).
+        balance_weight: (B,) the balance terms' weights (``com_support``, ``margin``), in
+            config order; None: none.
     """
 
     weight: Array
@@ -132,11 +152,44 @@ class Objective(NamedTuple):
     point: Array
     body_weight: Array
     jerk_weight: Array
+    balance_weight: Array | None = None
 
 
 def wrench_kinds(kinds: tuple[str, ...]) -> tuple[str, ...]:
-    """The kinds of the wrench terms (all but ``jerk``), in order."""
+    """The kinds of the wrench terms (all but ``jerk`` and the balance terms), in order."""
     return tuple(k for k in kinds if TERMS[k].to_term is not None)
+
+
+def balance_kinds(kinds: tuple[str, ...]) -> tuple[str, ...]:
+    """The kinds of the balance terms (``com_support``, ``margin``), in order."""
+    return tuple(k for k in kinds if TERMS[k].balance)
+
+
+def has_balance_terms(kinds: tuple[str, ...]) -> bool:
+    """Whether the objective has a balance term (static; it needs ``params.balance``)."""
+    return bool(balance_kinds(kinds))
+
+
+def balance_terms(
+    kinds: tuple[str, ...], objective: Objective, system, body, theta, omega, load=None
+) -> Array:
+    """(..., B) each balance term's weighted value at full states (..., n).
+
+    ``com_support``: w |x_com - x_support| (horizontal, m); ``margin``: w max(0,
+    threshold - margin of stability) (m). ``body`` the wearer's
+    :class:`~srl_jax.physics.balance.BodyModel`, ``load`` the loads and trunk at the states
+    (:func:`srl_jax.physics.balance.com_motion`: the wearer's segments, the limbs, the
+    payloads; the upper body turning with the trunk).
+    """
+    g = backend_of(system).gravity(system).astype(theta.dtype)
+    com, vcom = com_motion(system, body, theta, omega, load)
+    com_support, margin = support_figures(body, g, com, vcom)
+    value = {
+        "com_support": com_support,
+        "margin": jnp.maximum(body.margin_threshold - margin, 0.0),
+    }
+    out = jnp.stack([value[k] for k in balance_kinds(kinds)], -1)
+    return out * objective.balance_weight
 
 
 def _skew(p: Array) -> Array:
@@ -262,7 +315,10 @@ def objective_terms_at(config, system, params, theta, omega, alpha, load=None) -
         offsets = term_offsets(config.objective, obj, system, params.balance, trunk, theta.shape[0])
         vectors = vectors + jnp.moveaxis(offsets, 0, -2)
     values = safe_norm(vectors)
-    out, wrench_index = {}, 0
+    balance = None
+    if has_balance_terms(config.objective):
+        balance = balance_terms(config.objective, obj, system, params.balance, theta, omega, load)
+    out, wrench_index, balance_index = {}, 0, 0
     for kind in config.objective:
         name = kind
         n = 2
@@ -275,6 +331,9 @@ def objective_terms_at(config, system, params, theta, omega, alpha, load=None) -
                 [jnp.zeros_like(alpha_c[..., :1, :]), alpha_c[..., :-1, :]], -2
             )
             out[name] = jerk_term(obj, alpha_c, previous, params.dt)
+        elif TERMS[kind].balance:
+            out[name] = balance[..., balance_index]
+            balance_index += 1
         else:
             out[name] = values[..., wrench_index]
             wrench_index += 1

@@ -116,6 +116,8 @@ def step_problem(
     def cost(alpha: Array) -> Array:
         theta_j, omega_j = predict(theta, omega, alpha, tau)
         value = jnp.mean(norm_at(rows, theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)))
+        if task.has_balance:
+            value = value + jnp.mean(task.balance_at(rows, theta_j, omega_j))
         return value + jerk(alpha)
 
     def score(alpha: Array) -> Array:
@@ -156,6 +158,9 @@ def _mjx_step_problem(task: Task, theta, omega, tau, free, lo, hi, jerk):
         # The wrench's rows are the nominal's 1..H (the predicted states).
         rows = jnp.arange(1, wrench.shape[-2] + 1)
         value = jnp.mean(task.wrench_norm(wrench, rows)) + jerk(alpha)
+        if task.has_balance:
+            theta_j, omega_j = predict(theta, omega, alpha, tau)
+            value = value + jnp.mean(task.balance_at(rows, theta_j, omega_j))
         excess = task.excess(forces) if limited else jnp.asarray(-1.0, value.dtype)
         return value, excess
 

@@ -11,7 +11,8 @@ of every limb (the window of a step, or the whole episode) by :func:`make_task`.
 
     l(x_k) = sum_t |K_t (M, F)(x_k)|          (the objective's wrench terms), or |M(x_k)|,
 
-plus, with a ``jerk`` term, w |alpha_k - alpha_{k-1}| / dt (:mod:`srl_jax.task.objective`).
+plus, with a ``jerk`` term, w |alpha_k - alpha_{k-1}| / dt, and with balance terms their
+weighted values at x_k (:meth:`Task.balance_at`; :mod:`srl_jax.task.objective`).
 :meth:`Task.series` evaluates it at full states, as an episode reports it. The planners
 evaluate it many times a step with only the compensating limbs' state changing:
 :meth:`Task.squares` does that with the other limbs' part computed once (on the analytic
@@ -71,6 +72,8 @@ from srl_jax.physics.mjx_scoring import (
 )
 from srl_jax.physics.trunk import frame_motion
 from srl_jax.task.objective import (
+    balance_terms,
+    has_balance_terms,
     has_body_terms,
     jerk_term,
     objective_terms_at,
@@ -208,6 +211,32 @@ class Task(NamedTuple):
     def has_jerk(self) -> bool:
         """Whether the objective has a jerk term (static)."""
         return "jerk" in self.config.objective
+
+    @property
+    def has_balance(self) -> bool:
+        """Whether the objective has a balance term (``com_support``, ``margin``; static)."""
+        return has_balance_terms(self.config.objective)
+
+    def balance_at(self, rows, theta: Array, omega: Array) -> Array:
+        """The balance terms' sum (K,) at the nominal rows (K,), compensating states (K, c).
+
+        The other limbs on their nominal, the loads and the trunk at the rows
+        (:func:`~srl_jax.task.objective.balance_terms`); 0 without a balance term.
+        """
+        if not self.has_balance:
+            return jnp.zeros(theta.shape[:1], theta.dtype)
+        zero = jnp.zeros_like(theta)
+        full_theta, full_omega, _ = self._full(rows, theta, omega, zero)
+        values = balance_terms(
+            self.config.objective,
+            self.params.objective,
+            self.system,
+            self.params.balance,
+            full_theta,
+            full_omega,
+            take_rows(self.nominal.load, rows),
+        )
+        return jnp.sum(values, -1)
 
     @property
     def limited(self) -> bool:

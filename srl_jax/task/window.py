@@ -223,6 +223,7 @@ def window_task(
         fast = exact if model is None else _mjx_window(task, model)
         limit = task.limits(theta.dtype) if task.limited else None
     jerk = task.has_jerk
+    balance = task.has_balance
     last = jnp.zeros_like(theta) if previous is None else previous
     # Round-off between the plan's |M| and the uncompensated twin's: the nominal
     # continuation at the first step is the twin, computed another way.
@@ -282,6 +283,8 @@ def window_task(
                 ok &= over <= 0.0
             if jerk:
                 norm = norm + jerk_cost(r)
+            if balance:
+                norm = norm + task.balance_at(rows, theta_nom + dev, omega_nom + v)
             cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
             cost = jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
             return PlanEvaluation(cost, r, ok, excess, top)
@@ -306,6 +309,8 @@ def window_task(
         norm = functools.reduce(operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts])
         if jerk:
             norm = norm + jerk_cost(r.T)
+        if balance:
+            norm = norm + task.balance_at(rows, theta_nom + dev.T, omega_nom + v.T)
         return jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
 
     def project(r: Array) -> Array:

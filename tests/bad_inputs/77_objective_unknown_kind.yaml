@@ -1,4 +1,4 @@
-# expect: objective.terms[4].kind: value 'knee_moment' is not allowed; allowed: 't10_moment', 'l5s1_moment', 'moment', 'cop_shift', 'lumbar_total' or 'jerk'
+# expect: objective.terms[4].kind: value 'knee_moment' is not allowed; allowed: 't10_moment', 'l5s1_moment', 'moment', 'cop_shift', 'lumbar_total', 'jerk', 'com_support' or 'margin'
 # The paper's system and cases with the recommended planner (recommended.yaml), minimising
 # a balance-aware objective instead of |M| about T10 alone (srl_jax.task.objective,
 # docs/model.md "Objectives"): the moments about T10 and about L5/S1, the shift of the
