@@ -163,8 +163,59 @@ def episodes(base, rows: list[dict], future: str, objective: dict | None = None)
         out.append(dict(max=float(on.max()), mean=float(on.mean()),
                         max_off=float(off.max()), mean_off=float(off.mean()),
                         lumbar=float(np.mean(result.lumbar_total)),
-                        lumbar_off=float(np.mean(twin.lumbar_total))))  # fmt: skip
+                        lumbar_off=float(np.mean(twin.lumbar_total)),
+                        com_support=float(np.mean(result.com_support)),
+                        com_support_off=float(np.mean(twin.com_support)),
+                        margin_min=float(np.min(result.margin)),
+                        margin_min_off=float(np.min(twin.margin))))  # fmt: skip
     return out
+
+
+BALANCE_OBJECTIVE = {"terms": [{"kind": "t10_moment", "weight": 0.01},
+                               {"kind": "com_support", "weight": 1000.0}]}  # fmt: skip
+"""The balance objective of ``--balance``: the centre of mass's distance from the support's
+centre (1000 N m per metre) beside a small |M| about T10."""
+
+
+def balance_summary(t10: list[dict], balance: list[dict]) -> dict:
+    """Mean com_support and min margin: no compensation, |M| at T10, the balance objective."""
+    off = np.asarray([r["com_support_off"] for r in balance])
+    by_t10 = np.asarray([r["com_support"] for r in t10])
+    by_balance = np.asarray([r["com_support"] for r in balance])
+    return dict(
+        episodes=len(balance),
+        objective=BALANCE_OBJECTIVE,
+        median_com_support_off_m=float(np.median(off)),
+        median_reduction_balance_objective=float(np.median(1 - by_balance / off)),
+        median_reduction_t10_objective=float(np.median(1 - by_t10 / off)),
+        balance_objective_below_off=int(np.sum(by_balance < off)),
+        balance_objective_below_t10=int(np.sum(by_balance < by_t10)),
+        median_margin_min_off_m=float(np.median([r["margin_min_off"] for r in balance])),
+        median_margin_min_balance_m=float(np.median([r["margin_min"] for r in balance])),
+        median_margin_min_t10_m=float(np.median([r["margin_min"] for r in t10])),
+        median_mean_moment_ratio_to_t10=float(
+            np.median([b["mean"] / t["mean"] for b, t in zip(balance, t10, strict=True)])
+        ),
+    )
+
+
+def balance_table(b: dict) -> str:
+    n, pct, mm = b["episodes"], 100, 1000
+    return "\n".join([
+        f"the whole body's centre of mass from the support's centre (com_support, mean over "
+        f"the episode) on the first {n} bends (future known), no compensation's median "
+        f"{mm * b['median_com_support_off_m']:.1f} mm:",
+        f"  com_support objective (1000 N m/m, 0.01 |M|): median reduction "
+        f"{pct * b['median_reduction_balance_objective']:.1f} % "
+        f"({b['balance_objective_below_off']} of {n} below no compensation, "
+        f"{b['balance_objective_below_t10']} below the |M| objective); |M| objective: "
+        f"{pct * b['median_reduction_t10_objective']:.1f} %",
+        f"  median min margin of stability: no compensation "
+        f"{mm * b['median_margin_min_off_m']:.1f} mm, com_support objective "
+        f"{mm * b['median_margin_min_balance_m']:.1f} mm, |M| objective "
+        f"{mm * b['median_margin_min_t10_m']:.1f} mm; the com_support objective's mean |M| "
+        f"is {b['median_mean_moment_ratio_to_t10']:.3f} x the |M| objective's (median)",
+    ])  # fmt: skip
 
 
 def lumbar_summary(t10: list[dict], lumbar: list[dict]) -> dict:
@@ -354,6 +405,12 @@ def main() -> None:
     parser.add_argument("--latency", action="store_true")
     parser.add_argument("--latency-episodes", type=int, default=3)
     parser.add_argument("--write-motion", action="store_true")
+    parser.add_argument(
+        "--balance",
+        type=int,
+        default=0,
+        help="only the com_support objective on the first N bends (added to --out's JSON)",
+    )
     args = parser.parse_args()
     if args.write_motion:
         print(write_motion())
@@ -371,6 +428,18 @@ def main() -> None:
     results["physics"] = physics(args.states, args.seed)
     results["meta"]["seconds_physics"] = time.perf_counter() - start
     rows = draws(args.episodes, args.seed)
+    if args.balance:
+        out = Path(args.out)
+        saved = json.loads(out.read_text()) if out.exists() else {}
+        start = time.perf_counter()
+        t10 = episodes(base, rows[: args.balance], "known")
+        balance = episodes(base, rows[: args.balance], "known", BALANCE_OBJECTIVE)
+        saved["balance"] = balance_summary(t10, balance)
+        saved.setdefault("meta", {})["seconds_balance"] = time.perf_counter() - start
+        out.write_text(json.dumps(saved, indent=1) + "\n")
+        print(f"# python benchmarks/trunk.py --balance {args.balance} --seed {args.seed}")
+        print(balance_table(saved["balance"]))
+        return
     runs = {}
     for future in FUTURES:
         start = time.perf_counter()

@@ -411,8 +411,10 @@ def test_wearer_inputs_are_checked(paper_config):
         srl_jax.replace(model, {"wearer": {"motion": {"kind": "bend", "flexion_deg": 10}}})
 
 
+@pytest.mark.slow
 def test_mjx_backend_episode_on_a_moving_trunk_matches_the_closed_form(paper_config):
-    """The held planner on both backends during a bend: the same episode to round-off."""
+    """The held planner on both backends during a bend: the same episode to round-off (a
+    long check: the moving frame's physics on both backends is the first test's)."""
     update = {
         "planner.n_steps": 20,
         "planner.n_candidates": 16,
