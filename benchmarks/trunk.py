@@ -132,7 +132,9 @@ def draws(n: int, seed: int) -> list[dict]:
     return out
 
 
-def episodes(base, rows: list[dict], future: str, objective: dict | None = None) -> list[dict]:
+def episodes(
+    base, rows: list[dict], future: str, objective: dict | None = None, guard: bool = True
+) -> list[dict]:
     """Max and mean |M| of each draw, the layer on and its uncompensated twin.
 
     One compiled episode for all draws: they change only traced numbers (the start, the
@@ -147,6 +149,8 @@ def episodes(base, rows: list[dict], future: str, objective: dict | None = None)
         update = {"wearer": {"motion": row["motion"], "sensing": sensing}}
         if objective is not None:
             update.update(objective=objective, **{"planner.plan.peak_guard": False})
+        if not guard:
+            update["planner.plan.peak_guard"] = False
         return srl_jax.replace(base, update)
 
     config = config_of(rows[0], 0)
@@ -406,6 +410,13 @@ def main() -> None:
     parser.add_argument("--latency-episodes", type=int, default=3)
     parser.add_argument("--write-motion", action="store_true")
     parser.add_argument(
+        "--guard-off",
+        type=int,
+        default=0,
+        help="only the N bends where 'predicted' is furthest from the oracle (--out's rows), "
+        "rerun knowing the future with the peak guard off",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -428,6 +439,22 @@ def main() -> None:
     results["physics"] = physics(args.states, args.seed)
     results["meta"]["seconds_physics"] = time.perf_counter() - start
     rows = draws(args.episodes, args.seed)
+    if args.guard_off:
+        saved = json.loads(Path(args.out).read_text())
+        ratio = [r["predicted"]["mean"] / r["known"]["mean"] for r in saved["rows"]]
+        worst = list(np.argsort(ratio)[::-1][: args.guard_off])
+        free = episodes(base, [rows[i] for i in worst], "known", guard=False)
+        print(f"# python benchmarks/trunk.py --guard-off {args.guard_off} --seed {args.seed}")
+        print(
+            f"the {args.guard_off} bends where 'predicted' is furthest from the oracle, rerun "
+            "knowing the future with the peak guard off (mean |M|, N m)"
+        )
+        print(f"{'bend':>5} {'oracle':>8} {'no guard':>9} {'predicted':>10} {'no comp.':>9}")
+        for i, row in zip(worst, free, strict=True):
+            k, p = saved["rows"][i]["known"], saved["rows"][i]["predicted"]
+            print(f"{i:>5d} {k['mean']:>8.2f} {row['mean']:>9.2f} {p['mean']:>10.2f} "
+                  f"{k['mean_off']:>9.2f}")  # fmt: skip
+        return
     if args.balance:
         out = Path(args.out)
         saved = json.loads(out.read_text()) if out.exists() else {}

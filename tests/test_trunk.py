@@ -4,6 +4,7 @@ The reference is MuJoCo's own: the trunk a body on three driven hinges at the pi
 harness and the limbs below it, M and F read off the T10 sensors of ``mj_inverse``.
 """
 
+import dataclasses
 import functools
 from pathlib import Path
 
@@ -406,9 +407,76 @@ def test_wearer_inputs_are_checked(paper_config):
         with pytest.raises(ConfigError) as error:
             srl_jax.replace(paper_config, update)
         assert message in str(error.value) and "\n" not in str(error.value), str(error.value)
-    model = load_config(CONFIGS / "two_joint.yaml")
-    with pytest.raises(ConfigError, match="not allowed with an MJCF 'model' yet"):
-        srl_jax.replace(model, {"wearer": {"motion": {"kind": "bend", "flexion_deg": 10}}})
+
+
+def _hand_made_trunk(xml: str, pivot) -> str:
+    """two_joint.xml with its harness on the trunk's three hinges, written by hand."""
+    c = " ".join(f"{x:.17g}" for x in pivot)
+    m = " ".join(f"{-x:.17g}" for x in pivot)
+    start = xml.index('    <body name="harness"')
+    end = xml.index("  </worldbody>")
+    return (
+        xml[:start] + f'<body name="trunk" pos="{c}"><joint name="tf" axis="0 1 0"/>'
+        '<joint name="tl" axis="1 0 0"/><joint name="ta" axis="0 0 1"/>'
+        f'<inertial pos="0 0 0" mass="1e-13" diaginertia="1e-13 1e-13 1e-13"/>'
+        f'<frame pos="{m}">' + xml[start:end] + "</frame></body>" + xml[end:]
+    )
+
+
+@pytest.mark.parametrize("kind", ["mjcf", "file"])
+def test_a_users_mjcf_model_on_a_moving_trunk_matches_mujoco(tmp_path, kind):
+    """configs/two_joint.yaml's model (as it is, ``mjcf``, or through ``file`` with the T10
+    sites srl_jax adds) with a bend: the trunk's hinges come first, the joints and their
+    roles are the model's, and the wrench at T10 and the joint forces at random states and
+    trunk motions equal mj_inverse on the same file with the harness put on three hinges by
+    hand (1e-9, float64)."""
+    model_config = load_config(CONFIGS / "two_joint.yaml")
+    update = {"wearer": {"motion": {"kind": "bend", "flexion_deg": 30, "lateral_deg": -10}}}
+    if kind == "file":
+        update["model"] = {"file": str(CONFIGS / "two_joint.xml"), "mount_body": "harness",
+                           "t10_m": [0.0, 0.0, 0.0]}  # fmt: skip
+    config = srl_jax.replace(model_config, update)
+    msys = srl_jax.build_system(config, dtype=jnp.float64)
+    still = srl_jax.build_system(srl_jax.replace(config, {"wearer": {}}), dtype=jnp.float64)
+    assert msys.trunk_dofs == 3 and still.trunk_dofs == 0
+    assert msys.joint_names == still.joint_names and msys.n_limbs == still.n_limbs == 8
+    assert msys.torque_limit == still.torque_limit and msys.joint_range == still.joint_range
+    pivot = np.asarray(srl_jax.setup.build.trunk_pivot(config))
+    np.testing.assert_allclose(pivot, PIVOT, atol=1e-12)
+    reference = mujoco.MjModel.from_xml_string(
+        _hand_made_trunk((CONFIGS / "two_joint.xml").read_text(), pivot)
+    )
+    rng = np.random.default_rng(17)
+    count = 12
+    tq, tv, ta = (rng.uniform(-x, x, (count, 3)) for x in (0.8, 2.0, 8.0))
+    q, v, a = (rng.uniform(-x, x, (count, 8)) for x in (np.pi, 3.0, 10.0))
+    trunk = TrunkState(*(jnp.asarray(x) for x in (tq, tv, ta)), jnp.broadcast_to(PIVOT, (count, 3)))
+    outputs, state = jax.jit(mjx_outputs), [jnp.asarray(x) for x in (q, v, a)]
+    out = np.asarray(outputs(msys, *state, with_trunk(None, trunk)))
+    for k in range(count):
+        full = [np.concatenate([x[k], y[k]]) for x, y in ((tq, q), (tv, v), (ta, a))]
+        expect, data = _mujoco_wrench(reference, *full)
+        scale = np.max(np.abs(expect))
+        np.testing.assert_allclose(out[k, :6], expect, atol=1e-9 * scale, err_msg=str(k))
+        np.testing.assert_allclose(out[k, 6:], data.qfrc_inverse[3:], atol=1e-9, err_msg=str(k))
+    # A trunk held at an angle is the still model with gravity turned into H (exactly).
+    angle = jnp.asarray([0.5, -0.2, 0.3])
+    zero = jnp.zeros((count, 3))
+    held = TrunkState(zero + angle, zero, zero, trunk.pivot)
+    gravity = rotation(angle).T @ jnp.asarray(still.model.opt.gravity)
+    turned = dataclasses.replace(
+        still, model=still.model.replace(opt=still.model.opt.replace(gravity=gravity))
+    )
+    np.testing.assert_allclose(
+        outputs(msys, *state, with_trunk(None, held)), outputs(turned, *state), atol=1e-10
+    )
+    if kind == "mjcf":  # srl-jax render draws the model bent (the trunk's angles first)
+        from srl_jax.io.render import render_posture
+
+        upright, bent = render_posture(
+            config, [np.zeros(8)] * 2, width=96, height=72, trunk=[[0.0] * 3, [0.6, 0.0, 0.0]]
+        )
+        assert np.abs(upright.astype(int) - bent.astype(int)).mean() > 0.5
 
 
 @pytest.mark.slow

@@ -24,6 +24,7 @@ from srl_jax.setup.build import (
     t10_height,
     trunk_pivot,
 )
+from srl_jax.setup.models import compiled_model
 
 __all__ = ["render_episode_gif", "render_fig1", "render_posture"]
 
@@ -31,10 +32,12 @@ __all__ = ["render_episode_gif", "render_fig1", "render_posture"]
 def _model(config):
     import mujoco
 
-    if config.model is not None:  # a user's MJCF
+    pivot = None if config.wearer.motion is None else trunk_pivot(config)
+    if config.model is not None:  # a user's MJCF (on the trunk's hinges where it moves)
+        if pivot is not None:
+            return compiled_model(config, pivot)[0]
         return mujoco.MjModel.from_xml_path(str(mjcf_path(config)))
 
-    pivot = None if config.wearer.motion is None else trunk_pivot(config)
     xml = to_mjcf(
         build_analytic_system(config),
         body=body_of(config),
@@ -45,7 +48,7 @@ def _model(config):
 
 
 def _trunk_dofs(config) -> int:
-    return 0 if config.model is not None or config.wearer.motion is None else 3
+    return 0 if config.wearer.motion is None else 3
 
 
 def _camera(mujoco):

@@ -187,7 +187,7 @@ def _loads_schedule(config: Config, dtype, body: Body | None) -> LoadSchedule | 
         return None
     names = config.limb_names
     if config.model is not None:
-        model, _ = compiled_model(config)
+        model, _ = compiled_model(config, _model_pivot(config))
         places = _model_places(config, model)
         distance = [0.0] * len(loads)
     else:
@@ -252,7 +252,7 @@ def _mjcf_system(config: Config):
 
     path = mjcf_path(config)
     try:
-        model, sensors = compiled_model(config)
+        model, sensors = compiled_model(config, _model_pivot(config))
         system = mjx_system_from_model(model, sensors)
     except (ModelError, ValueError) as error:
         raise ConfigError(f"{config.source}: model: {path}: {error}") from None
@@ -355,6 +355,11 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         balance=_body_model(config, dtype, body),
     )
     return static, params
+
+
+def _model_pivot(config: Config):
+    """The trunk's pivot for a config's MJCF model, where the trunk moves (None: still)."""
+    return None if config.wearer.motion is None else trunk_pivot(config)
 
 
 def trunk_pivot(config: Config, body: Body | None = None) -> tuple[float, float, float]:

@@ -264,11 +264,6 @@ class Config(StrictModel):
                 read_motion_file(motion_path(self, motion), self.planner)
             except ValueError as error:
                 raise ValueError(f"{where}.motion.file: {error}") from None
-        if motion is not None and self.model is not None:
-            raise ValueError(
-                f"{where}.motion: a moving trunk is not allowed with an MJCF 'model' yet; "
-                "allowed: a config with 'limbs' (either backend)"
-            )
         if sensing.future != "known" and motion is None:
             raise ValueError(
                 f"{where}.sensing.future: value {sensing.future!r} is not allowed without "

@@ -19,16 +19,18 @@ placeholder.
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import functools
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from srl_jax.core.checks import ModelError
 from srl_jax.physics.loads import loads_at, with_trunk
-from srl_jax.physics.mjcf import joint_names
+from srl_jax.physics.mjcf import POINT_MASS_INERTIA, TRUNK_JOINTS, joint_names
 from srl_jax.physics.mjx_backend import mjx_outputs
 from srl_jax.physics.trunk import trunk_motion
 
@@ -46,6 +48,7 @@ __all__ = [
     "model_path",
     "resolve_joints",
     "torque_report",
+    "with_moving_trunk",
 ]
 
 PLACEHOLDER_GYRATION_M = 1.0
@@ -74,7 +77,8 @@ def load_spec(path: str | Path):
 
 def _compile(spec):
     try:
-        return spec.compile()
+        with _empty_prefix_allowed():
+            return spec.compile()
     except ValueError as error:
         raise ModelError(f"MuJoCo cannot compile it: {error}") from None
 
@@ -140,13 +144,71 @@ def _mount_bodies(spec, mount_body: str | None):
     return bodies
 
 
-def device_spec(path: str | Path, mount_body: str | None, t10_m) -> tuple:
+def _top_level(body):
+    """The ancestor of a body that hangs from the world (the body itself if it does)."""
+    while body.parent is not None and body.parent.name != "world":
+        body = body.parent
+    return body
+
+
+def with_moving_trunk(spec, pivot_world, moved) -> None:
+    """Put the world's bodies ``moved`` (a set of their ids in the spec) on a moving trunk.
+
+    A body ``srl_trunk`` at ``pivot_world`` (the trunk's pivot in the model's world, m)
+    turns on three driven hinges, :data:`~srl_jax.physics.mjcf.TRUNK_JOINTS` (about y, x,
+    z: flexion, lateral, axial), the first coordinates of qpos; the moved bodies hang from
+    it where they were (their sensors, actuators and joints kept), the world's other bodies
+    stay. In place. The trunk's own mass is negligible: its hinges are driven, and their
+    forces are not the robot's.
+    """
+    import mujoco
+
+    source = spec.copy()
+    bodies = list(spec.worldbody.bodies)
+    keep = [b.id in moved for b in bodies]
+    for body in bodies:
+        spec.delete(body)
+    c = np.asarray(pivot_world, float)
+    trunk = spec.worldbody.add_body(name="srl_trunk", pos=c.tolist())
+    for name, axis in zip(TRUNK_JOINTS, ((0, 1, 0), (1, 0, 0), (0, 0, 1)), strict=True):
+        trunk.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(axis))
+    trunk.mass, trunk.inertia = POINT_MASS_INERTIA, [POINT_MASS_INERTIA] * 3
+    trunk.explicitinertial = True
+    on_trunk, still = trunk.add_frame(pos=(-c).tolist()), spec.worldbody.add_frame()
+    with _empty_prefix_allowed():
+        for body, move in zip(list(source.worldbody.bodies), keep, strict=True):
+            (on_trunk if move else still).attach_body(body, "", "")
+
+
+@contextlib.contextmanager
+def _empty_prefix_allowed():
+    """MuJoCo's warning on attaching with an empty prefix, silenced.
+
+    The names are kept on purpose, and the spec is compiled, never saved. Silenced in
+    Python and in MuJoCo's own log file (MUJOCO_LOG.TXT, which it would write).
+    """
+    import mujoco
+
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda text: None)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Attaching a spec with an empty prefix")
+            yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def device_spec(path: str | Path, mount_body: str | None, t10_m, trunk_pivot=None) -> tuple:
     """The model with its T10 sites and sensors added, and the sensors' names.
 
     Args:
         path: the MJCF or URDF file.
         mount_body: the body the limbs hang from (None: the world is the trunk).
         t10_m: T10 in the mount body's frame (in the world's, without one), m.
+        trunk_pivot: the point of H (m, from T10) a moving trunk turns about: the mount
+            body (or every body of the world) then hangs from it (:func:`with_moving_trunk`);
+            None: the trunk is the world.
 
     Returns:
         The ``mujoco.MjSpec`` and the (force, torque) sensor names of each site.
@@ -187,19 +249,25 @@ def device_spec(path: str | Path, mount_body: str | None, t10_m) -> tuple:
             objtype=mujoco.mjtObj.mjOBJ_SITE,
         )
         sensors.append((force.name, torque.name))
+    if trunk_pivot is not None:
+        moved = {_top_level(body).id for body in bodies}
+        with_moving_trunk(spec, t10_world + np.asarray(trunk_pivot, float), moved)
     return spec, sensors
 
 
 @functools.lru_cache(maxsize=16)
-def _device_model(path: str, mtime: float, mount_body, t10_m: tuple):
-    spec, sensors = device_spec(path, mount_body, t10_m)
+def _device_model(path: str, mtime: float, mount_body, t10_m: tuple, trunk_pivot):
+    spec, sensors = device_spec(path, mount_body, t10_m, trunk_pivot)
     return _compile(spec), tuple(sensors)
 
 
-def device_model(path: str | Path, mount_body: str | None, t10_m) -> tuple:
+def device_model(path: str | Path, mount_body: str | None, t10_m, trunk_pivot=None) -> tuple:
     """The compiled ``mujoco.MjModel`` of :func:`device_spec` and its sensors (cached)."""
     path = Path(path)
-    return _device_model(str(path.resolve()), _mtime(path), mount_body, tuple(map(float, t10_m)))
+    pivot = None if trunk_pivot is None else tuple(map(float, trunk_pivot))
+    return _device_model(
+        str(path.resolve()), _mtime(path), mount_body, tuple(map(float, t10_m)), pivot
+    )
 
 
 def inertia_warnings(model) -> list[str]:
@@ -211,7 +279,8 @@ def inertia_warnings(model) -> list[str]:
     out = []
     moving = np.zeros(model.nbody, bool)
     for b in range(1, model.nbody):
-        moving[b] = model.body_jntnum[b] > 0 or moving[model.body_parentid[b]]
+        own = model.body_jntnum[b] > 0 and model.body(b).name != "srl_trunk"  # (driven)
+        moving[b] = own or moving[model.body_parentid[b]]
     for b in range(1, model.nbody):
         name, mass = model.body(b).name, float(model.body_mass[b])
         inertia = float(np.max(model.body_inertia[b]))
@@ -234,16 +303,20 @@ def model_path(config) -> Path:
     return path
 
 
-def compiled_model(config) -> tuple:
+def compiled_model(config, trunk_pivot=None) -> tuple:
     """A config's compiled ``mujoco.MjModel`` and its T10 sensors' names.
 
     ``model.file``: the file with the sites and sensors added (:func:`device_model`);
     ``model.mjcf``: the file as it is, sensors ``t10_force``/``t10_torque``.
+    ``trunk_pivot``: the point of H (m, from T10) a moving trunk turns about, the robot
+    hanging from it (:func:`with_moving_trunk`; the trunk's hinges first in qpos), or None.
     """
     path = model_path(config)
+    pivot = None if trunk_pivot is None else tuple(map(float, trunk_pivot))
     if config.model.file is not None:
-        return device_model(path, config.model.mount_body, config.model.t10_m)
-    return _mjcf_model(str(path.resolve()), _mtime(path)), (("t10_force", "t10_torque"),)
+        return device_model(path, config.model.mount_body, config.model.t10_m, pivot)
+    model = _mjcf_model(str(path.resolve()), _mtime(path), pivot)
+    return model, (("t10_force", "t10_torque"),)
 
 
 def _mtime(path: Path) -> float:
@@ -254,11 +327,29 @@ def _mtime(path: Path) -> float:
 
 
 @functools.lru_cache(maxsize=16)
-def _mjcf_model(path: str, mtime: float):
+def _mjcf_model(path: str, mtime: float, trunk_pivot=None):
     import mujoco
 
     try:
-        return mujoco.MjModel.from_xml_path(path)
+        if trunk_pivot is None:
+            return mujoco.MjModel.from_xml_path(path)
+        # The body holding the T10 site (its top-level ancestor) hangs from the trunk.
+        spec = mujoco.MjSpec.from_file(path)
+        model = spec.compile()
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "t10_torque")
+        if sid < 0:
+            raise ModelError(
+                "MJCF: sensor 't10_torque' is missing; allowed: a model with 't10_torque' "
+                "and 't10_force' sensors on the T10 site"
+            )
+        site = int(model.sensor_objid[sid])
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        holder = spec.site(model.site(site).name).parent
+        t10 = data.site_xpos[site]
+        with_moving_trunk(spec, t10 + np.asarray(trunk_pivot, float), {_top_level(holder).id})
+        with _empty_prefix_allowed():
+            return spec.compile()
     except ValueError as error:
         raise ModelError(str(error)) from None
 
