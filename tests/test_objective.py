@@ -269,7 +269,16 @@ def test_the_optimum_minimises_the_same_objective(paper_config):
 
 
 def test_sweep_rows_report_each_wearers_objective(small_paper):
-    config = _with(small_paper, {"kind": "l5s1_moment"}, {"kind": "cop_shift", "weight": 500.0})
+    # With the terms of the wearer's own body too (lumbar_total's upper body, the balance
+    # terms' segments and support): each subject's, not the config's wearer's.
+    config = _with(
+        small_paper,
+        {"kind": "l5s1_moment"},
+        {"kind": "cop_shift", "weight": 500.0},
+        {"kind": "lumbar_total", "weight": 0.5},
+        {"kind": "com_support", "weight": 300.0},
+        {"kind": "margin", "weight": 100.0},
+    )
     spec = dict(
         mode="random",
         episodes=4,

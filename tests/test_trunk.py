@@ -523,8 +523,11 @@ def test_paper_study_runs_each_cases_own_wearer():
 
 
 def test_sweep_axes_of_the_bend_and_the_imu():
-    """A sweep over the bend's flexion and start and the IMU's latency: each row is
-    simulate() at its values; an axis the config cannot take is refused in one line."""
+    """A sweep over the bend's flexion and start, the IMU's latency and the wearers of a
+    population (each turning about his own L5/S1): each row is simulate() at its values and
+    body; an axis the config cannot take is refused in one line."""
+    from srl_jax.setup.anthropometry import body_of_subject
+
     config = srl_jax.replace(
         load_config(CONFIGS / "bending.yaml"),
         {"planner.n_steps": 60, "planner.plan.horizon_s": 0.6},
@@ -540,6 +543,7 @@ def test_sweep_axes_of_the_bend_and_the_imu():
             "bend_flexion_deg": {"low": 10.0, "high": 50.0},
             "bend_start_s": {"low": 0.0, "high": 0.3},
             "imu_latency_steps": {"values": [0.0, 3.0]},
+            "subject": {"population": "ansur2_male"},
         },
     )
     ds = srl_jax.sweep(config, spec, dtype=jnp.float64)
@@ -551,12 +555,14 @@ def test_sweep_axes_of_the_bend_and_the_imu():
                 "wearer.motion.flexion_deg": float(row.bend_flexion_deg),
                 "wearer.motion.start_s": float(row.bend_start_s),
                 "wearer.sensing.latency_steps": int(row.imu_latency_steps),
+                "human.overrides": body_of_subject(int(row.subject))._asdict(),
             },
         )
         key = srl_jax.app.sweep_inputs.episode_keys(3, 0, i)
         on = srl_jax.simulate(cfg, "2-1", key=key, dtype=jnp.float64)
         np.testing.assert_allclose(float(row.mean_moment_nm), np.mean(on.moment_norm), rtol=1e-9)
         np.testing.assert_allclose(float(row.max_moment_nm), np.max(on.moment_norm), rtol=1e-9)
+    assert int(ds.isel(episode=0).subject) != int(ds.isel(episode=3).subject)
     paper = load_config(CONFIGS / "paper.yaml")
     with pytest.raises(ConfigError, match="axes.bend_flexion_deg: not allowed: .* 'bend'"):
         srl_jax.sweep(paper, {**spec, "axes": {"bend_flexion_deg": {"low": 1.0, "high": 2.0}}})

@@ -20,6 +20,7 @@ from srl_jax.setup.build import (
     build_analytic_system,
     build_loads,
     build_objective,
+    build_planner,
     build_valid,
 )
 from srl_jax.setup.config import (
@@ -136,6 +137,16 @@ def episode_inputs(
         params = params._replace(
             objective=jax.tree.map(lambda *xs: jnp.stack(xs), *(objectives[k] for k in bodies))
         )
+    if params.balance is not None or params.trunk is not None:
+        # Each wearer's own segments and support, and the pivot at his own L5/S1.
+        own = {k: build_planner(config, dtype=dtype, body=b)[1] for k, b in wearers.items()}
+        if params.balance is not None:
+            params = params._replace(
+                balance=jax.tree.map(lambda *xs: jnp.stack(xs), *(own[k].balance for k in bodies))
+            )
+        if params.trunk is not None:
+            pivot = jnp.stack([own[k].trunk.pivot for k in bodies])
+            params = params._replace(trunk=dataclasses.replace(params.trunk, pivot=pivot))
     return static, system, params, *rest
 
 
