@@ -686,28 +686,41 @@ def test_the_episode_reports_the_wearers_balance(capsys):
     assert "trunk: bend to flexion 0, lateral 25" in out and "balance: centre of mass" in out
 
 
+def _held_bending(update: dict):
+    """configs/bending.yaml's held planner on 30 steps of a 0.2 s bend known in advance."""
+    base = {
+        "planner.kind": "held",
+        "planner.n_candidates": 16,
+        "planner.n_steps": 30,
+        "planner.plan.peak_guard": False,
+        "wearer.sensing.future": "known",
+        "wearer.motion.start_s": 0.0,
+        "wearer.motion.duration_s": 0.2,
+    }
+    return srl_jax.replace(load_config(CONFIGS / "bending.yaml"), {**base, **update})
+
+
+def _task_window(static, system, params):
+    """The Task along 6 rows of case 2-1's nominal from 0.1 s; 4 rows of it; the
+    compensating limbs."""
+    from srl_jax.core.types import Scenario
+    from srl_jax.task.task import make_task
+
+    scenario = Scenario.on_nominal(jnp.radians(jnp.array([40.0, -70, -20])), jnp.zeros(3))
+    nominal = paper_nominal(static, params, scenario, 0.1 + jnp.arange(6) * 0.01)
+    task = make_task(static, system, params, nominal)
+    return nominal, task, jnp.asarray([0, 2, 5, 5]), jnp.asarray(static.compensating)
+
+
 def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
     """``lumbar_total``: the report's term equals |the L5/S1 series| (checked against
     MuJoCo above); the planners' fast model (closed form) and MJX's inverse dynamics give
     the same values at the same states as the report's series."""
-    from srl_jax.control.rollout import paper_nominal
-    from srl_jax.core.types import Scenario
     from srl_jax.task.objective import objective_terms, objective_terms_at
-    from srl_jax.task.task import make_task
 
-    base = srl_jax.replace(
-        load_config(CONFIGS / "bending.yaml"),
-        {
-            "planner.kind": "held",
-            "planner.n_candidates": 16,
-            "planner.n_steps": 30,
-            "planner.plan.peak_guard": False,
-            "wearer.sensing.future": "known",
-            "wearer.motion.start_s": 0.0,
-            "wearer.motion.duration_s": 0.2,
-            "objective": {"terms": [{"kind": "lumbar_total", "weight": 1.0},
-                                    {"kind": "t10_moment", "weight": 0.5}]},
-        },
+    base = _held_bending(
+        {"objective": {"terms": [{"kind": "lumbar_total", "weight": 1.0},
+                                 {"kind": "t10_moment", "weight": 0.5}]}}
     )  # fmt: skip
     for backend in ("analytic", "mjx"):
         config = srl_jax.replace(base, {"backend": backend})
@@ -717,13 +730,8 @@ def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
             terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
             np.testing.assert_allclose(terms["lumbar_total"], result.lumbar_total, atol=1e-10)
         # The Task at a window of rows, compensating limbs off their nominal.
-        scenario = Scenario.on_nominal(jnp.radians(jnp.array([40.0, -70, -20])), jnp.zeros(3))
-        t = 0.1 + jnp.arange(6) * 0.01
-        nominal = paper_nominal(static, params, scenario, t)
-        task = make_task(static, system, params, nominal)
+        nominal, task, rows, comp = _task_window(static, system, params)
         rng = np.random.default_rng(2)
-        rows = jnp.asarray([0, 2, 5, 5])
-        comp = jnp.asarray(static.compensating)
         th, om, al = (
             nominal.theta[rows][:, comp] + rng.normal(0, 0.2, (4, 3)),
             nominal.omega[rows][:, comp] + rng.normal(0, 0.5, (4, 3)),
@@ -762,21 +770,11 @@ def test_the_balance_terms_are_the_balance_series_on_every_path():
     shortfall below the threshold; the Task's balance part at compensating states equals
     the report's at the same full states on both backends; the held step's cost of a
     candidate is the stage cost at its predicted states (closed form)."""
-    from srl_jax.core.types import Scenario
     from srl_jax.task.objective import objective_terms, objective_terms_at
     from srl_jax.task.step import step_problem
-    from srl_jax.task.task import make_task
 
-    base = srl_jax.replace(
-        load_config(CONFIGS / "bending.yaml"),
+    base = _held_bending(
         {
-            "planner.kind": "held",
-            "planner.n_candidates": 16,
-            "planner.n_steps": 30,
-            "planner.plan.peak_guard": False,
-            "wearer.sensing.future": "known",
-            "wearer.motion.start_s": 0.0,
-            "wearer.motion.duration_s": 0.2,
             "wearer.balance": {"margin_threshold_m": 0.1},
             "objective": {"terms": [{"kind": "t10_moment", "weight": 0.5},
                                     {"kind": "com_support", "weight": 300.0},
@@ -794,13 +792,8 @@ def test_the_balance_terms_are_the_balance_series_on_every_path():
             np.testing.assert_allclose(terms["margin"], 200.0 * shortfall, atol=1e-12)
             assert np.any(shortfall > 0) and np.any(shortfall == 0)
             assert np.max(np.asarray(result.com_support)) > 0.02
-        scenario = Scenario.on_nominal(jnp.radians(jnp.array([40.0, -70, -20])), jnp.zeros(3))
-        t = 0.1 + jnp.arange(6) * 0.01
-        nominal = paper_nominal(static, params, scenario, t)
-        task = make_task(static, system, params, nominal)
+        nominal, task, rows, comp = _task_window(static, system, params)
         rng = np.random.default_rng(3)
-        rows = jnp.asarray([0, 2, 5, 5])
-        comp = jnp.asarray(static.compensating)
         th, om = (
             nominal.theta[rows][:, comp] + rng.normal(0, 0.3, (4, 3)),
             nominal.omega[rows][:, comp] + rng.normal(0, 1.0, (4, 3)),

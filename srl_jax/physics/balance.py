@@ -35,7 +35,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from srl_jax.physics.backend import backend_of, system_wrench
-from srl_jax.physics.kinematics import com_position, com_velocity, swing_frame
+from srl_jax.physics.kinematics import com_position, com_velocity, safe_norm, swing_frame
 from srl_jax.physics.mjx_backend import _import_mjx
 from srl_jax.physics.trunk import TrunkState, angular_motion, frame_gravity, rotation
 
@@ -215,23 +215,16 @@ def support_figures(body: BodyModel, gravity: Array, com: Array, vcom: Array):
     ``gravity``: g in the world (3,), whose norm sets the inverted pendulum's w0.
     """
     offset = com[..., :2] - body.support_center
-    com_support = _norm(offset)
+    com_support = safe_norm(offset)
     w0 = jnp.sqrt(jnp.linalg.norm(gravity) / (com[..., 2] - body.floor))
     extrapolated = offset + vcom[..., :2] / w0[..., None]
     inside = body.support_half - jnp.abs(extrapolated)
     margin = jnp.where(
         jnp.all(inside > 0, -1),
         jnp.min(inside, -1),
-        -_norm(jnp.maximum(-inside, 0.0)),
+        -safe_norm(jnp.maximum(-inside, 0.0)),
     )
     return com_support, margin
-
-
-def _norm(x: Array) -> Array:
-    """|x| over the last axis with a zero gradient at 0 (``jnp.linalg.norm`` gives NaN)."""
-    square = jnp.sum(x**2, -1)
-    positive = square > 0
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, square, 1.0)), 0.0)
 
 
 def balance_series(system, body: BodyModel, theta: Array, omega: Array, alpha: Array, load=None):

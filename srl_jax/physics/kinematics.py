@@ -18,7 +18,14 @@ from jax import Array
 
 from srl_jax.core.types import System
 
-__all__ = ["com_acceleration", "com_position", "com_velocity", "swing_frame"]
+__all__ = ["com_acceleration", "com_position", "com_velocity", "safe_norm", "swing_frame"]
+
+
+def safe_norm(x: Array, axis: int = -1) -> Array:
+    """|x| with a zero gradient where x = 0 (a subgradient; ``jnp.linalg.norm`` gives NaN)."""
+    square = jnp.sum(x**2, axis=axis)
+    positive = square > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, square, 1.0)), 0.0)
 
 
 def swing_frame(system: System) -> tuple[Array, Array]:

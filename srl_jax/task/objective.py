@@ -51,6 +51,7 @@ from jax import Array
 from srl_jax.physics.backend import backend_of, system_wrench
 from srl_jax.physics.balance import com_motion, support_figures
 from srl_jax.physics.dynamics import MomentBasis
+from srl_jax.physics.kinematics import safe_norm
 from srl_jax.physics.loads import loads_at, with_trunk
 from srl_jax.physics.trunk import frame_gravity, trunk_at
 
@@ -266,13 +267,6 @@ def term_offsets(kinds: tuple[str, ...], objective: Objective, system, body, tru
 def term_bases(maps: Array, basis: MomentBasis) -> list[MomentBasis]:
     """Each term's :class:`MomentBasis` (3 columns) from a wrench basis (6 columns)."""
     return [MomentBasis(constant=k @ basis.constant, basis=basis.basis @ k.T) for k in maps]
-
-
-def safe_norm(x: Array, axis: int = -1) -> Array:
-    """|x| with a zero gradient where x = 0 (a subgradient; ``jnp.linalg.norm`` gives NaN)."""
-    square = jnp.sum(x**2, axis=axis)
-    positive = square > 0
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, square, 1.0)), 0.0)
 
 
 def jerk_term(objective: Objective, alpha: Array, previous: Array, dt: Array) -> Array:
