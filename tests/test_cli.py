@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 import xarray as xr
 from conftest import PAPER
 
@@ -96,6 +97,7 @@ def test_simulate_command_prints_what_simulate_gives(capsys):
     assert line.endswith(f"fallback steps {int(np.asarray(result.fallback).sum())}")
 
 
+@pytest.mark.slow
 def test_optimum_command_reports_the_optimum_below_the_online_layer(tmp_path, capsys):
     import yaml
 

@@ -496,6 +496,7 @@ def test_mjx_backend_episode_on_a_moving_trunk_matches_the_closed_form(paper_con
     np.testing.assert_allclose(mjx.theta, closed.theta, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_paper_study_runs_each_cases_own_wearer():
     """configs/bending.yaml's cases with their own motion run as their own batch: each
     equals simulate() of that case."""
@@ -712,7 +713,45 @@ def _task_window(static, system, params):
     return nominal, task, jnp.asarray([0, 2, 5, 5]), jnp.asarray(static.compensating)
 
 
-def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
+@pytest.mark.parametrize("objective", [False, True])
+def test_the_tasks_stage_cost_has_the_moving_trunk_in_both_layouts(objective):
+    """Task.squares on a bending trunk, row-major (the held step) and limb-major (the
+    receding window, its per-row lanes of the frame's basis), with a payload on a
+    compensating limb: each term's square equals the physics' wrench at the true trunk."""
+    from srl_jax.physics.backend import system_wrench
+    from srl_jax.task.objective import term_vectors
+
+    update = {"payloads": [{"limb": "3", "mass_kg": 2.0, "at": 0.5, "pick_s": 0.0}]}
+    if objective:
+        update["objective"] = {
+            "terms": [{"kind": "t10_moment", "weight": 1.0},
+                      {"kind": "l5s1_moment", "weight": 0.3, "axis_weights": [1.0, 0.5, 2.0]},
+                      {"kind": "cop_shift", "weight": 0.2}]
+        }  # fmt: skip
+    static, params, system = srl_jax.build(_held_bending(update), dtype=jnp.float64)
+    nominal, task, _, comp = _task_window(static, system, params)
+    rng = np.random.default_rng(5)
+    rows = jnp.asarray(rng.integers(0, 6, 30))
+    th, om, al = (jnp.asarray(rng.normal(0, 1.0, (30, 3))) for _ in range(3))
+    row_major = jax.jit(task.squares)(rows, th, om, al)
+    limb_major = jax.jit(functools.partial(task.squares, limb_axis=0))(rows, th.T, om.T, al.T)
+    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
+    load = jax.tree.map(lambda x: x[rows], nominal.load)
+    assert float(jnp.max(jnp.abs(load.trunk.rate))) > 0.05
+    wrench = system_wrench(system, *full, load)
+    if static.objective:
+        vectors = term_vectors(static.objective, params.objective, system, wrench)
+        expect = tuple(jnp.sum(vectors**2, -1).T)
+    else:
+        expect = (jnp.sum(wrench[:, :3] ** 2, -1),)
+    assert len(row_major) == len(limb_major) == len(expect)
+    for a, b, c in zip(row_major, limb_major, expect, strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-11)
+        np.testing.assert_allclose(np.asarray(b), np.asarray(c), rtol=1e-11)
+
+
+@pytest.mark.parametrize("backend", ["analytic", pytest.param("mjx", marks=pytest.mark.slow)])
+def test_the_lumbar_total_term_is_the_balance_series_on_every_path(backend):
     """``lumbar_total``: the report's term equals |the L5/S1 series| (checked against
     MuJoCo above); the planners' fast model (closed form) and MJX's inverse dynamics give
     the same values at the same states as the report's series."""
@@ -722,27 +761,26 @@ def test_the_lumbar_total_term_is_the_balance_series_on_every_path():
         {"objective": {"terms": [{"kind": "lumbar_total", "weight": 1.0},
                                  {"kind": "t10_moment", "weight": 0.5}]}}
     )  # fmt: skip
-    for backend in ("analytic", "mjx"):
-        config = srl_jax.replace(base, {"backend": backend})
-        static, params, system = srl_jax.build(config, dtype=jnp.float64)
-        if backend == "analytic":
-            result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
-            terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
-            np.testing.assert_allclose(terms["lumbar_total"], result.lumbar_total, atol=1e-10)
-        # The Task at a window of rows, compensating limbs off their nominal.
-        nominal, task, rows, comp = _task_window(static, system, params)
-        rng = np.random.default_rng(2)
-        th, om, al = (
-            nominal.theta[rows][:, comp] + rng.normal(0, 0.2, (4, 3)),
-            nominal.omega[rows][:, comp] + rng.normal(0, 0.5, (4, 3)),
-            jnp.asarray(rng.normal(0, 1.0, (4, 3))),
-        )
-        fast = jax.jit(task.norm_at)(rows, th, om, al)
-        full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
-        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
-        terms_at = jax.jit(functools.partial(objective_terms_at, static, system, params))
-        slow = sum(terms_at(*full, load).values())
-        np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=backend)
+    config = srl_jax.replace(base, {"backend": backend})
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    if backend == "analytic":
+        result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+        terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
+        np.testing.assert_allclose(terms["lumbar_total"], result.lumbar_total, atol=1e-10)
+    # The Task at a window of rows, compensating limbs off their nominal.
+    nominal, task, rows, comp = _task_window(static, system, params)
+    rng = np.random.default_rng(2)
+    th, om, al = (
+        nominal.theta[rows][:, comp] + rng.normal(0, 0.2, (4, 3)),
+        nominal.omega[rows][:, comp] + rng.normal(0, 0.5, (4, 3)),
+        jnp.asarray(rng.normal(0, 1.0, (4, 3))),
+    )
+    fast = jax.jit(task.norm_at)(rows, th, om, al)
+    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
+    load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+    terms_at = jax.jit(functools.partial(objective_terms_at, static, system, params))
+    slow = sum(terms_at(*full, load).values())
+    np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=backend)
 
 
 def test_the_lumbar_total_objective_lowers_the_wearers_lumbar_moment():
@@ -764,7 +802,8 @@ def test_the_lumbar_total_objective_lowers_the_wearers_lumbar_moment():
     assert float(np.mean(on.lumbar_total)) < 0.95 * float(np.mean(off.lumbar_total))
 
 
-def test_the_balance_terms_are_the_balance_series_on_every_path():
+@pytest.mark.parametrize("backend", ["analytic", pytest.param("mjx", marks=pytest.mark.slow)])
+def test_the_balance_terms_are_the_balance_series_on_every_path(backend):
     """``com_support`` and ``margin`` as objective terms: the report's terms are the
     weighted balance series (checked against MuJoCo's subtree_com above), the margin's the
     shortfall below the threshold; the Task's balance part at compensating states equals
@@ -781,54 +820,49 @@ def test_the_balance_terms_are_the_balance_series_on_every_path():
                                     {"kind": "margin", "weight": 200.0}]},
         },
     )  # fmt: skip
-    for backend in ("analytic", "mjx"):
-        config = srl_jax.replace(base, {"backend": backend})
-        static, params, system = srl_jax.build(config, dtype=jnp.float64)
-        if backend == "analytic":
-            result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
-            terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
-            np.testing.assert_allclose(terms["com_support"], 300.0 * result.com_support, atol=1e-12)
-            shortfall = np.maximum(0.1 - np.asarray(result.margin), 0.0)
-            np.testing.assert_allclose(terms["margin"], 200.0 * shortfall, atol=1e-12)
-            assert np.any(shortfall > 0) and np.any(shortfall == 0)
-            assert np.max(np.asarray(result.com_support)) > 0.02
-        nominal, task, rows, comp = _task_window(static, system, params)
-        rng = np.random.default_rng(3)
-        th, om = (
-            nominal.theta[rows][:, comp] + rng.normal(0, 0.3, (4, 3)),
-            nominal.omega[rows][:, comp] + rng.normal(0, 1.0, (4, 3)),
-        )
-        zero = jnp.zeros_like(th)
-        full = [
-            x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, zero), strict=True)
-        ]
-        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
-        slow = jax.jit(functools.partial(objective_terms_at, static, system, params))(*full, load)
-        np.testing.assert_allclose(
-            jax.jit(task.balance_at)(rows, th, om), slow["com_support"] + slow["margin"],
-            rtol=1e-10,
-        )  # fmt: skip
-        if backend == "mjx":
-            continue
-        # The held step's cost: the stage cost (every term, the jerk none) at the states.
-        step_nominal = jax.tree.map(lambda x, n=static.horizon + 1: x[:n], nominal)
-        problem = step_problem(static, system, params, th[0], om[0], step_nominal)
-        alpha = jnp.asarray(rng.normal(0, 0.2, 3))
-        theta_j = th[0] + om[0] * problem.tau[:, None] + 0.5 * alpha * problem.tau[:, None] ** 2
-        omega_j = om[0] + alpha * problem.tau[:, None]
-        steps = jnp.arange(1, 1 + problem.tau.shape[0])
-        full = [
-            x[steps].at[:, comp].set(y)
-            for x, y in zip(nominal[:3], (theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)),
-                            strict=True)
-        ]  # fmt: skip
-        load = jax.tree.map(lambda x, steps=steps: x[steps], nominal.load)
-        stage = sum(
-            jax.jit(functools.partial(objective_terms_at, static, system, params))(
-                *full, load
-            ).values()
-        )
-        np.testing.assert_allclose(problem.cost(alpha), jnp.mean(stage), rtol=1e-10)
+    config = srl_jax.replace(base, {"backend": backend})
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    if backend == "analytic":
+        result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+        terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
+        np.testing.assert_allclose(terms["com_support"], 300.0 * result.com_support, atol=1e-12)
+        shortfall = np.maximum(0.1 - np.asarray(result.margin), 0.0)
+        np.testing.assert_allclose(terms["margin"], 200.0 * shortfall, atol=1e-12)
+        assert np.any(shortfall > 0) and np.any(shortfall == 0)
+        assert np.max(np.asarray(result.com_support)) > 0.02
+    nominal, task, rows, comp = _task_window(static, system, params)
+    rng = np.random.default_rng(3)
+    th, om = (
+        nominal.theta[rows][:, comp] + rng.normal(0, 0.3, (4, 3)),
+        nominal.omega[rows][:, comp] + rng.normal(0, 1.0, (4, 3)),
+    )
+    zero = jnp.zeros_like(th)
+    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, zero), strict=True)]
+    load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+    slow = jax.jit(functools.partial(objective_terms_at, static, system, params))(*full, load)
+    np.testing.assert_allclose(
+        jax.jit(task.balance_at)(rows, th, om), slow["com_support"] + slow["margin"],
+        rtol=1e-10,
+    )  # fmt: skip
+    if backend == "mjx":
+        return
+    # The held step's cost: the stage cost (every term, the jerk none) at the states.
+    step_nominal = jax.tree.map(lambda x, n=static.horizon + 1: x[:n], nominal)
+    problem = step_problem(static, system, params, th[0], om[0], step_nominal)
+    alpha = jnp.asarray(rng.normal(0, 0.2, 3))
+    theta_j = th[0] + om[0] * problem.tau[:, None] + 0.5 * alpha * problem.tau[:, None] ** 2
+    omega_j = om[0] + alpha * problem.tau[:, None]
+    steps = jnp.arange(1, 1 + problem.tau.shape[0])
+    full = [
+        x[steps].at[:, comp].set(y)
+        for x, y in zip(nominal[:3], (theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)),
+                        strict=True)
+    ]  # fmt: skip
+    load = jax.tree.map(lambda x, steps=steps: x[steps], nominal.load)
+    stage = sum(
+        jax.jit(functools.partial(objective_terms_at, static, system, params))(*full, load).values()
+    )
+    np.testing.assert_allclose(problem.cost(alpha), jnp.mean(stage), rtol=1e-10)
 
 
 def test_a_com_support_objective_keeps_the_centre_of_mass_over_the_feet():

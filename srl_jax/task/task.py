@@ -159,7 +159,7 @@ def term_models(
     return list(zip(parts, bases, strict=True))
 
 
-def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None) -> Array:
+def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, frame=None) -> Array:
     """|fixed + basis(state)|^2 (K,) from limb-major states (c, K) each; ``fixed`` (K, 3).
 
     The terms of :func:`~srl_jax.physics.dynamics.moment_components`, summed limb by limb
@@ -167,7 +167,10 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None) -> Array:
     same sum as the row-major form in another order: the two agree to round-off
     (``tests/test_objective.py``), and each consumer keeps its order so that its results
     stay as they were to the bit (a receding planner's Adam steps amplify round-off).
-    ``extra`` (K, 3): what loads on the compensating limbs add, or None.
+    ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``frame``
+    (c, 10, 3, K): a moving trunk's per-row coefficients of the term (:func:`_frame_lanes`)
+    of the state-dependent features of :class:`~srl_jax.physics.loads.TrunkBasis`, or None;
+    they share the limb's cos and sin.
     """
     parts = [fixed[:, k] + basis.constant[k] for k in range(3)]
     if extra is not None:
@@ -178,7 +181,24 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None) -> Array:
         features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
         for k in range(3):
             parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+        if frame is not None:
+            cc, cs, ss = c * c, c * s, s * s
+            moving = (c, s, cc, cs, ss, om * s, om * c, om * cs, om * cc, om * ss)
+            for k in range(3):
+                parts[k] = parts[k] + sum(x * frame[i, f, k] for f, x in enumerate(moving))
     return sum(part**2 for part in parts)
+
+
+def _frame_lanes(frame, maps: tuple, outputs: int) -> tuple[Array, ...]:
+    """Each term's (c, 10, 3, R) coefficients of a :class:`~srl_jax.physics.loads.TrunkBasis`.
+
+    The state-dependent features' coefficients (all but the constant) mapped by the term's
+    map (3, 6) of the wrench, limb-major with the rows last: the receding window's
+    :func:`_limb_major_square` takes them row by row as contiguous lanes, with no per-plan
+    transpose or matrix product.
+    """
+    coefficient = frame.coefficient[:, :, 1:, :outputs]  # (R, c, 10, outputs)
+    return tuple(jnp.einsum("rifo,ko->ifkr", coefficient, k[:, :outputs]) for k in maps)
 
 
 class Task(NamedTuple):
@@ -194,7 +214,8 @@ class Task(NamedTuple):
         loaded: analytic backend with loads on compensating limbs or a moving trunk: (the
             compensating limbs' system, their :class:`~srl_jax.core.types.PointLoads` at the
             R rows, each term's map of the wrench (3, 6), the moving frame's
-            :class:`~srl_jax.physics.loads.TrunkBasis` or None); None otherwise.
+            :class:`~srl_jax.physics.loads.TrunkBasis` or None, and that basis per term
+            limb-major (:func:`_frame_lanes`) or None); None otherwise.
         offsets: (W, R, 3) what the wearer's upper body adds to each wrench term's vector
             at the rows (an objective with ``lumbar_total``); None otherwise.
     """
@@ -256,12 +277,18 @@ class Task(NamedTuple):
         the other limbs are on their nominal. Without an objective: ``(|M|^2,)``.
         """
         if self.terms is not None:
-            extras = self._load_terms(rows, theta, omega, alpha, limb_axis)
             if limb_axis == 0:
+                extras = self._load_terms(rows, theta, omega, alpha, limb_axis, frame=False)
+                lanes = self.loaded[4] if self.loaded is not None else None
+                if lanes is None:
+                    lanes = (None,) * len(self.terms)
+                else:
+                    lanes = tuple(jnp.take(lane, rows, axis=-1) for lane in lanes)
                 return tuple(
-                    _limb_major_square(fixed[rows], basis, theta, omega, alpha, extra)
-                    for (fixed, basis), extra in zip(self.terms, extras, strict=True)
+                    _limb_major_square(fixed[rows], basis, theta, omega, alpha, extra, lane)
+                    for (fixed, basis), extra, lane in zip(self.terms, extras, lanes, strict=True)
                 )
+            extras = self._load_terms(rows, theta, omega, alpha, limb_axis)
             out = []
             for (fixed_all, basis), extra in zip(self.terms, extras, strict=True):
                 parts = moment_components(basis, theta, omega, alpha)
@@ -277,25 +304,31 @@ class Task(NamedTuple):
         )
         return self.wrench_squares(wrench, rows)
 
-    def _load_terms(self, rows, theta, omega, alpha, limb_axis) -> tuple:
-        """Each term's part (K, 3) from loads on the compensating limbs (or Nones)."""
+    def _load_terms(self, rows, theta, omega, alpha, limb_axis, frame: bool = True) -> tuple:
+        """Each term's part (K, 3) from loads on the compensating limbs (or Nones).
+
+        ``frame``: with the moving trunk's part (False: the caller adds it, as the
+        limb-major :meth:`squares` does from its lanes).
+        """
         if self.loaded is None:
             return (None,) * len(self.terms)
-        sub, load, maps, frame = self.loaded
+        sub, load, maps, basis, _ = self.loaded
         if limb_axis == 0:
             theta, omega, alpha = theta.T, omega.T, alpha.T
-        if frame is None:
+        if basis is None:
             wrench = load_wrench(sub, take_rows(load, rows), theta, omega, alpha)
             return tuple(wrench @ k.T for k in maps)
         # The moving frame's part by its basis (its constant is in the terms' fixed part),
         # and the point loads' (if any).
         outputs = 6 if self.config.objective else 3
-        wrench = trunk_extra(frame, rows, theta, omega, outputs, constant=False)
+        wrench = None
+        if frame:
+            wrench = trunk_extra(basis, rows, theta, omega, outputs, constant=False)
         if load.n_loads:
-            wrench = (
-                wrench
-                + point_wrench(sub, take_rows(load, rows), theta, omega, alpha)[..., :outputs]
-            )
+            point = point_wrench(sub, take_rows(load, rows), theta, omega, alpha)[..., :outputs]
+            wrench = point if wrench is None else wrench + point
+        if wrench is None:
+            return (None,) * len(self.terms)
         return tuple(wrench @ k[:, :outputs].T for k in maps)
 
     def norm_at(self, rows, theta, omega, alpha) -> Array:
@@ -415,7 +448,7 @@ def make_task(config: PlannerConfig, system, params: PlannerParams, nominal: Nom
         load = select_loads(nominal.load, config.compensating)
         if load is not None:
             sub = select_limbs(system, config.compensating)
-            frame = None
+            frame = lanes = None
             if config.objective:
                 maps = tuple(term_maps(config.objective, params.objective, system))
             else:
@@ -428,5 +461,6 @@ def make_task(config: PlannerConfig, system, params: PlannerParams, nominal: Nom
                     (fixed + constant @ k.T, basis)
                     for (fixed, basis), k in zip(terms, maps, strict=True)
                 )
-            loaded = (sub, load, maps, frame)
+                lanes = _frame_lanes(frame, maps, 6 if config.objective else 3)
+            loaded = (sub, load, maps, frame, lanes)
     return Task(config, system, params, nominal, terms, loaded, offsets)
