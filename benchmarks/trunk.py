@@ -304,8 +304,8 @@ def table(results: dict) -> str:
     return "\n".join(lines)
 
 
-def _step_times(name: str, future: str | None, n_episodes: int) -> str:
-    """One row of :func:`latency`: a config's step, every step of a few episodes."""
+def _episode_timer(name: str, future: str | None):
+    """A config's control step, compiled: (label, run(e) -> (step times, filter time))."""
     import srl_jax
     from srl_jax.control.rollout import paper_nominal, uncompensated_peak
     from srl_jax.core.types import Scenario
@@ -335,44 +335,63 @@ def _step_times(name: str, future: str | None, n_episodes: int) -> str:
         return state, dev + v * params.dt + 0.5 * extra * params.dt**2, v + extra * params.dt
 
     sense = jax.jit(lambda trunk: sense_trunk(trunk, static.n_steps, params.dt))
-    theta, omega = random_states(n_episodes, 1)
-    times, filter_times = [], []
-    for e in range(n_episodes):
-        scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
-        p = params
+
+    def run(e: int, theta, omega) -> tuple[list[float], float | None]:
+        scenario = Scenario.on_nominal(theta, omega, True, dtype=jnp.float32)
+        p, filter_time = params, None
         if sensed:
             jax.block_until_ready(sense(params.trunk))  # compile
             start = time.perf_counter()
             p = params._replace(trunk=jax.block_until_ready(sense(params.trunk)))
-            filter_times.append(time.perf_counter() - start)
+            filter_time = time.perf_counter() - start
         state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=p)
         dev = v = jnp.zeros(3, jnp.float32)
         peak = uncompensated_peak(static, system, p, scenario) if static.peak_guard else None
         if peak is not None and sensed:  # as the rollout: no bound on a sensed future
             peak = jnp.asarray(jnp.inf, jnp.float32)
         jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak, p))
+        times = []
         for k in range(static.n_steps):
             start = time.perf_counter()
             state, dev, v = jax.block_until_ready(
                 step(state, jnp.asarray(k), dev, v, scenario, peak, p)
             )
             times.append(time.perf_counter() - start)
-    ms = 1e3 * np.asarray(times)
-    filt = f" {1e3 * np.median(filter_times) / static.n_steps:>14.4f}" if filter_times else ""
+        return times, filter_time
+
     label = f"{name}.yaml" + (f" ({future})" if future else "")
-    return f"{label:<26} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f}{filt}"
+    return label, run, static.n_steps, random_states
 
 
 def latency(episodes_per_config: int) -> str:
-    """The step's median and 99th percentile (ms) on one core, with the trunk predicted."""
+    """The step's median and 99th percentile (ms) on one core, with the trunk predicted.
+
+    The configs take turns, one episode each per round (``episodes_per_config`` rounds,
+    the same random start for every config in a round), so that a spell of contention on
+    a shared machine falls on all of them alike.
+    """
     runs = [("recommended", None), ("bending", "predicted"), ("bending", "still"),
-            ("bending", "known"), ("recommended", None)]  # fmt: skip
-    rows = [_step_times(name, future, episodes_per_config) for name, future in runs]
+            ("bending", "known")]  # fmt: skip
+    timers = [_episode_timer(name, future) for name, future in runs]
+    theta, omega = timers[0][3](episodes_per_config, 1)
+    times = [[] for _ in timers]
+    filters = [[] for _ in timers]
+    for e in range(episodes_per_config):
+        for i, (_, run, _, _) in enumerate(timers):
+            step_times, filter_time = run(e, theta[e], omega[e])
+            times[i].extend(step_times)
+            if filter_time is not None:
+                filters[i].append(filter_time)
+    rows = []
+    for (label, _, n_steps, _), t, f in zip(timers, times, filters, strict=True):
+        ms = 1e3 * np.asarray(t)
+        filt = f" {1e3 * np.median(f) / n_steps:>14.4f}" if f else ""
+        rows.append(f"{label:<26} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f}{filt}")
     head = (
         f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}\n"
         f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
-        f"{platform.node()}, {episodes_per_config} episodes each; the filter's episode "
-        "(run once before the scan) per step\n"
+        f"{platform.node()}, {episodes_per_config} rounds of one episode per config in turn; "
+        "the filter's episode (run once before the scan) per step\n"
         f"{'config':<26} {'median ms':>9} {'p99 ms':>8} {'filter ms/step':>14}"
     )
     return head + "\n" + "\n".join(rows)
