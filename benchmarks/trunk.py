@@ -3,7 +3,8 @@
     python benchmarks/trunk.py [--episodes 200] [--seed 0] [--states 200] [--out FILE]
         # output: benchmarks/results/trunk.{json,log}
     python benchmarks/trunk.py --latency [--latency-episodes 3]
-        # the control step on one core, with prediction (appended to the log)
+        # the control step on one core, with prediction; the configs take turns, one
+        # episode each per round (printed; its lines go into the log)
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
