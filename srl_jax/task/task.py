@@ -159,7 +159,7 @@ def term_models(
     return list(zip(parts, bases, strict=True))
 
 
-def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, frame=None) -> Array:
+def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, lanes=None) -> Array:
     """|fixed + basis(state)|^2 (K,) from limb-major states (c, K) each; ``fixed`` (K, 3).
 
     The terms of :func:`~srl_jax.physics.dynamics.moment_components`, summed limb by limb
@@ -167,7 +167,7 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, frame=None
     same sum as the row-major form in another order: the two agree to round-off
     (``tests/test_objective.py``), and each consumer keeps its order so that its results
     stay as they were to the bit (a receding planner's Adam steps amplify round-off).
-    ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``frame``
+    ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``lanes``
     (c, 10, 3, K): a moving trunk's per-row coefficients of the term (:func:`_frame_lanes`)
     of the state-dependent features of :class:`~srl_jax.physics.loads.TrunkBasis`, or None;
     they share the limb's cos and sin.
@@ -181,15 +181,15 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, frame=None
         features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
         for k in range(3):
             parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
-        if frame is not None:
+        if lanes is not None:
             cc, cs, ss = c * c, c * s, s * s
             moving = (c, s, cc, cs, ss, om * s, om * c, om * cs, om * cc, om * ss)
             for k in range(3):
-                parts[k] = parts[k] + sum(x * frame[i, f, k] for f, x in enumerate(moving))
+                parts[k] = parts[k] + sum(x * lanes[i, f, k] for f, x in enumerate(moving))
     return sum(part**2 for part in parts)
 
 
-def _frame_lanes(frame, maps: tuple, outputs: int) -> tuple[Array, ...]:
+def _frame_lanes(basis, maps: tuple, outputs: int) -> tuple[Array, ...]:
     """Each term's (c, 10, 3, R) coefficients of a :class:`~srl_jax.physics.loads.TrunkBasis`.
 
     The state-dependent features' coefficients (all but the constant) mapped by the term's
@@ -197,7 +197,7 @@ def _frame_lanes(frame, maps: tuple, outputs: int) -> tuple[Array, ...]:
     :func:`_limb_major_square` takes them row by row as contiguous lanes, with no per-plan
     transpose or matrix product.
     """
-    coefficient = frame.coefficient[:, :, 1:, :outputs]  # (R, c, 10, outputs)
+    coefficient = basis.coefficient[:, :, 1:, :outputs]  # (R, c, 10, outputs)
     return tuple(jnp.einsum("rifo,ko->ifkr", coefficient, k[:, :outputs]) for k in maps)
 
 
@@ -278,7 +278,7 @@ class Task(NamedTuple):
         """
         if self.terms is not None:
             if limb_axis == 0:
-                extras = self._load_terms(rows, theta, omega, alpha, limb_axis, frame=False)
+                extras = self._load_terms(rows, theta, omega, alpha, limb_axis, with_frame=False)
                 lanes = self.loaded[4] if self.loaded is not None else None
                 if lanes is None:
                     lanes = (None,) * len(self.terms)
@@ -304,10 +304,10 @@ class Task(NamedTuple):
         )
         return self.wrench_squares(wrench, rows)
 
-    def _load_terms(self, rows, theta, omega, alpha, limb_axis, frame: bool = True) -> tuple:
+    def _load_terms(self, rows, theta, omega, alpha, limb_axis, with_frame=True) -> tuple:
         """Each term's part (K, 3) from loads on the compensating limbs (or Nones).
 
-        ``frame``: with the moving trunk's part (False: the caller adds it, as the
+        ``with_frame``: with the moving trunk's part (False: the caller adds it, as the
         limb-major :meth:`squares` does from its lanes).
         """
         if self.loaded is None:
@@ -322,7 +322,7 @@ class Task(NamedTuple):
         # and the point loads' (if any).
         outputs = 6 if self.config.objective else 3
         wrench = None
-        if frame:
+        if with_frame:
             wrench = trunk_extra(basis, rows, theta, omega, outputs, constant=False)
         if load.n_loads:
             point = point_wrench(sub, take_rows(load, rows), theta, omega, alpha)[..., :outputs]
