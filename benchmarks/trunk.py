@@ -324,8 +324,7 @@ def _episode_timer(name: str, future: str | None):
     j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
     sensed = future not in (None, "known")
 
-    @jax.jit
-    def step(state, k, dev, v, scenario, peak, params):
+    def control(state, k, dev, v, scenario, peak, params):
         t_k = k.astype(jnp.float32) * params.dt
         nominal = paper_nominal(static, params, scenario, t_k + j * params.dt, seen_at=t_k)
         th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
@@ -335,9 +334,20 @@ def _episode_timer(name: str, future: str | None):
         extra = alpha - nominal.alpha[0, comp]
         return state, dev + v * params.dt + 0.5 * extra * params.dt**2, v + extra * params.dt
 
+    step = jax.jit(control)
+
+    @jax.jit
+    def scanned(state, dev, v, scenario, peak, params):
+        """The same steps in one compiled call (no Python dispatch between them)."""
+
+        def body(carry, k):
+            return control(*carry[:1], k, *carry[1:], scenario, peak, params), None
+
+        return jax.lax.scan(body, (state, dev, v), jnp.arange(static.n_steps))[0]
+
     sense = jax.jit(lambda trunk: sense_trunk(trunk, static.n_steps, params.dt))
 
-    def run(e: int, theta, omega) -> tuple[list[float], float | None]:
+    def run(e: int, theta, omega) -> tuple[list[float], float | None, float]:
         scenario = Scenario.on_nominal(theta, omega, True, dtype=jnp.float32)
         p, filter_time = params, None
         if sensed:
@@ -358,7 +368,12 @@ def _episode_timer(name: str, future: str | None):
                 step(state, jnp.asarray(k), dev, v, scenario, peak, p)
             )
             times.append(time.perf_counter() - start)
-        return times, filter_time
+        state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=p)
+        dev = v = jnp.zeros(3, jnp.float32)
+        jax.block_until_ready(scanned(state, dev, v, scenario, peak, p))  # compile
+        start = time.perf_counter()
+        jax.block_until_ready(scanned(state, dev, v, scenario, peak, p))
+        return times, filter_time, (time.perf_counter() - start) / static.n_steps
 
     label = f"{name}.yaml" + (f" ({future})" if future else "")
     return label, run, static.n_steps, random_states
@@ -367,7 +382,10 @@ def _episode_timer(name: str, future: str | None):
 def latency(episodes_per_config: int) -> str:
     """The step's median and 99th percentile (ms) on one core, with the trunk predicted.
 
-    The configs take turns, one episode each per round (``episodes_per_config`` rounds,
+    Each step is one jitted call from Python, as a controller would make it once a
+    period; the 'in a scan' column runs the same episode's steps in one compiled call
+    (``lax.scan``, median over the rounds), the step's compute without the per-call
+    dispatch. The configs take turns, one episode each per round (``episodes_per_config`` rounds,
     the same random start for every config in a round), so that a spell of contention on
     a shared machine falls on all of them alike.
     """
@@ -377,23 +395,29 @@ def latency(episodes_per_config: int) -> str:
     theta, omega = timers[0][3](episodes_per_config, 1)
     times = [[] for _ in timers]
     filters = [[] for _ in timers]
+    scans = [[] for _ in timers]
     for e in range(episodes_per_config):
         for i, (_, run, _, _) in enumerate(timers):
-            step_times, filter_time = run(e, theta[e], omega[e])
+            step_times, filter_time, scan_time = run(e, theta[e], omega[e])
             times[i].extend(step_times)
+            scans[i].append(scan_time)
             if filter_time is not None:
                 filters[i].append(filter_time)
     rows = []
-    for (label, _, n_steps, _), t, f in zip(timers, times, filters, strict=True):
+    for (label, _, n_steps, _), t, f, sc in zip(timers, times, filters, scans, strict=True):
         ms = 1e3 * np.asarray(t)
         filt = f" {1e3 * np.median(f) / n_steps:>14.4f}" if f else ""
-        rows.append(f"{label:<26} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f}{filt}")
+        rows.append(
+            f"{label:<26} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f} "
+            f"{1e3 * np.median(sc):>10.3f}{filt}"
+        )
     head = (
         f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}\n"
         f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
         f"{platform.node()}, {episodes_per_config} rounds of one episode per config in turn; "
-        "the filter's episode (run once before the scan) per step\n"
-        f"{'config':<26} {'median ms':>9} {'p99 ms':>8} {'filter ms/step':>14}"
+        "the filter's episode (run once before the scan) per step; 'in a scan': the same "
+        "steps in one compiled call, the step's compute without Python's dispatch\n"
+        f"{'config':<26} {'median ms':>9} {'p99 ms':>8} {'in a scan':>10} {'filter ms/step':>14}"
     )
     return head + "\n" + "\n".join(rows)
 

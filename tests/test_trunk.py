@@ -717,11 +717,20 @@ def _task_window(static, system, params):
 def test_the_tasks_stage_cost_has_the_moving_trunk_in_both_layouts(objective):
     """Task.squares on a bending trunk, row-major (the held step) and limb-major (the
     receding window, its per-row lanes of the frame's basis), with a payload on a
-    compensating limb: each term's square equals the physics' wrench at the true trunk."""
+    compensating limb: each term's square equals the physics' wrench at the true trunk.
+    The bend turns about all three axes, so that the trunk's angular velocity has parts
+    in the limbs' swing plane (without them the Coriolis features w c^2, w c s, w s^2
+    vanish for the paper's limbs, whose axes are the flexion axis), and the limbs' zero
+    directions are tilted off the vertical (hanging straight down, the still basis's
+    coefficient of cos theta in |M| is zero, and the lanes' copy of it goes untested)."""
     from srl_jax.physics.backend import system_wrench
     from srl_jax.task.objective import term_vectors
 
-    update = {"payloads": [{"limb": "3", "mass_kg": 2.0, "at": 0.5, "pick_s": 0.0}]}
+    update = {
+        "payloads": [{"limb": "3", "mass_kg": 2.0, "at": 0.5, "pick_s": 0.0}],
+        "wearer.motion.lateral_deg": 15.0,
+        "wearer.motion.axial_deg": -20.0,
+    }
     if objective:
         update["objective"] = {
             "terms": [{"kind": "t10_moment", "weight": 1.0},
@@ -729,6 +738,8 @@ def test_the_tasks_stage_cost_has_the_moving_trunk_in_both_layouts(objective):
                       {"kind": "cop_shift", "weight": 0.2}]
         }  # fmt: skip
     static, params, system = srl_jax.build(_held_bending(update), dtype=jnp.float64)
+    tilted = jnp.asarray([0.6, 0.0, -0.8])  # still perpendicular to the axes (+y)
+    system = system._replace(zero_direction=jnp.broadcast_to(tilted, system.axis.shape))
     nominal, task, _, comp = _task_window(static, system, params)
     rng = np.random.default_rng(5)
     rows = jnp.asarray(rng.integers(0, 6, 30))
@@ -737,7 +748,7 @@ def test_the_tasks_stage_cost_has_the_moving_trunk_in_both_layouts(objective):
     limb_major = jax.jit(functools.partial(task.squares, limb_axis=0))(rows, th.T, om.T, al.T)
     full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
     load = jax.tree.map(lambda x: x[rows], nominal.load)
-    assert float(jnp.max(jnp.abs(load.trunk.rate))) > 0.05
+    assert float(jnp.min(jnp.max(jnp.abs(load.trunk.rate), 0))) > 0.05  # every axis
     wrench = system_wrench(system, *full, load)
     if static.objective:
         vectors = term_vectors(static.objective, params.objective, system, wrench)

@@ -51,8 +51,10 @@ __all__ = [
     "select_loads",
     "take_rows",
     "TrunkBasis",
+    "stacked_basis",
     "trunk_basis",
     "trunk_extra",
+    "trunk_features",
     "with_trunk",
 ]
 
@@ -230,12 +232,18 @@ class TrunkBasis(NamedTuple):
     coefficient: Array
 
 
-def trunk_basis(system: System, frame) -> TrunkBasis:
-    """The :class:`TrunkBasis` of the limbs at a frame's R rows (a ``FrameMotion``).
+def trunk_features(system: System, frame) -> tuple[tuple[Array, Array | None], ...]:
+    """The 11 features' coefficients of a :class:`TrunkBasis`, feature by feature.
+
+    For each feature x_f (``TrunkBasis``'s order) the pair (moment, force), each
+    (R, n, 3) at the frame's R rows (a ``FrameMotion``), the limb's mass included; the
+    force is None where it is zero (c^2, c s, s^2 and the rate's products with them).
 
     F_extra / m = a0 + c a1 + s a2 + w s a3 + w c a4 with A = -[alpha]x - [w]x[w]x (the
     frame's linear part), q = p - pivot, a0 = (R^T g - g) + A q, a1 = l A d, a2 = l A e,
     a3 = 2 l [w]x d, a4 = -2 l [w]x e; the moment is (p + l c d + l s e) x m F_extra.
+    Unstacked, so that a consumer that maps them (the receding window's lanes,
+    :func:`srl_jax.task.task.make_task`) computes them in one elementwise pass.
     """
     d, e = swing_frame(system)
     p, l, m = system.pivot, system.com_distance[:, None], system.mass[:, None]
@@ -264,11 +272,24 @@ def trunk_basis(system: System, frame) -> TrunkBasis:
         cross(ld, a4),  # w c^2
         cross(le, a3),  # w s^2
     ]
-    zero = jnp.zeros_like(a0)
-    force = [a0, a1, a2, zero, zero, zero, a3, a4, zero, zero, zero]
-    moment = jnp.stack([jnp.broadcast_to(x, a0.shape) for x in moment], -2)
-    force = jnp.stack([jnp.broadcast_to(x, a0.shape) for x in force], -2)
-    return TrunkBasis(m[..., None] * jnp.concatenate([moment, force], -1))
+    force = [a0, a1, a2, None, None, None, a3, a4, None, None, None]
+    return tuple(
+        (m * jnp.broadcast_to(x, a0.shape), None if y is None else m * y)
+        for x, y in zip(moment, force, strict=True)
+    )
+
+
+def trunk_basis(system: System, frame) -> TrunkBasis:
+    """The :class:`TrunkBasis` of the limbs at a frame's R rows (a ``FrameMotion``)."""
+    return stacked_basis(trunk_features(system, frame))
+
+
+def stacked_basis(features) -> TrunkBasis:
+    """:func:`trunk_features`' pairs stacked into a :class:`TrunkBasis`."""
+    zero = jnp.zeros_like(features[0][0])
+    moment = jnp.stack([x for x, _ in features], -2)
+    force = jnp.stack([zero if y is None else y for _, y in features], -2)
+    return TrunkBasis(jnp.concatenate([moment, force], -1))
 
 
 def trunk_extra(

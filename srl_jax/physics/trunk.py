@@ -80,43 +80,29 @@ class TrunkState:
     pivot: Array
 
 
-def _axis_rotation(angle: Array, axis: int) -> Array:
-    c, s = jnp.cos(angle), jnp.sin(angle)
-    one, zero = jnp.ones_like(c), jnp.zeros_like(c)
-    if axis == 0:
-        rows = [[one, zero, zero], [zero, c, -s], [zero, s, c]]
-    elif axis == 1:
-        rows = [[c, zero, s], [zero, one, zero], [-s, zero, c]]
-    else:
-        rows = [[c, -s, zero], [s, c, zero], [zero, zero, one]]
-    return jnp.stack([jnp.stack(r, -1) for r in rows], -2)
-
-
 def rotation(angle: Array) -> Array:
-    """R (..., 3, 3), world from H, of trunk angles (..., 3): R_y(q0) R_x(q1) R_z(q2)."""
-    return (
-        _axis_rotation(angle[..., 0], 1)
-        @ _axis_rotation(angle[..., 1], 0)
-        @ _axis_rotation(angle[..., 2], 2)
-    )
+    """R (..., 3, 3), world from H, of trunk angles (..., 3): R_y(q0) R_x(q1) R_z(q2).
+
+    Multiplied out entry by entry (one elementwise expression: no batched 3x3 products
+    for thousands of rows).
+    """
+    ca, cb, cg = (jnp.cos(angle[..., i]) for i in range(3))
+    sa, sb, sg = (jnp.sin(angle[..., i]) for i in range(3))
+    rows = [
+        [ca * cg + sa * sb * sg, sa * sb * cg - ca * sg, sa * cb],
+        [cb * sg, cb * cg, -sb],
+        [ca * sb * sg - sa * cg, ca * sb * cg + sa * sg, ca * cb],
+    ]
+    return jnp.stack([jnp.stack(r, -1) for r in rows], -2)
 
 
 def _angular_velocity(angle: Array, rate: Array) -> Array:
     """W (..., 3) in H of the Cardan angles' rates: Rz^T Rx^T q0' y + Rz^T q1' x + q2' z."""
-    rx = _axis_rotation(angle[..., 1], 0)
-    rz = _axis_rotation(angle[..., 2], 2)
-    ex = jnp.zeros(angle.shape[:-1] + (3,), angle.dtype).at[..., 0].set(1.0)
-    ey = jnp.zeros_like(ex).at[..., 1].set(1.0)
-    ez = jnp.zeros_like(ex).at[..., 2].set(1.0)
-
-    def back(m, v):  # m^T v
-        return jnp.einsum("...ji,...j->...i", m, v)
-
-    return (
-        back(rz, back(rx, rate[..., 0:1] * ey))
-        + back(rz, rate[..., 1:2] * ex)
-        + rate[..., 2:3] * ez
-    )
+    cb, sb = jnp.cos(angle[..., 1]), jnp.sin(angle[..., 1])
+    cg, sg = jnp.cos(angle[..., 2]), jnp.sin(angle[..., 2])
+    q0, q1, q2 = rate[..., 0], rate[..., 1], rate[..., 2]
+    pitch = cb * q0  # Rx^T q0' y = (0, cb q0', -sb q0'), then turned by Rz^T
+    return jnp.stack([sg * pitch + cg * q1, cg * pitch - sg * q1, q2 - sb * q0], -1)
 
 
 def angular_motion(trunk: TrunkState) -> tuple[Array, Array]:
@@ -159,7 +145,7 @@ def frame_motion(trunk, gravity: Array) -> FrameMotion:
         return trunk
     rot = rotation(trunk.angle)
     w, alpha = angular_motion(trunk)
-    g = jnp.einsum("...ji,j->...i", rot, gravity)
+    g = sum(rot[..., j, :] * gravity[j] for j in range(3))  # R^T g
     return FrameMotion(rot, g, w, alpha, trunk.pivot)
 
 

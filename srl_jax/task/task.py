@@ -40,6 +40,7 @@ import math
 import operator
 from typing import Any, NamedTuple
 
+import jax
 import jax.numpy as jnp
 from jax import Array
 
@@ -57,9 +58,10 @@ from srl_jax.physics.loads import (
     load_wrench,
     point_wrench,
     select_loads,
+    stacked_basis,
     take_rows,
-    trunk_basis,
     trunk_extra,
+    trunk_features,
 )
 from srl_jax.physics.mjx_backend import mjx_outputs, mjx_wrench
 from srl_jax.physics.mjx_scoring import (
@@ -167,38 +169,71 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, lanes=None
     same sum as the row-major form in another order: the two agree to round-off
     (``tests/test_objective.py``), and each consumer keeps its order so that its results
     stay as they were to the bit (a receding planner's Adam steps amplify round-off).
-    ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``lanes``
-    (c, 10, 3, K): a moving trunk's per-row coefficients of the term (:func:`_frame_lanes`)
-    of the state-dependent features of :class:`~srl_jax.physics.loads.TrunkBasis`, or None;
-    they share the limb's cos and sin.
+    ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``lanes``:
+    a moving trunk's per-row part of the term (:func:`_frame_lanes`), or None; its
+    features share the limb's cos and sin, and its lanes of c and s carry the still
+    basis's coefficients of c and s.
     """
     parts = [fixed[:, k] + basis.constant[k] for k in range(3)]
     if extra is not None:
         parts = [part + extra[:, k] for k, part in enumerate(parts)]
+    if lanes is not None:
+        rows, lanes = lanes
+        parts = [part + rows[k] for k, part in enumerate(parts)]
     for i in range(theta.shape[0]):
         th, om, al = theta[i], omega[i], alpha[i]
         c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
         features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
-        for k in range(3):
-            parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
-        if lanes is not None:
-            cc, cs, ss = c * c, c * s, s * s
-            moving = (c, s, cc, cs, ss, om * s, om * c, om * cs, om * cc, om * ss)
+        if lanes is None:
             for k in range(3):
-                parts[k] = parts[k] + sum(x * lanes[i, f, k] for f, x in enumerate(moving))
+                parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+            continue
+        cc, cs = c * c, c * s
+        moving = (c, s, cc, cs, om * s, om * c, om * cs, om * cc, om)
+        for k in range(3):
+            still = sum(x * basis.basis[i, f, k] for f, x in enumerate(features) if f >= 2)
+            parts[k] = parts[k] + still + sum(x * lanes[f][i, k] for f, x in enumerate(moving))
     return sum(part**2 for part in parts)
 
 
-def _frame_lanes(basis, maps: tuple, outputs: int) -> tuple[Array, ...]:
-    """Each term's (c, 10, 3, R) coefficients of a :class:`~srl_jax.physics.loads.TrunkBasis`.
+def _frame_lanes(features, maps: tuple, outputs: int, bases) -> tuple:
+    """Each term's part of a moving trunk, per row, for the limb-major :func:`_limb_major_square`.
 
-    The state-dependent features' coefficients (all but the constant) mapped by the term's
-    map (3, 6) of the wrench, limb-major with the rows last: the receding window's
-    :func:`_limb_major_square` takes them row by row as contiguous lanes, with no per-plan
-    transpose or matrix product.
+    From :func:`~srl_jax.physics.loads.trunk_features`, each feature's (moment, force)
+    mapped by the term's map (3, 6) of the wrench, limb-major with the rows last, so that
+    the receding window takes them row by row as contiguous lanes (no per-plan transpose
+    or matrix product). With c^2 + s^2 = 1 the eleven features are nine and a per-row
+    constant: x_cc c^2 + x_ss s^2 = (x_cc - x_ss) c^2 + x_ss, and w s^2 = w - w c^2, so
+    the features are (c, s, c^2, c s, w s, w c, w c s, w c^2, w). The lanes of c and s
+    also carry the term's still basis's (``bases``) coefficients of c and s.
+
+    Returns:
+        Per term: (the per-row constant (3, R), the nine features' lanes (c, 3, R) each).
     """
-    coefficient = basis.coefficient[:, :, 1:, :outputs]  # (R, c, 10, outputs)
-    return tuple(jnp.einsum("rifo,ko->ifkr", coefficient, k[:, :outputs]) for k in maps)
+
+    def lane(moment, force, k):  # (R, c, 3) each -> (c, 3, R)
+        columns = [moment[..., o] for o in range(3)]
+        if outputs == 6 and force is not None:
+            columns += [force[..., o] for o in range(3)]
+        return sum(x.T[:, None, :] * k[None, :, o, None] for o, x in enumerate(columns))
+
+    out = []
+    for k, basis in zip(maps, bases, strict=True):
+        x = [None] + [lane(mo, fo, k) for mo, fo in features[1:]]  # x[f], f = 1..10
+        still = basis.basis[:, :2, :, None]  # (c, 2, 3, 1): the still coefficients of c, s
+        lanes = (
+            x[1] + still[:, 0],
+            x[2] + still[:, 1],
+            x[3] - x[5],
+            x[4],
+            x[6],
+            x[7],
+            x[8],
+            x[9] - x[10],
+            x[10],
+        )
+        out.append((jnp.sum(x[5], 0), lanes))
+    return tuple(out)
 
 
 class Task(NamedTuple):
@@ -215,7 +250,7 @@ class Task(NamedTuple):
             compensating limbs' system, their :class:`~srl_jax.core.types.PointLoads` at the
             R rows, each term's map of the wrench (3, 6), the moving frame's
             :class:`~srl_jax.physics.loads.TrunkBasis` or None, and that basis per term
-            limb-major (:func:`_frame_lanes`) or None); None otherwise.
+            as lanes, limb-major (:func:`_frame_lanes`), or None); None otherwise.
         offsets: (W, R, 3) what the wearer's upper body adds to each wrench term's vector
             at the rows (an objective with ``lumbar_total``); None otherwise.
     """
@@ -283,7 +318,7 @@ class Task(NamedTuple):
                 if lanes is None:
                     lanes = (None,) * len(self.terms)
                 else:
-                    lanes = tuple(jnp.take(lane, rows, axis=-1) for lane in lanes)
+                    lanes = jax.tree.map(lambda x: jnp.take(x, rows, axis=-1), lanes)
                 return tuple(
                     _limb_major_square(fixed[rows], basis, theta, omega, alpha, extra, lane)
                     for (fixed, basis), extra, lane in zip(self.terms, extras, lanes, strict=True)
@@ -455,12 +490,14 @@ def make_task(config: PlannerConfig, system, params: PlannerParams, nominal: Nom
                 maps = (jnp.eye(3, 6, dtype=nominal.theta.dtype),)
             if load.trunk is not None:  # the frame's matrices and basis once for the rows
                 load = dataclasses.replace(load, trunk=frame_motion(load.trunk, system.gravity))
-                frame = trunk_basis(sub, load.trunk)
-                constant = jnp.sum(frame.coefficient[:, :, 0, :], 1)  # (R, 6)
+                features = trunk_features(sub, load.trunk)
+                frame = stacked_basis(features)  # the row-major path's (the held step)
+                constant = jnp.sum(jnp.concatenate(features[0], -1), 1)  # (R, 6)
                 terms = tuple(
                     (fixed + constant @ k.T, basis)
                     for (fixed, basis), k in zip(terms, maps, strict=True)
                 )
-                lanes = _frame_lanes(frame, maps, 6 if config.objective else 3)
+                outputs = 6 if config.objective else 3
+                lanes = _frame_lanes(features, maps, outputs, [b for _, b in terms])
             loaded = (sub, load, maps, frame, lanes)
     return Task(config, system, params, nominal, terms, loaded, offsets)
