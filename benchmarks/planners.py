@@ -202,8 +202,17 @@ def optima(path, theta0, omega0, starts, workers: int) -> np.ndarray:
     return np.asarray(out)
 
 
-def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommended.yaml") -> dict:
+def latency(
+    static_name: str,
+    n_episodes: int = 3,
+    config_name: str = "recommended.yaml",
+    in_a_scan: bool = False,
+) -> dict:
     """Median and 99th percentile (ms) of one control step, every step of a few episodes.
+
+    Each step is one jitted call from Python, as a controller makes it once a period.
+    ``in_a_scan``: also ``scan_ms``, the median over the episodes of the same steps run in
+    one compiled call (``lax.scan``), the step's compute without the per-call dispatch.
 
     ``config_name``: the config whose system, parameters and loads the step runs on
     (benchmarks/loads.py times configs/handover.yaml and drilling.yaml with it).
@@ -217,8 +226,7 @@ def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommend
     theta, omega = random_states(n_episodes, 1)
     j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
 
-    @jax.jit
-    def step(state, k, dev, v, scenario, peak):
+    def control(state, k, dev, v, scenario, peak):
         t_k = k.astype(jnp.float32) * params.dt
         nominal = paper_nominal(static, params, scenario, t_k + j * params.dt)
         th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
@@ -229,7 +237,18 @@ def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommend
         dt = params.dt
         return state, dev + v * dt + 0.5 * extra * dt**2, v + extra * dt
 
-    times = []
+    step = jax.jit(control)
+
+    @jax.jit
+    def scanned(state, dev, v, scenario, peak):
+        """The episode's steps in one compiled call (no Python dispatch between them)."""
+
+        def body(carry, k):
+            return control(carry[0], k, *carry[1:], scenario, peak), None
+
+        return jax.lax.scan(body, (state, dev, v), jnp.arange(static.n_steps))[0]
+
+    times, scans = [], []
     for e in range(n_episodes):
         scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
         c = len(static.compensating)  # 3, or 2 in configs/drilling.yaml
@@ -237,6 +256,7 @@ def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommend
         dev = v = jnp.zeros(c, jnp.float32)
         # The peak guard's bound, computed once before the episode (as the rollout does).
         peak = uncompensated_peak(static, system, params, scenario) if static.peak_guard else None
+        start_state = state
         jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak))  # compile
         for k in range(static.n_steps):
             start = time.perf_counter()
@@ -244,8 +264,17 @@ def latency(static_name: str, n_episodes: int = 3, config_name: str = "recommend
                 step(state, jnp.asarray(k), dev, v, scenario, peak)
             )
             times.append(time.perf_counter() - start)
+        if in_a_scan:
+            zero = jnp.zeros(c, jnp.float32)
+            jax.block_until_ready(scanned(start_state, zero, zero, scenario, peak))  # compile
+            start = time.perf_counter()
+            jax.block_until_ready(scanned(start_state, zero, zero, scenario, peak))
+            scans.append((time.perf_counter() - start) / static.n_steps)
     ms = 1e3 * np.asarray(times)
-    return dict(median_ms=float(np.median(ms)), p99_ms=float(np.percentile(ms, 99)))
+    out = dict(median_ms=float(np.median(ms)), p99_ms=float(np.percentile(ms, 99)))
+    if in_a_scan:
+        out["scan_ms"] = float(1e3 * np.median(scans))
+    return out
 
 
 def latency_in_child(name: str) -> dict:

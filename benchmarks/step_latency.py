@@ -9,8 +9,10 @@ episodes, one jitted call each, pinned to one core), and again with one part tak
 time (the projected Adam steps, ``refine.steps: 0``; the peak guard; the probe plans; all
 but three candidates) and with the peak ratchet added. The full planner is timed first and
 last, so that drift on a shared machine shows. Each variant's difference from the full
-step's median (the mean of the two) is printed: what a part costs is minus that.
-The issue 27 target is a median of 1 ms and a 99th percentile of 2 ms.
+step's median (the mean of the two) is printed: what a part costs is minus that. Each step
+is one jitted call from Python; 'in a scan' runs the same episodes' steps in one compiled
+call each (``lax.scan``, the median over the episodes), the step's compute without the
+per-call dispatch. The issue 27 target is a median of 1 ms and a 99th percentile of 2 ms.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ def main() -> None:
     args = parser.parse_args()
     compared = planners.planners
     print(f"one core, jax {jax.__version__} on {platform.node()}, {args.episodes} episodes each")
-    print(f"{'planner':<42} {'median ms':>9} {'p99 ms':>8}")
+    print(f"{'planner':<42} {'median ms':>9} {'p99 ms':>8} {'in a scan':>10}")
     medians = {}
     for name, change in VARIANTS.items():
         static = lambda a, b, change=change: {  # noqa: E731
@@ -58,9 +60,12 @@ def main() -> None:
             )
         }
         planners.planners = static
-        timed = planners.latency(planners.RECOMMENDED, n_episodes=args.episodes)
+        timed = planners.latency(planners.RECOMMENDED, n_episodes=args.episodes, in_a_scan=True)
         medians[name] = timed["median_ms"]
-        print(f"{name:<42} {timed['median_ms']:9.3f} {timed['p99_ms']:8.3f}", flush=True)
+        print(
+            f"{name:<42} {timed['median_ms']:9.3f} {timed['p99_ms']:8.3f} {timed['scan_ms']:10.3f}",
+            flush=True,
+        )
     full = 0.5 * (medians["recommended"] + medians["recommended (again)"])
     for name in list(VARIANTS)[1:-1]:
         print(f"  {name!r}: {medians[name] - full:+.3f} ms against the recommended step")

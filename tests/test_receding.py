@@ -397,3 +397,46 @@ def test_peak_ratchet_makes_the_max_well_conditioned(recommended):
         off = np.asarray(uncompensated(ratchet, system, params, scenario).moment_norm)
     assert max(abs(m / maxima[0] - 1) for m in maxima[1:]) < 1e-3
     assert maxima[0] <= off.max() * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("config_name", ["recommended.yaml", "balance.yaml", "bending.yaml"])
+def test_kept_cotangent_leaves_the_windows_gradient_as_it_was(config_name, monkeypatch):
+    """``core.fusion.kept_cotangent`` on the terms' components moves where XLA computes
+    the smooth cost's gradient, not its value: the window's gradient (float32, as the
+    latency benchmarks run) equals the one without it, to the bit, with |M| alone, with
+    an objective and on a moving trunk; a non-finite cotangent passes unchanged."""
+    from srl_jax.core.fusion import kept_cotangent
+    from srl_jax.control.rollout import paper_nominal
+    from srl_jax.core.types import Scenario
+    from srl_jax.task import task as task_module
+    from srl_jax.task.task import make_task
+    from srl_jax.task.window import window_task
+
+    config = srl_jax.load_config(ROOT / "configs" / config_name)
+    if config_name == "bending.yaml":
+        config = srl_jax.replace(config, {"wearer.sensing.future": "known"})
+    static, params, system = srl_jax.build(config, dtype=jnp.float32)
+    comp = jnp.asarray(static.compensating)
+    scenario = Scenario.on_nominal(
+        jnp.radians(jnp.array([40.0, -70, -20])), jnp.radians(jnp.array([10.0, -10, 20]))
+    )
+    t = 0.5 + jnp.arange(static.horizon + 1, dtype=jnp.float32) * params.dt
+    nominal = paper_nominal(static, params, scenario, t, seen_at=t[0])
+    r = 0.3 * jnp.sin(jnp.arange(3 * static.horizon, dtype=jnp.float32)).reshape(-1, 3)
+
+    def gradient(r):
+        task = make_task(static, system, params, nominal)
+        th, om = nominal.theta[0, comp] + 0.01, nominal.omega[0, comp] - 0.02
+        window = window_task(task, th, om, jnp.asarray(200))
+        return jax.grad(window.smooth_cost)(r)
+
+    kept = np.asarray(jax.jit(lambda x: gradient(x))(r))  # a fresh trace each
+    monkeypatch.setattr(task_module, "kept_cotangent", lambda x: x)
+    plain = np.asarray(jax.jit(lambda x: gradient(x))(r))
+    assert np.all(np.isfinite(plain)) and np.max(np.abs(plain)) > 0
+    np.testing.assert_array_equal(kept, plain)
+
+    ct = (jnp.array([jnp.nan, 1.0]), jnp.array([2.0, jnp.inf]))
+    _, vjp = jax.vjp(kept_cotangent, (jnp.zeros(2), jnp.zeros(2)))
+    for got, want in zip(vjp(ct)[0], ct, strict=True):
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(want))

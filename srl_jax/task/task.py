@@ -44,6 +44,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from srl_jax.core.fusion import kept_cotangent
 from srl_jax.core.types import Nominal, PlannerConfig, PlannerParams, System
 from srl_jax.physics.backend import backend_of, system_moment
 from srl_jax.physics.dynamics import (
@@ -193,6 +194,7 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, lanes=None
         for k in range(3):
             still = sum(x * basis.basis[i, f, k] for f, x in enumerate(features) if f >= 2)
             parts[k] = parts[k] + still + sum(x * lanes[f][i, k] for f, x in enumerate(moving))
+    parts = kept_cotangent(parts)  # the gradient's components once (core.fusion)
     return sum(part**2 for part in parts)
 
 
