@@ -405,8 +405,8 @@ def test_kept_cotangent_leaves_the_windows_gradient_as_it_was(config_name, monke
     the smooth cost's gradient, not its value: the window's gradient (float32, as the
     latency benchmarks run) equals the one without it, to the bit, with |M| alone, with
     an objective and on a moving trunk; a non-finite cotangent passes unchanged."""
-    from srl_jax.core.fusion import kept_cotangent
     from srl_jax.control.rollout import paper_nominal
+    from srl_jax.core.fusion import kept_cotangent
     from srl_jax.core.types import Scenario
     from srl_jax.task import task as task_module
     from srl_jax.task.task import make_task
