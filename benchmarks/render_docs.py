@@ -168,6 +168,24 @@ def limits_table(data: dict, model: str) -> str:
 
 KILLED = r"SIGKILL after ([\d.]+) s"
 RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
+# benchmarks/step_latency.py --alternate: median ms, p99 ms, in a scan (ms)
+LATENCY_COLUMNS = {"median": 0, "p99": 1, "scan": 2}
+SMALL_LOOPS_LOG = "step_latency_small_loops.log"  # step_latency.py --alternate
+
+
+def _alternated(small: bool, column: int) -> float:
+    """The median over rounds of one column of step_latency.py --alternate's rows."""
+    label = "small loops (64 KiB)" if small else "default (1 KiB)"
+    rows = re.findall(
+        rf"^\d+ +{re.escape(label)} +([\d.]+) +([\d.]+) +([\d.]+)$",
+        (RESULTS / SMALL_LOOPS_LOG).read_text(),
+        re.M,
+    )
+    if not rows:
+        raise KeyError(f"no {label!r} rows in benchmarks/results/{SMALL_LOOPS_LOG}")
+    return float(np.median([float(r[column]) for r in rows]))
+
+
 RECOMMENDED = "rh_hybrid (recommended)"
 PAPER = "paper (held, random)"
 PLANNER_ROWS = {
@@ -309,6 +327,17 @@ FIGURES: dict[str, Callable[[], str]] = {
     ),
     "first.ms_per_episode": lambda: (
         f"{1e3 * (_first_pooled(150)['seconds'] - _first_pooled(0)['seconds']) / _first_pooled(0)['episodes']:.0f} ms"  # noqa: E501
+    ),
+    # benchmarks/step_latency.py --alternate (step_latency_small_loops.log), one CPU core
+    **{
+        f"latency.alternate.{kind}.{column}": lambda small=small, i=i: (
+            f"{_alternated(small, i):.3f} ms"
+        )
+        for kind, small in (("default", False), ("small_loops", True))
+        for column, i in LATENCY_COLUMNS.items()
+    },
+    "latency.alternate.rounds": lambda: str(
+        len(re.findall(r"^\d+ +small loops", (RESULTS / SMALL_LOOPS_LOG).read_text(), re.M))
     ),
     # benchmarks/sweep_kill_resume.py (sweep_100k_*.log) and performance.py on the H100
     "sweep100k.cpu_killed": lambda: f"{_log('sweep_100k_cpu.log', KILLED):.0f} s",
