@@ -277,10 +277,20 @@ def latency(
     return out
 
 
-def latency_in_child(name: str) -> dict:
-    """:func:`latency` in a child process pinned to one CPU core."""
+def latency_in_child(
+    name: str, n_episodes: int = 3, in_a_scan: bool = False, xla_flags: str = ""
+) -> dict:
+    """:func:`latency` in a child process pinned to one CPU core.
+
+    ``xla_flags`` are added to the child's ``XLA_FLAGS`` (XLA reads them once, when its CPU
+    client starts, so a setting of theirs needs a process of its own).
+    """
+    flags = f"{os.environ.get('XLA_FLAGS', '')} {xla_flags}".strip()
+    command = [sys.executable, __file__, "--latency-child", name]
+    command += ["--latency-episodes", str(n_episodes)] + ["--latency-in-scan"] * in_a_scan
     out = subprocess.run(
-        [sys.executable, __file__, "--latency-child", name],
+        command,
+        env=dict(os.environ, XLA_FLAGS=flags),
         capture_output=True,
         text=True,
         check=False,
@@ -388,6 +398,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "planners.json"))
     parser.add_argument("--latency-child", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--latency-episodes", type=int, default=3, help=argparse.SUPPRESS)
+    parser.add_argument("--latency-in-scan", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument(
         "--throughput",
         type=int,
@@ -405,7 +417,8 @@ def main() -> None:
         print_table(None, [], rows)
         return
     if args.latency_child is not None:
-        print(json.dumps(latency(args.latency_child)))
+        timed = latency(args.latency_child, args.latency_episodes, in_a_scan=args.latency_in_scan)
+        print(json.dumps(timed))
         return
 
     paper_cfg = srl_jax.load_config(CONFIGS / "paper.yaml")

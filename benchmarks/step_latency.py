@@ -36,9 +36,7 @@ if __name__ == "__main__":  # pinned before JAX starts (it sizes its thread pool
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
-import json  # noqa: E402
 import platform  # noqa: E402
-import subprocess  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
@@ -62,38 +60,20 @@ VARIANTS = {
 SMALL_LOOPS = "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=65536"
 
 
-def child_latency(episodes: int, small_loops: bool) -> dict:
-    """:func:`planners.latency` of the recommended step in a child process of its own.
-
-    With ``small_loops`` the child's ``XLA_FLAGS`` add :data:`SMALL_LOOPS`. XLA reads
-    ``XLA_FLAGS`` once, when its CPU client starts, so the setting needs a process.
-    """
-    flags = os.environ.get("XLA_FLAGS", "")
-    if small_loops:
-        flags = f"{flags} {SMALL_LOOPS}".strip()
-    out = subprocess.run(
-        [sys.executable, __file__, "--episodes", str(episodes), "--child"],
-        env=dict(os.environ, XLA_FLAGS=flags),
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    if out.returncode != 0:
-        raise RuntimeError(f"the latency child failed: {out.stderr[-2000:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
-
-
 def alternate(pairs: int, episodes: int) -> None:
     """The recommended step with XLA's default loops and with :data:`SMALL_LOOPS`, in turn.
 
-    Each of ``pairs`` rounds times both in fresh child processes, one after the other, so
-    that drift on a shared machine falls on both alike.
+    Each of ``pairs`` rounds times both in fresh child processes
+    (:func:`planners.latency_in_child`), one after the other, so that drift on a shared
+    machine falls on both alike.
     """
     print(f"one core, jax {jax.__version__} on {platform.node()}, {episodes} episodes a child")
     print(f"{'round':<6} {'XLA loops':<20} {'median ms':>9} {'p99 ms':>8} {'in a scan':>10}")
     for k in range(pairs):
-        for small, label in ((False, "default (1 KiB)"), (True, "small loops (64 KiB)")):
-            timed = child_latency(episodes, small)
+        for flags, label in (("", "default (1 KiB)"), (SMALL_LOOPS, "small loops (64 KiB)")):
+            timed = planners.latency_in_child(
+                planners.RECOMMENDED, episodes, in_a_scan=True, xla_flags=flags
+            )
             print(
                 f"{k + 1:<6} {label:<20} {timed['median_ms']:9.3f} {timed['p99_ms']:8.3f} "
                 f"{timed['scan_ms']:10.3f}",
@@ -113,14 +93,9 @@ def main() -> None:
         help="instead: N rounds of the recommended step with XLA's default loops and with "
         "SMALL_LOOPS, each in a child process (benchmarks/results/step_latency_small_loops.log)",
     )
-    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.alternate:
         alternate(args.alternate, args.episodes)
-        return
-    if args.child:
-        timed = planners.latency(planners.RECOMMENDED, n_episodes=args.episodes, in_a_scan=True)
-        print(json.dumps(timed))
         return
     compared = planners.planners
     print(f"one core, jax {jax.__version__} on {platform.node()}, {args.episodes} episodes each")
