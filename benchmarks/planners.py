@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import os
 import platform
@@ -202,6 +203,69 @@ def optima(path, theta0, omega0, starts, workers: int) -> np.ndarray:
     return np.asarray(out)
 
 
+def control_step(static, system, seen_at: bool = False):
+    """The timed control step: ``control(state, k, dev, v, scenario, peak, params)``.
+
+    One step as a controller makes it once a period: the nominal over the step's window
+    (from step ``k``), the layer's step from the compensating limbs' state (the nominal
+    plus ``dev``, ``v``), and that state advanced by the applied acceleration's extra part.
+    ``seen_at``: the nominal as seen at the step's time (a trunk or a disturbance known only
+    up to now: ``wearer.sensing``); else the whole nominal, as known in advance.
+    ``benchmarks/trunk.py`` times the same step.
+    """
+    comp = jnp.asarray(static.compensating)
+    j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
+
+    def control(state, k, dev, v, scenario, peak, params):
+        t_k = k.astype(jnp.float32) * params.dt
+        seen = dict(seen_at=t_k) if seen_at else {}
+        nominal = paper_nominal(static, params, scenario, t_k + j * params.dt, **seen)
+        th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
+        alpha, state, _ = srl_jax.layer_step(
+            static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
+        )
+        extra = alpha - nominal.alpha[0, comp]
+        dt = params.dt
+        return state, dev + v * dt + 0.5 * extra * dt**2, v + extra * dt
+
+    return control
+
+
+def scanned_steps(control, n_steps: int):
+    """``control``'s steps over an episode in one compiled call (``lax.scan``)."""
+
+    @jax.jit
+    def scanned(state, dev, v, *args):
+        def body(carry, k):
+            return control(carry[0], k, *carry[1:], *args), None
+
+        return jax.lax.scan(body, (state, dev, v), jnp.arange(n_steps))[0]
+
+    return scanned
+
+
+def time_episode(step, scanned, state, dev, v, args, n_steps: int, in_a_scan: bool):
+    """(seconds of each of an episode's steps called one by one, seconds a step in a scan).
+
+    ``step`` and ``scanned`` (None without ``in_a_scan``) take ``(state, [k,] dev, v,
+    *args)``. Each timed call includes turning the step index into an array, as a
+    controller passing its period's index pays it. Both are compiled before timing.
+    """
+    start_state, zero = state, jnp.zeros_like(dev)
+    jax.block_until_ready(step(state, jnp.asarray(0), dev, v, *args))  # compile
+    times = []
+    for k in range(n_steps):
+        start = time.perf_counter()
+        state, dev, v = jax.block_until_ready(step(state, jnp.asarray(k), dev, v, *args))
+        times.append(time.perf_counter() - start)
+    if not in_a_scan:
+        return times, None
+    jax.block_until_ready(scanned(start_state, zero, zero, *args))  # compile
+    start = time.perf_counter()
+    jax.block_until_ready(scanned(start_state, zero, zero, *args))
+    return times, (time.perf_counter() - start) / n_steps
+
+
 def latency(
     static_name: str,
     n_episodes: int = 3,
@@ -213,6 +277,7 @@ def latency(
     Each step is one jitted call from Python, as a controller makes it once a period.
     ``in_a_scan``: also ``scan_ms``, the median over the episodes of the same steps run in
     one compiled call (``lax.scan``), the step's compute without the per-call dispatch.
+    The config's parameters are constants of both compiled programs.
 
     ``config_name``: the config whose system, parameters and loads the step runs on
     (benchmarks/loads.py times configs/handover.yaml and drilling.yaml with it).
@@ -222,32 +287,9 @@ def latency(
     paper_static, _ = srl_jax.build_planner(srl_jax.load_config(CONFIGS / "paper.yaml"))
     static = planners(paper_static, base)[static_name]
     system = srl_jax.build_system(config)
-    comp = jnp.asarray(static.compensating)
     theta, omega = random_states(n_episodes, 1)
-    j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
-
-    def control(state, k, dev, v, scenario, peak):
-        t_k = k.astype(jnp.float32) * params.dt
-        nominal = paper_nominal(static, params, scenario, t_k + j * params.dt)
-        th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
-        alpha, state, _ = srl_jax.layer_step(
-            static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
-        )
-        extra = alpha - nominal.alpha[0, comp]
-        dt = params.dt
-        return state, dev + v * dt + 0.5 * extra * dt**2, v + extra * dt
-
-    step = jax.jit(control)
-
-    @jax.jit
-    def scanned(state, dev, v, scenario, peak):
-        """The episode's steps in one compiled call (no Python dispatch between them)."""
-
-        def body(carry, k):
-            return control(carry[0], k, *carry[1:], scenario, peak), None
-
-        return jax.lax.scan(body, (state, dev, v), jnp.arange(static.n_steps))[0]
-
+    control = functools.partial(control_step(static, system), params=params)
+    step, scanned = jax.jit(control), scanned_steps(control, static.n_steps)
     times, scans = [], []
     for e in range(n_episodes):
         scenario = Scenario.on_nominal(theta[e], omega[e], True, dtype=jnp.float32)
@@ -256,20 +298,11 @@ def latency(
         dev = v = jnp.zeros(c, jnp.float32)
         # The peak guard's bound, computed once before the episode (as the rollout does).
         peak = uncompensated_peak(static, system, params, scenario) if static.peak_guard else None
-        start_state = state
-        jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak))  # compile
-        for k in range(static.n_steps):
-            start = time.perf_counter()
-            state, dev, v = jax.block_until_ready(
-                step(state, jnp.asarray(k), dev, v, scenario, peak)
-            )
-            times.append(time.perf_counter() - start)
-        if in_a_scan:
-            zero = jnp.zeros(c, jnp.float32)
-            jax.block_until_ready(scanned(start_state, zero, zero, scenario, peak))  # compile
-            start = time.perf_counter()
-            jax.block_until_ready(scanned(start_state, zero, zero, scenario, peak))
-            scans.append((time.perf_counter() - start) / static.n_steps)
+        step_times, scan_time = time_episode(
+            step, scanned, state, dev, v, (scenario, peak), static.n_steps, in_a_scan
+        )
+        times.extend(step_times)
+        scans.append(scan_time)
     ms = 1e3 * np.asarray(times)
     out = dict(median_ms=float(np.median(ms)), p99_ms=float(np.percentile(ms, 99)))
     if in_a_scan:

@@ -308,43 +308,23 @@ def table(results: dict) -> str:
 def _episode_timer(name: str, future: str | None):
     """A config's control step, compiled: (label, run(e) -> (step times, filter time))."""
     import srl_jax
-    from srl_jax.control.rollout import paper_nominal, uncompensated_peak
+    from srl_jax.control.rollout import uncompensated_peak
     from srl_jax.core.types import Scenario
     from srl_jax.physics.sensing import sense_trunk
 
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    from planners import random_states
+    from planners import control_step, random_states, scanned_steps, time_episode
 
     config = srl_jax.load_config(CONFIGS / f"{name}.yaml")
     if future is not None:
         config = srl_jax.replace(config, {"wearer.sensing.future": future})
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
-    comp = jnp.asarray(static.compensating)
-    j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
     sensed = future not in (None, "known")
-
-    def control(state, k, dev, v, scenario, peak, params):
-        t_k = k.astype(jnp.float32) * params.dt
-        nominal = paper_nominal(static, params, scenario, t_k + j * params.dt, seen_at=t_k)
-        th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
-        alpha, state, _ = srl_jax.layer_step(
-            static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
-        )
-        extra = alpha - nominal.alpha[0, comp]
-        return state, dev + v * params.dt + 0.5 * extra * params.dt**2, v + extra * params.dt
-
-    step = jax.jit(control)
-
-    @jax.jit
-    def scanned(state, dev, v, scenario, peak, params):
-        """The same steps in one compiled call (no Python dispatch between them)."""
-
-        def body(carry, k):
-            return control(*carry[:1], k, *carry[1:], scenario, peak, params), None
-
-        return jax.lax.scan(body, (state, dev, v), jnp.arange(static.n_steps))[0]
-
+    # planners.py's step, with the nominal as seen at the step's time and the parameters
+    # (the filter's trunk, once sensed) an argument.
+    control = control_step(static, system, seen_at=True)
+    step, scanned = jax.jit(control), scanned_steps(control, static.n_steps)
     sense = jax.jit(lambda trunk: sense_trunk(trunk, static.n_steps, params.dt))
 
     def run(e: int, theta, omega) -> tuple[list[float], float | None, float]:
@@ -360,20 +340,9 @@ def _episode_timer(name: str, future: str | None):
         peak = uncompensated_peak(static, system, p, scenario) if static.peak_guard else None
         if peak is not None and sensed:  # as the rollout: no bound on a sensed future
             peak = jnp.asarray(jnp.inf, jnp.float32)
-        jax.block_until_ready(step(state, jnp.asarray(0), dev, v, scenario, peak, p))
-        times = []
-        for k in range(static.n_steps):
-            start = time.perf_counter()
-            state, dev, v = jax.block_until_ready(
-                step(state, jnp.asarray(k), dev, v, scenario, peak, p)
-            )
-            times.append(time.perf_counter() - start)
-        state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=p)
-        dev = v = jnp.zeros(3, jnp.float32)
-        jax.block_until_ready(scanned(state, dev, v, scenario, peak, p))  # compile
-        start = time.perf_counter()
-        jax.block_until_ready(scanned(state, dev, v, scenario, peak, p))
-        return times, filter_time, (time.perf_counter() - start) / static.n_steps
+        args = (scenario, peak, p)
+        times, scan_time = time_episode(step, scanned, state, dev, v, args, static.n_steps, True)
+        return times, filter_time, scan_time
 
     label = f"{name}.yaml" + (f" ({future})" if future else "")
     return label, run, static.n_steps, random_states

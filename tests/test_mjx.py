@@ -129,6 +129,7 @@ def test_joint_names_must_match_the_model(tmp_path):
         srl_jax.build_system(config)
 
 
+@pytest.mark.slow
 def test_sweep_with_the_mjx_backend_matches_analytic(paper_config, mjx_config):
     from srl_jax.app.sweep_spec import SweepSpec
     from srl_jax.app.sweeps import sweep

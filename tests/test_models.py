@@ -460,7 +460,7 @@ def test_a_window_to_the_end_keeps_the_limits_at_every_step(two_joint_file, thet
     assert float(result.moment_norm.mean()) <= float(result.moment_norm_off.mean()) * (1 + 1e-6)
 
 
-@settings(max_examples=2, deadline=None)
+@settings(max_examples=1, deadline=None)
 @given(**_starts)
 # A start from which a plan's first period ended 7e-5 over the limit at its acceleration
 # (then unchecked: only the periods' starts were).

@@ -65,7 +65,7 @@ def test_there_are_five_notebooks():
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs_and_is_stripped(path, monkeypatch):
+def test_notebook_runs_and_is_stripped(path, monkeypatch, tmp_path):
     nb = nbformat.read(path, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs"
     monkeypatch.setenv("SRL_JAX_SMALL", "1")
@@ -74,6 +74,11 @@ def test_notebook_runs_and_is_stripped(path, monkeypatch):
     client = NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
     )
+    # The kernel talks over Unix sockets in this test's own directory, not TCP ports: two
+    # xdist workers starting kernels at once can race for the same free port
+    # (jupyter/jupyter_client#487), and one notebook here once waited 600 s.
+    km = client.create_kernel_manager()
+    km.transport, km.ip = "ipc", str(tmp_path / "kernel")
     nb.cells.append(nbformat.v4.new_code_cell(CHECKS[path.stem]))
     client.execute()
     errors = [o for c in nb.cells for o in c.get("outputs", []) if o.output_type == "error"]

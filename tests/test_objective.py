@@ -238,6 +238,7 @@ def test_step_scores_are_the_objective_at_the_predicted_state(terms_config):
     np.testing.assert_allclose(np.asarray(scores)[finite], np.asarray(want)[finite], rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_the_optimum_minimises_the_same_objective(paper_config):
     # 60 steps, a short solve: the CoP optimum has a smaller CoP objective than the |M|
     # optimum's plan, and the |M| optimum a smaller mean |M| than the CoP optimum's plan.
@@ -268,6 +269,7 @@ def test_the_optimum_minimises_the_same_objective(paper_config):
     assert float(out["moment"][0].moment_norm.mean()) < float(out["cop"][0].moment_norm.mean())
 
 
+@pytest.mark.slow
 def test_sweep_rows_report_each_wearers_objective(small_paper):
     # With the terms of the wearer's own body too (lumbar_total's upper body, the balance
     # terms' segments and support): each subject's, not the config's wearer's.

@@ -113,6 +113,7 @@ def _assert_shares(counts, n, n_episodes, chunk_size):
     assert sorted(every) == list(range(n_episodes))
 
 
+@pytest.mark.slow
 def test_in_memory_sweep_over_processes(spec_path, single, tmp_path):
     counts = tmp_path / "counts"
     counts.mkdir()

@@ -140,6 +140,7 @@ def test_devices_do_not_change_results(tmp_path):
     assert one.identical(four), [v for v in one.data_vars if not one[v].equals(four[v])]
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_exactly(tmp_path, small_config):
     # Deterministic: the sweep process SIGKILLs itself in the middle of writing its 4th
     # chunk (a partial temporary file on disk, 3 chunks complete), wherever the timing is.

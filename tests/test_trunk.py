@@ -423,7 +423,8 @@ def _hand_made_trunk(xml: str, pivot) -> str:
     )
 
 
-@pytest.mark.parametrize("kind", ["mjcf", "file"])
+# The file's half (the same model read from disk) is in the slow tier.
+@pytest.mark.parametrize("kind", ["mjcf", pytest.param("file", marks=pytest.mark.slow)])
 def test_a_users_mjcf_model_on_a_moving_trunk_matches_mujoco(tmp_path, kind):
     """configs/two_joint.yaml's model (as it is, ``mjcf``, or through ``file`` with the T10
     sites srl_jax adds) with a bend: the trunk's hinges come first, the joints and their
@@ -523,10 +524,11 @@ def test_paper_study_runs_each_cases_own_wearer():
     assert Path(CONFIGS / "motions" / "bend_and_turn.csv").exists()
 
 
+@pytest.mark.slow
 def test_sweep_axes_of_the_bend_and_the_imu():
     """A sweep over the bend's flexion and start, the IMU's latency and the wearers of a
     population (each turning about his own L5/S1): each row is simulate() at its values and
-    body; an axis the config cannot take is refused in one line."""
+    body (slow tier; the refusals are the test below)."""
     from srl_jax.setup.anthropometry import body_of_subject
 
     config = srl_jax.replace(
@@ -564,6 +566,13 @@ def test_sweep_axes_of_the_bend_and_the_imu():
         np.testing.assert_allclose(float(row.mean_moment_nm), np.mean(on.moment_norm), rtol=1e-9)
         np.testing.assert_allclose(float(row.max_moment_nm), np.max(on.moment_norm), rtol=1e-9)
     assert int(ds.isel(episode=0).subject) != int(ds.isel(episode=3).subject)
+
+
+def test_a_sweep_axis_the_config_cannot_take_is_refused():
+    """The bend's and the IMU's sweep axes, refused in one line where the config has no
+    bend, the value is out of range, or the future is known (nothing is compiled)."""
+    config = load_config(CONFIGS / "bending.yaml")
+    spec = dict(mode="random", episodes=4, seed=3, chunk_size=4, batch=2, base_case="2-1")
     paper = load_config(CONFIGS / "paper.yaml")
     with pytest.raises(ConfigError, match="axes.bend_flexion_deg: not allowed: .* 'bend'"):
         srl_jax.sweep(paper, {**spec, "axes": {"bend_flexion_deg": {"low": 1.0, "high": 2.0}}})
@@ -876,6 +885,7 @@ def test_the_balance_terms_are_the_balance_series_on_every_path(backend):
     np.testing.assert_allclose(problem.cost(alpha), jnp.mean(stage), rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_a_com_support_objective_keeps_the_centre_of_mass_over_the_feet():
     """configs/bending.yaml, case 2-1, the recommended planner minimising com_support beside
     a small |M| term during the 40 deg forward bend's first 0.8 s: the centre of mass's mean

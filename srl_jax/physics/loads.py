@@ -52,7 +52,6 @@ __all__ = [
     "take_rows",
     "TrunkBasis",
     "stacked_basis",
-    "trunk_basis",
     "trunk_extra",
     "trunk_features",
     "with_trunk",
@@ -222,8 +221,8 @@ class TrunkBasis(NamedTuple):
         sum_f x_f(c, s, w) coefficient[row, i, f]
 
     over the features x = (1, c, s, c^2, c s, s^2, w s, w c, w c s, w c^2, w s^2): exact
-    (:func:`trunk_basis` derives it), and far cheaper to score thousands of plans with than
-    the cross products themselves.
+    (``stacked_basis(trunk_features(system, frame))`` derives it), and far cheaper to score
+    thousands of plans with than the cross products themselves.
 
     Attributes:
         coefficient: (R, n, 11, 6) the moment's (0..2) and force's (3..5) coefficients.
@@ -277,11 +276,6 @@ def trunk_features(system: System, frame) -> tuple[tuple[Array, Array | None], .
         (m * jnp.broadcast_to(x, a0.shape), None if y is None else m * y)
         for x, y in zip(moment, force, strict=True)
     )
-
-
-def trunk_basis(system: System, frame) -> TrunkBasis:
-    """The :class:`TrunkBasis` of the limbs at a frame's R rows (a ``FrameMotion``)."""
-    return stacked_basis(trunk_features(system, frame))
 
 
 def stacked_basis(features) -> TrunkBasis:
