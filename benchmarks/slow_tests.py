@@ -7,9 +7,9 @@ Runs ``pytest -m slow`` (the tests marked ``@pytest.mark.slow``: whole MJX episo
 in float32 from random starts, sweeps killed and resumed (one process and several), the
 loads' prediction on the MJX backend, the bend's and the population's sweep axes, the
 objectives' optima; docs/reliability.md, "The suite's time", lists them) with two workers,
-as the default run does, and writes its summary and every test's duration to the log. The default run (the README's test command,
-``.ci/run``) leaves them out: together they took about a third of its time. They are
-checks like the others: a failure here is a bug.
+as the default run does, and writes its summary and every test's duration to the log.
+The default run (the README's test command, ``.ci/run``) leaves them out: together they
+took about a third of its time. They are checks like the others: a failure here is a bug.
 """
 
 from __future__ import annotations
