@@ -173,8 +173,8 @@ LATENCY_COLUMNS = {"median": 0, "p99": 1, "scan": 2}
 SMALL_LOOPS_LOG = "step_latency_small_loops.log"  # step_latency.py --alternate
 
 
-def _alternated(small: bool, column: int) -> float:
-    """The median over rounds of one column of step_latency.py --alternate's rows."""
+def _alternated_rows(small: bool) -> list[tuple[str, str, str]]:
+    """step_latency.py --alternate's rows of one setting: (median, p99, in a scan), in ms."""
     label = "small loops (64 KiB)" if small else "default (1 KiB)"
     rows = re.findall(
         rf"^\d+ +{re.escape(label)} +([\d.]+) +([\d.]+) +([\d.]+)$",
@@ -183,7 +183,12 @@ def _alternated(small: bool, column: int) -> float:
     )
     if not rows:
         raise KeyError(f"no {label!r} rows in benchmarks/results/{SMALL_LOOPS_LOG}")
-    return float(np.median([float(r[column]) for r in rows]))
+    return rows
+
+
+def _alternated(small: bool, column: int) -> float:
+    """The median over rounds of one column of step_latency.py --alternate's rows."""
+    return float(np.median([float(r[column]) for r in _alternated_rows(small)]))
 
 
 RECOMMENDED = "rh_hybrid (recommended)"
@@ -336,9 +341,7 @@ FIGURES: dict[str, Callable[[], str]] = {
         for kind, small in (("default", False), ("small_loops", True))
         for column, i in LATENCY_COLUMNS.items()
     },
-    "latency.alternate.rounds": lambda: str(
-        len(re.findall(r"^\d+ +small loops", (RESULTS / SMALL_LOOPS_LOG).read_text(), re.M))
-    ),
+    "latency.alternate.rounds": lambda: str(len(_alternated_rows(small=True))),
     # benchmarks/sweep_kill_resume.py (sweep_100k_*.log) and performance.py on the H100
     "sweep100k.cpu_killed": lambda: f"{_log('sweep_100k_cpu.log', KILLED):.0f} s",
     "sweep100k.cpu_resumed": lambda: f"{_log('sweep_100k_cpu.log', RESUMED) / 60:.0f} min",

@@ -524,6 +524,10 @@ def test_paper_study_runs_each_cases_own_wearer():
     assert Path(CONFIGS / "motions" / "bend_and_turn.csv").exists()
 
 
+# The bend's sweeps below: 4 random episodes of case 2-1, in one chunk of two batches.
+_BEND_SWEEP = dict(mode="random", episodes=4, seed=3, chunk_size=4, batch=2, base_case="2-1")
+
+
 @pytest.mark.slow
 def test_sweep_axes_of_the_bend_and_the_imu():
     """A sweep over the bend's flexion and start, the IMU's latency and the wearers of a
@@ -536,12 +540,7 @@ def test_sweep_axes_of_the_bend_and_the_imu():
         {"planner.n_steps": 60, "planner.plan.horizon_s": 0.6},
     )
     spec = dict(
-        mode="random",
-        episodes=4,
-        seed=3,
-        chunk_size=4,
-        batch=2,
-        base_case="2-1",
+        _BEND_SWEEP,
         axes={
             "bend_flexion_deg": {"low": 10.0, "high": 50.0},
             "bend_start_s": {"low": 0.0, "high": 0.3},
@@ -571,8 +570,7 @@ def test_sweep_axes_of_the_bend_and_the_imu():
 def test_a_sweep_axis_the_config_cannot_take_is_refused():
     """The bend's and the IMU's sweep axes, refused in one line where the config has no
     bend, the value is out of range, or the future is known (nothing is compiled)."""
-    config = load_config(CONFIGS / "bending.yaml")
-    spec = dict(mode="random", episodes=4, seed=3, chunk_size=4, batch=2, base_case="2-1")
+    config, spec = load_config(CONFIGS / "bending.yaml"), _BEND_SWEEP
     paper = load_config(CONFIGS / "paper.yaml")
     with pytest.raises(ConfigError, match="axes.bend_flexion_deg: not allowed: .* 'bend'"):
         srl_jax.sweep(paper, {**spec, "axes": {"bend_flexion_deg": {"low": 1.0, "high": 2.0}}})
