@@ -157,6 +157,17 @@ MUTANTS = (
         "where no plan keeps the actuator limits, the least-exceeding one applied as it is",
     ),
     Mutant(
+        "steps towards the limits blind to the peak",
+        "srl_jax/task/window.py",
+        "total = total + jnp.sum(weight * jnp.maximum(norm / peak - 1.0, 0.0) ** 2)",
+        "total = total",
+        (
+            "tests/test_models.py::test_the_steps_towards_the_limits_see_every_bound_the_check_keeps",
+            "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
+        ),
+        "the steps towards the limits descend on the forces' excess only, not the peak's",
+    ),
+    Mutant(
         "receding descent kept when worse",
         "srl_jax/planners/receding.py",
         "better = _safe(e_desc.cost) <= e_best.cost",

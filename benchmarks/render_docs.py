@@ -371,9 +371,6 @@ FIGURES: dict[str, Callable[[], str]] = {
         for planner in planners
         for ok in (True, False)
     },
-    "limits.backpack_tool.recommended.worst": lambda: _percent_above_one(
-        _limits_row("backpack_tool", "recommended")["worst_force_share"]
-    ),
     "limits.two_joint.held_over": lambda: str(
         _limits_model("two_joint")["starts"] - _limits_row("two_joint", "held")["starts_kept"]
     ),

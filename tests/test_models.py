@@ -484,6 +484,63 @@ def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
         _limits_hold(config, theta, omega)
 
 
+def test_the_steps_towards_the_limits_see_every_bound_the_check_keeps(two_joint_file):
+    # Where no plan keeps the bounds, the planner descends on their smooth squared excess
+    # (WindowTask.smooth_excess) and applies what it reaches only if the check (evaluate's
+    # excess) agrees. Both must see the same bounds: the actuator limit at the period
+    # starts and at the first period's end (at its acceleration), and the peak guard's
+    # bound on |M|. When the descent saw the limits at the period starts only, it reached
+    # plans it took for within them that the check found over the peak, and
+    # benchmarks/limits.py's start 14 of the tool-in-hand backpack fell back at 67 steps.
+    from srl_jax.core.types import Nominal
+    from srl_jax.physics.mjx_scoring import window_model
+    from srl_jax.task.task import make_task
+    from srl_jax.task.window import window_task
+
+    config = srl_jax.replace(two_joint_file, {"planner.plan.horizon_s": 0.2})
+    with jax.enable_x64(True):
+        static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+        system = srl_jax.build_system(config, dtype=jnp.float64)
+        periods, comp = static.horizon, list(static.compensating)
+        scenario = scenario_of(config, "1-1", dtype=jnp.float64)
+        rows = jnp.arange(static.n_steps + periods + 1, dtype=jnp.float64) * params.dt
+        episode = paper_nominal(static, params, scenario, rows)
+        fitted = jax.jit(functools.partial(window_model, static))(system, params, episode)
+
+        @jax.jit
+        def scored(k, theta, omega, plans, peak):
+            nominal = Nominal(
+                *(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3])
+            )
+            task = window_task(
+                make_task(static, system, params, nominal),
+                theta,
+                omega,
+                static.n_steps - k,
+                model=fitted.rows(k, periods + 1),
+                peak=peak,
+            )
+            smooth = jax.vmap(lambda r: task.smooth_excess(task.project(r)))(plans)
+            evaluated = jax.vmap(task.evaluate)(plans)
+            return smooth, evaluated.excess, evaluated.top
+
+        rng = np.random.default_rng(5)
+        k = 120
+        # Limb 3's shoulder held near where gravity's torque reaches its limit.
+        theta = episode.theta[k, comp] + np.asarray([0.02, 0.02, 0.24, 0.02, 0.02, 0.02])
+        omega = episode.omega[k, comp] + rng.uniform(-0.03, 0.03, 6)
+        plans = jnp.asarray(rng.uniform(-0.35, 0.35, (64, periods, 6)))
+        _, _, top = scored(k, theta, omega, plans, jnp.inf)
+        peak = float(np.median(top))  # a bound half the plans exceed
+        smooth, excess, _ = (np.asarray(x) for x in scored(k, theta, omega, plans, peak))
+        limits_only = np.asarray(scored(k, theta, omega, plans, jnp.inf)[1])
+    over, within = excess > 1e-6, excess < -1e-6
+    assert over.sum() >= 8 and within.sum() >= 8
+    assert np.any(over & (limits_only < -1e-6))  # over the peak only: both must see it
+    assert np.all(smooth[over] > 0.0)  # the descent sees every bound the check finds over
+    assert np.all(smooth[within] == 0.0)  # and none that the check keeps
+
+
 def _limit_shares(system, result):
     """(T, joints) every step's joint forces over their actuator limits (inf: no limit)."""
     return np.abs(np.asarray(joint_forces(system, result))) / np.asarray(system.torque_limit)
@@ -514,7 +571,7 @@ def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step(capsys):
     # 0.92 of the shoulder's 39 N m). From case 2-1 every step's joint forces keep within
     # the limits, fallback steps included, and mean and max |M| are never above the
     # uncompensated episode's. benchmarks/limits.py runs 20 random starts of this config
-    # (results/limits_cpu.log: kept in 19, never above uncompensated in any); one compiled
+    # (results/limits_cpu.log: kept in all 20, never above uncompensated in any); one compiled
     # episode serves every run here (compensate=False is the uncompensated one).
     published = (ROOT / "configs" / "backpack_7dof.xml").read_text().splitlines()
     tool = (ROOT / "configs" / "backpack_7dof_tool.xml").read_text().splitlines()
@@ -544,24 +601,26 @@ def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step(capsys):
     np.testing.assert_allclose(on.moment_norm_off, off.moment_norm, rtol=1e-6)
     assert float(on.moment_norm.mean()) < float(off.moment_norm.mean())
     assert float(on.moment_norm.max()) <= float(off.moment_norm.max()) * (1 + 1e-5)
-    # Start 11 of benchmarks/limits.py's (seed 0), whose uncompensated episode goes over a
-    # limit: the plans first found at some steps ask too much of the motors, and the
-    # gradient steps towards the limits bring them back within (measured 0.972 x a limit
-    # at worst; without those steps 1.016, and 13 steps fell back). Its start 14, where no
-    # plan the planner finds keeps them at some steps (1.017 x at worst, 67 such steps),
-    # is the benchmark's.
+    # Starts 11 and 14 of benchmarks/limits.py's (seed 0), whose uncompensated episodes go
+    # over a limit. At 11 the plans first found at some steps ask too much of the motors,
+    # and the gradient steps towards the limits bring them back within (measured 0.972 x
+    # a limit at worst; without those steps 1.016, and 13 steps fell back). At 14 the
+    # plans within the limits are over the peak guard's bound, and the steps reach one
+    # within both only when they see both (blind to the peak: 1.017 x at worst, 67 steps
+    # fell back; with both, 0.9998 x and none).
     rng = np.random.default_rng(0)
     posture = np.radians(config.cases["2-1"].theta0_deg)
     drawn = [
         (posture + np.radians(rng.uniform(-15, 15, 7)), np.radians(rng.uniform(-10, 10, 7)))
-        for _ in range(12)
+        for _ in range(15)
     ]
-    theta0, omega0 = drawn[11]
-    off = srl_jax.simulate(config, theta0=theta0, omega0=omega0, compensate=False)
-    assert _limit_shares(system, off).max() > 1.0
-    on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
-    shares = _limit_shares(system, on)
-    assert shares.max() <= 1.0 + 1e-5, shares.max()
+    for theta0, omega0 in (drawn[11], drawn[14]):
+        off = srl_jax.simulate(config, theta0=theta0, omega0=omega0, compensate=False)
+        assert _limit_shares(system, off).max() > 1.0
+        on = srl_jax.simulate(config, theta0=theta0, omega0=omega0)
+        shares = _limit_shares(system, on)
+        assert shares.max() <= 1.0 + 1e-5, shares.max()
+        assert float(on.moment_norm.max()) <= float(off.moment_norm.max()) * (1 + 1e-5)
 
 
 def test_window_model_scores_plans_as_inverse_dynamics_does():

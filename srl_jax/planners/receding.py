@@ -33,8 +33,10 @@ on each of them by what the first plans predicted, which makes it far less sensi
 On an MJX model with joint ranges and actuator limits the task keeps them
 (:mod:`srl_jax.task.window`); where no plan keeps within the actuators' limits, the one that
 asks least of them (the lowest largest force over limit) is the start of
-:data:`EXCESS_STEPS` Adam steps on the window's squared excess over the limits, and the
-plan they reach is applied if it keeps within them or exceeds them less (scored exactly).
+:data:`EXCESS_STEPS` Adam steps on the window's squared excess over every bound the step
+keeps (the limits at the period starts and at the first period's end, and the peak guard's
+bound on |M|: :attr:`~srl_jax.task.window.WindowTask.smooth_excess`), and the plan they
+reach is applied if it keeps within them or exceeds them less (scored exactly).
 With the window at the episode's end the shifted previous plan keeps the limits at every
 period's start once a plan has, and at step 0 the nominal continuation is the uncompensated
 episode: where that keeps them, every step does (docs/planners.md, "Actuator limits"). A
@@ -102,7 +104,7 @@ SEARCHES = ("predictive", "mppi", "cem", "none")
 MAX_PROBED_LIMBS = 4
 """Probe plans are scored for at most this many compensating limbs (2^c of them)."""
 EXCESS_STEPS = 30
-"""Where no plan keeps the actuator limits: gradient steps on the squared excess."""
+"""Where no plan keeps the actuator limits: gradient steps on the bounds' squared excess."""
 EXCESS_STEP_FRACTION = 0.1
 """Their Adam step size, as a fraction of alpha_max."""
 CHECKED_LIMITED = 4
@@ -319,9 +321,10 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             e_least = jax.tree.map(lambda x: x[least], scored)
             z_best, e_best = pick(stuck, plans[least], z_best), pick(stuck, e_least, e_best)
             if task.smooth_excess is not None:
-                # Then gradient steps from it towards the limits, on the squared excess of
-                # the window's forces: kept if they reach a plan within them, or exceed
-                # them less (scored exactly, as the rest).
+                # Then gradient steps from it towards the limits, on the squared excess
+                # over every bound the check keeps (the peak guard's too): kept if they
+                # reach a plan within them, or exceed them less (scored exactly, as the
+                # rest).
 
                 def towards_limits(best):
                     z0, e0 = best

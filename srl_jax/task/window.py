@@ -92,9 +92,12 @@ class WindowTask(NamedTuple):
         evaluate_exact: where ``evaluate`` is a model's (a
             :class:`~srl_jax.physics.mjx_scoring.WindowModel`), the same by inverse dynamics;
             None where ``evaluate`` is exact.
-        smooth_excess: r (P, c) -> () the squared excess of the joint forces over their
-            actuator limits, summed over the window's periods inside the episode, of r as
-            it is (for gradient steps towards the limits); None without limits.
+        smooth_excess: r (P, c) -> () the squared excess over every bound ``evaluate``
+            checks, of r as it is (for gradient steps towards the bounds): the joint
+            forces over their actuator limits on the rows it checks (the period starts
+            inside the episode, the first period's end, braking after a window that ends
+            inside it), and with a peak, |M| over it at the period starts inside the
+            episode; None without actuator limits.
     """
 
     evaluate: Callable[[Array], PlanEvaluation]
@@ -243,6 +246,23 @@ def window_task(
         )
         lo, hi = jnp.maximum(lo, r_lo - accel), jnp.minimum(hi, r_hi - accel)
 
+    def checked_rows(dev, v, r):
+        """The states besides the period starts whose forces are checked (``outputs``' extra).
+
+        The first period's end (at its acceleration), and braking to relative rest after
+        the window (checked only where it ends inside the episode: ``inside``).
+        """
+        first_end = predict(dev[0], v[0], r[0], dt)
+        tail = _braking_tail(*predict(dev[-1], v[-1], r[-1], dt), a_max)
+        return (
+            jnp.asarray([1, periods, periods]),
+            *(jnp.concatenate([x[None], y]) for x, y in zip((*first_end, r[0]), tail, strict=True)),
+        )
+
+    # Which of the forces' rows (the period starts, then checked_rows') are checked.
+    later = jnp.full(2, remaining > periods, weight.dtype)
+    inside = jnp.concatenate([weight, jnp.ones(1, weight.dtype), later])
+
     def evaluator(outputs) -> Callable[[Array], PlanEvaluation]:
         def evaluate(r: Array) -> PlanEvaluation:
             r, dev, v, ok = filter_plan(
@@ -259,18 +279,7 @@ def window_task(
                 # where the window ends inside the episode, on braking to relative rest
                 # after it (so the plan does not end where gravity alone asks more than a
                 # limit).
-                first_end = predict(dev[0], v[0], r[0], dt)
-                tail = _braking_tail(*predict(dev[-1], v[-1], r[-1], dt), a_max)
-                extra = (
-                    jnp.asarray([1, periods, periods]),
-                    *(
-                        jnp.concatenate([x[None], y])
-                        for x, y in zip((*first_end, r[0]), tail, strict=True)
-                    ),
-                )
-                parts, forces = outputs(dev, v, r, extra)
-                later = jnp.full(2, remaining > periods, weight.dtype)
-                inside = jnp.concatenate([weight, jnp.ones(1, weight.dtype), later])
+                parts, forces = outputs(dev, v, r, checked_rows(dev, v, r))
                 excess = task.excess(jnp.where(inside[:, None] > 0, forces, 0.0))
                 ok &= excess <= 0.0
             norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
@@ -320,12 +329,21 @@ def window_task(
     if limit is not None:
 
         def smooth_excess(r: Array) -> Array:
-            # sum_j w_j sum_i max(|F_ij| / limit_i - 1, 0)^2 at the period starts, the
-            # states in closed form as smooth_cost's (for gradients towards the limits).
-            dev, v, r = closed_form(r)
-            forces = fast(dev.T, v.T, r.T)[1]
+            # sum_j sum_i max(|F_ij| / limit_i - 1, 0)^2 over the rows the exact check
+            # checks (the period starts inside the episode and checked_rows'), and with a
+            # peak, sum_j w_j max(|M_j| / peak - 1, 0)^2: every bound the exact check
+            # keeps. The states in closed form as smooth_cost's (for gradients towards
+            # the bounds).
+            dev, v, r = (x.T for x in closed_form(r))
+            parts, forces = fast(dev, v, r, checked_rows(dev, v, r))
             over = jnp.maximum(jnp.abs(forces) / limit - 1.0, 0.0)
-            return jnp.sum(weight[:, None] * over**2)
+            total = jnp.sum(inside[:, None] * over**2)
+            if peak is not None:
+                norm = functools.reduce(
+                    operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts]
+                )
+                total = total + jnp.sum(weight * jnp.maximum(norm / peak - 1.0, 0.0) ** 2)
+            return total
 
     return WindowTask(
         evaluator(fast),
