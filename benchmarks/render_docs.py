@@ -371,6 +371,10 @@ FIGURES: dict[str, Callable[[], str]] = {
         for planner in planners
         for ok in (True, False)
     },
+    "limits.backpack_tool.recommended.kept": lambda: (
+        f"{_limits_row('backpack_tool', 'recommended')['starts_kept']} of "
+        f"{_limits_model('backpack_tool')['starts']}"
+    ),
     "limits.two_joint.held_over": lambda: str(
         _limits_model("two_joint")["starts"] - _limits_row("two_joint", "held")["starts_kept"]
     ),
