@@ -159,7 +159,7 @@ MUTANTS = (
     Mutant(
         "steps towards the limits blind to the peak",
         "srl_jax/task/window.py",
-        "total = total + jnp.sum(weight * jnp.maximum(norm / peak - 1.0, 0.0) ** 2)",
+        "total = total + jnp.sum(weight * over_peak**2)",
         "total = total",
         (
             "tests/test_models.py::test_the_steps_towards_the_limits_see_every_bound_the_check_keeps",

@@ -484,6 +484,41 @@ def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
         _limits_hold(config, theta, omega)
 
 
+def _window_tasks(config, case):
+    """A receding window's tasks on the window model, in float64 (under ``jax.enable_x64``).
+
+    Returns the config's planner, ``case``'s nominal episode and ``task_at(k, theta, omega,
+    peak=None)``: step k's window task (:func:`srl_jax.task.window.window_task`) on the
+    window model fitted once to that episode, as the rollout fits it (call it inside a
+    jitted function).
+    """
+    from srl_jax.core.types import Nominal
+    from srl_jax.physics.mjx_scoring import window_model
+    from srl_jax.task.task import make_task
+    from srl_jax.task.window import window_task
+
+    static, params = srl_jax.build_planner(config, dtype=jnp.float64)
+    system = srl_jax.build_system(config, dtype=jnp.float64)
+    periods = static.horizon
+    scenario = scenario_of(config, case, dtype=jnp.float64)
+    rows = jnp.arange(static.n_steps + periods + 1, dtype=jnp.float64) * params.dt
+    episode = paper_nominal(static, params, scenario, rows)
+    fitted = jax.jit(functools.partial(window_model, static))(system, params, episode)
+
+    def task_at(k, theta, omega, peak=None):
+        nominal = Nominal(*(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3]))
+        return window_task(
+            make_task(static, system, params, nominal),
+            theta,
+            omega,
+            static.n_steps - k,
+            model=fitted.rows(k, periods + 1),
+            peak=peak,
+        )
+
+    return static, episode, task_at
+
+
 def test_the_steps_towards_the_limits_see_every_bound_the_check_keeps(two_joint_file):
     # Where no plan keeps the bounds, the planner descends on their smooth squared excess
     # (WindowTask.smooth_excess) and applies what it reaches only if the check (evaluate's
@@ -492,34 +527,14 @@ def test_the_steps_towards_the_limits_see_every_bound_the_check_keeps(two_joint_
     # bound on |M|. When the descent saw the limits at the period starts only, it reached
     # plans it took for within them that the check found over the peak, and
     # benchmarks/limits.py's start 14 of the tool-in-hand backpack fell back at 67 steps.
-    from srl_jax.core.types import Nominal
-    from srl_jax.physics.mjx_scoring import window_model
-    from srl_jax.task.task import make_task
-    from srl_jax.task.window import window_task
-
     config = srl_jax.replace(two_joint_file, {"planner.plan.horizon_s": 0.2})
     with jax.enable_x64(True):
-        static, params = srl_jax.build_planner(config, dtype=jnp.float64)
-        system = srl_jax.build_system(config, dtype=jnp.float64)
+        static, episode, task_at = _window_tasks(config, "1-1")
         periods, comp = static.horizon, list(static.compensating)
-        scenario = scenario_of(config, "1-1", dtype=jnp.float64)
-        rows = jnp.arange(static.n_steps + periods + 1, dtype=jnp.float64) * params.dt
-        episode = paper_nominal(static, params, scenario, rows)
-        fitted = jax.jit(functools.partial(window_model, static))(system, params, episode)
 
         @jax.jit
         def scored(k, theta, omega, plans, peak):
-            nominal = Nominal(
-                *(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3])
-            )
-            task = window_task(
-                make_task(static, system, params, nominal),
-                theta,
-                omega,
-                static.n_steps - k,
-                model=fitted.rows(k, periods + 1),
-                peak=peak,
-            )
+            task = task_at(k, theta, omega, peak)
             smooth = jax.vmap(lambda r: task.smooth_excess(task.project(r)))(plans)
             evaluated = jax.vmap(task.evaluate)(plans)
             return smooth, evaluated.excess, evaluated.top
@@ -530,10 +545,9 @@ def test_the_steps_towards_the_limits_see_every_bound_the_check_keeps(two_joint_
         theta = episode.theta[k, comp] + np.asarray([0.02, 0.02, 0.24, 0.02, 0.02, 0.02])
         omega = episode.omega[k, comp] + rng.uniform(-0.03, 0.03, 6)
         plans = jnp.asarray(rng.uniform(-0.35, 0.35, (64, periods, 6)))
-        _, _, top = scored(k, theta, omega, plans, jnp.inf)
+        _, limits_only, top = (np.asarray(x) for x in scored(k, theta, omega, plans, jnp.inf))
         peak = float(np.median(top))  # a bound half the plans exceed
         smooth, excess, _ = (np.asarray(x) for x in scored(k, theta, omega, plans, peak))
-        limits_only = np.asarray(scored(k, theta, omega, plans, jnp.inf)[1])
     over, within = excess > 1e-6, excess < -1e-6
     assert over.sum() >= 8 and within.sum() >= 8
     assert np.any(over & (limits_only < -1e-6))  # over the peak only: both must see it
@@ -628,39 +642,19 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
     # plan and period, float64: exact on the nominal continuation from the nominal state
     # (the fit's centre), and close enough on random plans from random states (the band is
     # 20 deg, 30 for the elbows) to rank them as inverse dynamics does.
-    from srl_jax.core.types import Nominal
-    from srl_jax.physics.mjx_scoring import window_model
     from srl_jax.planners.receding import CHECKED_LIMITED
-    from srl_jax.task.task import make_task
-    from srl_jax.task.window import window_task
 
     config = srl_jax.replace(
         srl_jax.load_config(ROOT / "configs" / "two_joint.yaml"),
         {"planner.kind": "rh_sampling", "planner.plan.horizon_s": 0.2},
     )
     with jax.enable_x64(True):
-        static, params = srl_jax.build_planner(config, dtype=jnp.float64)
-        system = srl_jax.build_system(config, dtype=jnp.float64)
+        static, episode, task_at = _window_tasks(config, "2-1")
         periods, comp = static.horizon, list(static.compensating)
-        scenario = scenario_of(config, "2-1", dtype=jnp.float64)
-        rows = jnp.arange(static.n_steps + periods + 1, dtype=jnp.float64) * params.dt
-        episode = paper_nominal(static, params, scenario, rows)
-
-        fitted = jax.jit(functools.partial(window_model, static))(system, params, episode)
 
         @jax.jit
         def both(k, theta, omega, plans):
-            model = fitted.rows(k, periods + 1)
-            nominal = Nominal(
-                *(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3])
-            )
-            task = window_task(
-                make_task(static, system, params, nominal),
-                theta,
-                omega,
-                static.n_steps - k,
-                model=model,
-            )
+            task = task_at(k, theta, omega)
             return jax.vmap(task.evaluate)(plans), jax.vmap(task.evaluate_exact)(plans)
 
         rng = np.random.default_rng(1)

@@ -309,13 +309,17 @@ def window_task(
         step = v * dt + 0.5 * r * dt**2
         return dev0[:, None] + (jnp.cumsum(step, 1) - step), v, r
 
+    def smooth_norm(parts) -> Array:
+        # |M| (or the objective's terms' norms summed), smoothed by SMOOTHING_NM.
+        return functools.reduce(operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts])
+
     def smooth_cost(r: Array) -> Array:
         dev, v, r = closed_form(r)
         if fast is None:
             parts = squares(nom_t[0] + dev, nom_t[1] + v, nom_t[2] + r)
         else:
             parts = fast(dev.T, v.T, r.T)[0]
-        norm = functools.reduce(operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts])
+        norm = smooth_norm(parts)
         if jerk:
             norm = norm + jerk_cost(r.T)
         if balance:
@@ -339,10 +343,8 @@ def window_task(
             over = jnp.maximum(jnp.abs(forces) / limit - 1.0, 0.0)
             total = jnp.sum(inside[:, None] * over**2)
             if peak is not None:
-                norm = functools.reduce(
-                    operator.add, [jnp.sqrt(x + SMOOTHING_NM**2) for x in parts]
-                )
-                total = total + jnp.sum(weight * jnp.maximum(norm / peak - 1.0, 0.0) ** 2)
+                over_peak = jnp.maximum(smooth_norm(parts) / peak - 1.0, 0.0)
+                total = total + jnp.sum(weight * over_peak**2)
             return total
 
     return WindowTask(
