@@ -620,8 +620,9 @@ def test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step(capsys):
     # and the gradient steps towards the limits bring them back within (measured 0.972 x
     # a limit at worst; without those steps 1.016, and 13 steps fell back). At 14 the
     # plans within the limits are over the peak guard's bound, and the steps reach one
-    # within both only when they see both (blind to the peak: 1.017 x at worst, 67 steps
-    # fell back; with both, 0.9998 x and none).
+    # within both only when they see both (blind to the peak: 1.017 x at worst and 67
+    # steps fell back, benchmarks/results/limits_cpu.json at 39e000f; with both, within
+    # the limits and none).
     rng = np.random.default_rng(0)
     posture = np.radians(config.cases["2-1"].theta0_deg)
     drawn = [
