@@ -2,6 +2,8 @@
 
     python benchmarks/first_plan.py [--states 50] [--seeds 0 1 2 3] [--first-steps 0 150]
                                     [--workers 2] [--out benchmarks/results/first_plan.json]
+    python benchmarks/first_plan.py --lbfgs-steps 60 --diagnose 0 \
+                                    --out benchmarks/results/first_plan_lbfgs.json
 
 Why the recommended planner's worst states sit 5-90 % above the offline optimum, and what
 closes the gap. configs/recommended.yaml (float32, PRNG seed 0) with each value of
@@ -15,6 +17,9 @@ in benchmarks/planners.py.
 Per seed and value, over the random states: mean |M| / the optimum's (median, 95th
 percentile, worst, min), the episodes whose mean or max |M| is above the uncompensated
 episode's, and the whole seed's episodes as one vmapped call (s, this machine's cores).
+
+``--lbfgs-steps N ...`` adds rows with ``plan.first_solver: lbfgs`` (N L-BFGS iterations
+for the first plan; the label ``lbfgs N``) beside the Adam ones.
 
 ``--diagnose N`` adds, for the N worst states of the first seed without a first plan,
 the cause: the optimum's own plan fitted to the planner's knots (least squares), scored
@@ -130,12 +135,23 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=50, help="random start states a seed")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
     parser.add_argument("--first-steps", type=int, nargs="+", default=[0, 150])
+    parser.add_argument(
+        "--lbfgs-steps",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also these first plans by L-BFGS (plan.first_solver: lbfgs), iterations each",
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--diagnose", type=int, default=8, help="worst states to diagnose")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "first_plan.json"))
     args = parser.parse_args()
     base = srl_jax.load_config(CONFIG)
     configs = {n: srl_jax.replace(base, {"planner.plan.first_steps": n}) for n in args.first_steps}
+    for n in args.lbfgs_steps:
+        configs[f"lbfgs {n}"] = srl_jax.replace(
+            base, {"planner.plan.first_steps": n, "planner.plan.first_solver": "lbfgs"}
+        )
     static, params = srl_jax.build_planner(base)
     system = srl_jax.build_system(base)
     comp = np.asarray(static.compensating)
@@ -194,7 +210,7 @@ def main() -> None:
         jax=jax.__version__,
         states=args.states,
         seeds=args.seeds,
-        first_steps=args.first_steps,
+        first_steps=list(configs),
     )
     out = Path(args.out)
     out.write_text(json.dumps(dict(meta=meta, rows=rows, diagnosis=diagnosis), indent=2) + "\n")

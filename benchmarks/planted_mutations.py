@@ -192,6 +192,14 @@ MUTANTS = (
         "the episode starts from the nominal continuation whatever first_steps says",
     ),
     Mutant(
+        "first plan by L-BFGS on the plan as it is",
+        "srl_jax/planners/receding.py",
+        "cost = lambda zz: task.smooth_cost(task.project(b @ box(zz)))",
+        "cost = lambda zz: task.smooth_cost(b @ box(zz))",
+        ("tests/test_receding.py::test_the_first_plan_by_lbfgs_finds_what_adam_misses",),
+        "plan.first_solver: lbfgs descends the unfiltered plan's cost",
+    ),
+    Mutant(
         "receding loses the shifted previous plan",
         "srl_jax/planners/receding.py",
         "incumbents = jnp.stack([z, jnp.zeros_like(z)])",

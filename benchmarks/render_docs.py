@@ -91,9 +91,10 @@ def _peak_random() -> list[dict]:
     return [r for r in _json("peak_guard.json")["rows"] if r["kind"] == "random"]
 
 
-def _first_pooled(first_steps: int) -> dict:
-    """benchmarks/first_plan.py: every seed's random states pooled, at one first_steps."""
-    data = _json("first_plan.json")
+def _first_pooled(first_steps, name: str = "first_plan.json") -> dict:
+    """benchmarks/first_plan.py: every seed's random states pooled, at one first_steps (the
+    number of Adam steps, or ``"lbfgs N"``) of results file ``name``."""
+    data = _json(name)
     n = data["meta"]["states"]
     rows = [r for r in data["rows"] if r["first_steps"] == first_steps]
     ratio = np.concatenate([r["ratios"][:n] for r in rows])
@@ -325,6 +326,17 @@ FIGURES: dict[str, Callable[[], str]] = {
         for short, fs in (("without", 0), ("with", 150))
         for field in ("median", "p95", "worst")
     },
+    # benchmarks/first_plan.py --lbfgs-steps 60 (first_plan_lbfgs.json): one run, all three
+    **{
+        f"first_lbfgs.{short}.{field}": lambda fs=fs, field=field: (
+            f"{_first_pooled(fs, 'first_plan_lbfgs.json')[field]:.4f}"
+        )
+        for short, fs in (("without", 0), ("adam", 150), ("lbfgs", "lbfgs 60"))
+        for field in ("median", "p95", "worst")
+    },
+    "first_lbfgs.ms_per_episode": lambda: (
+        f"{1e3 * (_first_pooled('lbfgs 60', 'first_plan_lbfgs.json')['seconds'] - _first_pooled(0, 'first_plan_lbfgs.json')['seconds']) / _first_pooled(0, 'first_plan_lbfgs.json')['episodes']:.0f} ms"  # noqa: E501
+    ),
     "first.states": lambda: f"{_first_pooled(0)['states']}",
     "first.seeds": lambda: f"{len(_json('first_plan.json')['meta']['seeds'])}",
     "first.time_ratio": lambda: (

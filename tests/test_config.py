@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from conftest import PAPER
+from conftest import PAPER, ROOT
 
 import srl_jax
 from srl_jax.setup.config import ConfigError
@@ -153,3 +153,22 @@ def test_cli_bad_config_prints_one_line_and_exits_2(tmp_path):
     assert len(lines) == 1 and "limbs[0].mass_percent_bm" in lines[0], run.stderr
     assert "Traceback" not in run.stderr
     assert not out.exists()
+
+
+def test_the_plan_section_reaches_the_planner():
+    # Every field of planner.plan is a field of the static planner settings, as given.
+    config = srl_jax.load_config(ROOT / "configs" / "recommended.yaml")
+    given = {
+        "planner.plan.knot_period_s": 0.05,
+        "planner.plan.interpolation": "linear",
+        "planner.plan.probe_fraction": 0.25,
+        "planner.plan.peak_guard": False,
+        "planner.plan.peak_ratchet": False,
+        "planner.plan.first_steps": 30,
+        "planner.plan.first_solver": "lbfgs",
+    }
+    static, _ = srl_jax.build_planner(srl_jax.replace(config, given))
+    assert (static.knot_periods, static.interpolation, static.probe_fraction) == (5, "linear", 0.25)
+    assert (static.peak_guard, static.peak_ratchet) == (False, False)
+    assert (static.first_steps, static.first_solver) == (30, "lbfgs")
+    assert srl_jax.build_planner(config)[0].first_solver == "adam"  # the default

@@ -343,6 +343,35 @@ def test_the_first_plan_finds_what_the_steps_miss(recommended):
     assert with_first.mean() < 0.6 * without.mean()
 
 
+ADAM_MISS_START = (
+    1.30666613598396, -77.28945159512106, -24.599226863337663,
+    6.8122658695390825, 7.714489293408931, -13.450333821873283,
+)  # fmt: skip
+"""benchmarks/first_plan.py's worst state of seed 1 with 150 Adam steps for the first plan
+(deg, deg/s; state 46): float64, mean |M| 4.04 N m without a first plan, 4.05 with those
+steps, 3.88 with 30 L-BFGS iterations."""
+
+
+@pytest.mark.slow
+def test_the_first_plan_by_lbfgs_finds_what_adam_misses(recommended):
+    # plan.first_solver: lbfgs, the first plan's descents by L-BFGS with a line search. On
+    # this start 150 Adam steps end where the steps alone do; 30 L-BFGS iterations find a
+    # plan 4 % lower, and the chain of never-worse holds from it.
+    config, static, params, system = recommended
+    adam = dataclasses.replace(static, first_steps=150)
+    lbfgs = dataclasses.replace(static, first_steps=30, first_solver="lbfgs")
+    _never_worse(config, lbfgs, params, system, ADAM_MISS_START, note=print)
+    theta0, omega0 = np.radians(ADAM_MISS_START[:3]), np.radians(ADAM_MISS_START[3:])
+    with jax.enable_x64(True):
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        without, by_adam, by_lbfgs = (
+            np.asarray(srl_jax.episode(s, system, params, scenario, jax.random.key(0)).moment_norm)
+            for s in (static, adam, lbfgs)
+        )
+    assert by_adam.mean() > 0.995 * without.mean()  # the case for L-BFGS
+    assert by_lbfgs.mean() < 0.97 * min(without.mean(), by_adam.mean())
+
+
 PEAK_STARTS = [
     ((-36.79007424644317, -51.13855420160544, -48.86649976585882),
      (17.41497170688885, -5.394640076333772, -12.966493074246412)),

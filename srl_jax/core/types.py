@@ -140,6 +140,7 @@ class PlannerConfig:
             predicted peak (:mod:`srl_jax.planners.receding`).
         first_steps: a receding planner's first plan, descended this many steps from
             every start before the first step (:mod:`srl_jax.planners.receding`; 0: off).
+        first_solver: the first plan's descent, ``adam`` or ``lbfgs``.
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.task.objective`); empty: |M| about T10, the paper's.
         mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.physics.mjx_scoring`):
@@ -173,6 +174,7 @@ class PlannerConfig:
     peak_guard: bool = False
     peak_ratchet: bool = False
     first_steps: int = 0
+    first_solver: Literal["adam", "lbfgs"] = "adam"
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
     disturbance_future: Literal["known", "predicted"] = "known"

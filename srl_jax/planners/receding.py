@@ -77,7 +77,9 @@ nominal is known to the end), N Adam steps on the smooth cost of the *filtered* 
 gradient through the filter's clipping) from every start the first step scores, the best
 of them (scored exactly) the first step's shifted previous plan. Those steps descend on the
 feasible plans; the per-step ones above do not, and from a good plan they can wander off
-(benchmarks/first_plan.py; docs/planners.md, "The first plan").
+(benchmarks/first_plan.py; docs/planners.md, "The first plan"). With ``plan.first_solver:
+lbfgs`` the first plan's descents are N L-BFGS iterations instead (optax's, with its zoom
+line search), on the same cost from the same starts.
 """
 
 from __future__ import annotations
@@ -234,13 +236,18 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         z0 = jnp.zeros_like(state.knots)
         a_max = jnp.broadcast_to(params.alpha_max, z0.shape[-1:])
         starts = _starts(task, z0, a_max, params.dt)[1:]
-        schedule = optax.cosine_decay_schedule(
-            params.refine_learning_rate, config.first_steps, alpha=0.05
-        )
-        adam = optax.adam(schedule)
-        ends = jax.vmap(lambda z: _descend_filtered(task, adam, b, z, a_max, config.first_steps))(
-            starts
-        )
+        if config.first_solver == "lbfgs":
+            ends = jax.vmap(lambda z: _lbfgs_filtered(task, b, z, a_max, config.first_steps))(
+                starts
+            )
+        else:
+            schedule = optax.cosine_decay_schedule(
+                params.refine_learning_rate, config.first_steps, alpha=0.05
+            )
+            adam = optax.adam(schedule)
+            ends = jax.vmap(
+                lambda z: _descend_filtered(task, adam, b, z, a_max, config.first_steps)
+            )(starts)
         exact = task.evaluate if task.evaluate_exact is None else task.evaluate_exact
         costs = _safe(jax.vmap(lambda z: exact(b @ z).cost)(ends))
         i = jnp.argmin(costs)
@@ -384,6 +391,36 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
         inf = jnp.asarray(jnp.inf, z.dtype)
         carry = (z, optimizer.init(z), z, inf)
+        (_, _, best, _), _ = jax.lax.scan(body, carry, None, length=length)
+        return best
+
+    def _lbfgs_filtered(task, b, z, a_max, length):
+        """``length`` L-BFGS iterations on the filtered plan's smooth cost: the best knots.
+
+        The cost of :func:`_descend_filtered`, of the knots clipped to +-2 alpha_max (so
+        that the line search's trial points are scored as the iterates are); optax's
+        L-BFGS with its zoom line search (strong Wolfe conditions). The knots of lowest
+        cost met are returned.
+        """
+        box = lambda zz: jnp.clip(zz, -2.0 * a_max, 2.0 * a_max)  # noqa: E731
+        cost = lambda zz: task.smooth_cost(task.project(b @ box(zz)))  # noqa: E731
+        solver = optax.lbfgs()
+        value_and_grad = optax.value_and_grad_from_state(cost)
+
+        def body(carry, _):
+            zz, opt_state, best, best_value = carry
+            value, grad = value_and_grad(zz, state=opt_state)
+            grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
+            better = value < best_value
+            best = jnp.where(better, zz, best)
+            best_value = jnp.where(better, value, best_value)
+            updates, opt_state = solver.update(
+                grad, opt_state, zz, value=value, grad=grad, value_fn=cost
+            )
+            return (box(zz + updates), opt_state, best, best_value), None
+
+        inf = jnp.asarray(jnp.inf, z.dtype)
+        carry = (z, solver.init(z), z, inf)
         (_, _, best, _), _ = jax.lax.scan(body, carry, None, length=length)
         return best
 

@@ -202,6 +202,9 @@ class PlanConfig(StrictModel):
             from every start the first step scores (the nominal continuation, the probes)
             by this many Adam steps on the filtered plan's cost and start from the best
             (issue 27; 0: start from the nominal continuation).
+        first_solver: the first plan's descents: ``adam`` (``first_steps`` Adam steps,
+            cosine-decayed from ``refine.learning_rate``) or ``lbfgs`` (``first_steps``
+            L-BFGS iterations with a line search: fewer needed, each dearer).
     """
 
     horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
@@ -211,6 +214,7 @@ class PlanConfig(StrictModel):
     peak_guard: bool = False
     peak_ratchet: bool = False
     first_steps: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
+    first_solver: Literal["adam", "lbfgs"] = "adam"
 
 
 MAX_STEP_STATES = 10**9
