@@ -108,6 +108,13 @@ def _first_pooled(first_steps, name: str = "first_plan.json") -> dict:
     )
 
 
+def _first_plan_ms(first_steps, name: str = "first_plan.json") -> str:
+    """What a first plan adds to an episode (ms): its pooled seconds less those without one
+    (first_steps 0), per episode, from ``name``."""
+    extra = _first_pooled(first_steps, name)["seconds"] - _first_pooled(0, name)["seconds"]
+    return f"{1e3 * extra / _first_pooled(0, name)['episodes']:.0f} ms"
+
+
 def _trial(variant: str, case: str) -> dict:
     """A row of benchmarks/results/precision_trials.log (benchmarks/precision_trials.py)."""
     for line in (RESULTS / "precision_trials.log").read_text().splitlines()[1:]:
@@ -334,17 +341,13 @@ FIGURES: dict[str, Callable[[], str]] = {
         for short, fs in (("without", 0), ("adam", 150), ("lbfgs", "lbfgs 60"))
         for field in ("median", "p95", "worst")
     },
-    "first_lbfgs.ms_per_episode": lambda: (
-        f"{1e3 * (_first_pooled('lbfgs 60', 'first_plan_lbfgs.json')['seconds'] - _first_pooled(0, 'first_plan_lbfgs.json')['seconds']) / _first_pooled(0, 'first_plan_lbfgs.json')['episodes']:.0f} ms"  # noqa: E501
-    ),
+    "first_lbfgs.ms_per_episode": lambda: _first_plan_ms("lbfgs 60", "first_plan_lbfgs.json"),
     "first.states": lambda: f"{_first_pooled(0)['states']}",
     "first.seeds": lambda: f"{len(_json('first_plan.json')['meta']['seeds'])}",
     "first.time_ratio": lambda: (
         f"{_first_pooled(150)['seconds'] / _first_pooled(0)['seconds']:.1f} times"
     ),
-    "first.ms_per_episode": lambda: (
-        f"{1e3 * (_first_pooled(150)['seconds'] - _first_pooled(0)['seconds']) / _first_pooled(0)['episodes']:.0f} ms"  # noqa: E501
-    ),
+    "first.ms_per_episode": lambda: _first_plan_ms(150),
     # benchmarks/step_latency.py --alternate (step_latency_small_loops.log), one CPU core
     **{
         f"latency.alternate.{kind}.{column}": lambda small=small, i=i: (

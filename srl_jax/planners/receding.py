@@ -224,7 +224,8 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
 
         From the nominal continuation, the probes and (with actuator limits) the stop
         plan, each runs ``first_steps`` Adam steps (cosine-decayed from the refinement's
-        learning rate) on the filtered plan's smooth cost (:func:`_descend_filtered`); the
+        learning rate; L-BFGS iterations with ``first_solver: lbfgs``) on the filtered
+        plan's smooth cost (:func:`_descend_filtered`); the
         plan that scores best (exactly, as a step scores) is the first step's shifted
         previous plan (phase -1: the first step spends none of it). If none is feasible,
         or the state is not finite, the nominal continuation (zero knots), as without.
@@ -236,18 +237,19 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         z0 = jnp.zeros_like(state.knots)
         a_max = jnp.broadcast_to(params.alpha_max, z0.shape[-1:])
         starts = _starts(task, z0, a_max, params.dt)[1:]
-        if config.first_solver == "lbfgs":
-            ends = jax.vmap(lambda z: _lbfgs_filtered(task, b, z, a_max, config.first_steps))(
-                starts
-            )
+        line_search = config.first_solver == "lbfgs"
+        if line_search:
+            optimizer = optax.lbfgs()
         else:
             schedule = optax.cosine_decay_schedule(
                 params.refine_learning_rate, config.first_steps, alpha=0.05
             )
-            adam = optax.adam(schedule)
-            ends = jax.vmap(
-                lambda z: _descend_filtered(task, adam, b, z, a_max, config.first_steps)
-            )(starts)
+            optimizer = optax.adam(schedule)
+        ends = jax.vmap(
+            lambda z: _descend_filtered(
+                task, optimizer, b, z, a_max, config.first_steps, line_search
+            )
+        )(starts)
         exact = task.evaluate if task.evaluate_exact is None else task.evaluate_exact
         costs = _safe(jax.vmap(lambda z: exact(b @ z).cost)(ends))
         i = jnp.argmin(costs)
@@ -368,44 +370,28 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             cap = jnp.where(kept, jnp.minimum(cap, e_best.top), cap)
         return choice, RecedingState(z_best, phase, std, opt_state, cap)
 
-    def _descend_filtered(task, optimizer, b, z, a_max, length):
+    def _descend_filtered(task, optimizer, b, z, a_max, length, line_search=False):
         """Optimiser steps on the smooth cost of the filtered plan filter(b z): the best.
 
         Unlike :func:`_descend`'s steps on the plan as it is, then filtered, these follow
         the cost of the plan the filter makes feasible (the gradient through its clipping),
         so they descend on the feasible set and do not wander off a good plan. The knots
         with the lowest smooth cost met are returned.
-        """
-        value_and_grad = jax.value_and_grad(lambda zz: task.smooth_cost(task.project(b @ zz)))
 
-        def body(carry, _):
-            zz, opt_state, best, best_value = carry
-            value, grad = value_and_grad(zz)
-            grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
-            better = value < best_value
-            best = jnp.where(better, zz, best)
-            best_value = jnp.where(better, value, best_value)
-            updates, opt_state = optimizer.update(grad, opt_state, zz)
-            zz = jnp.clip(zz + updates, -2.0 * a_max, 2.0 * a_max)
-            return (zz, opt_state, best, best_value), None
-
-        inf = jnp.asarray(jnp.inf, z.dtype)
-        carry = (z, optimizer.init(z), z, inf)
-        (_, _, best, _), _ = jax.lax.scan(body, carry, None, length=length)
-        return best
-
-    def _lbfgs_filtered(task, b, z, a_max, length):
-        """``length`` L-BFGS iterations on the filtered plan's smooth cost: the best knots.
-
-        The cost of :func:`_descend_filtered`, of the knots clipped to +-2 alpha_max (so
-        that the line search's trial points are scored as the iterates are); optax's
-        L-BFGS with its zoom line search (strong Wolfe conditions). The knots of lowest
-        cost met are returned.
+        ``line_search``: ``optimizer`` is optax's L-BFGS, whose line search scores trial
+        points itself; the cost is then of the knots clipped to +-2 alpha_max, so that its
+        trial points are scored as the iterates are, and the value and gradient at each
+        iterate come from the line search's state.
         """
         box = lambda zz: jnp.clip(zz, -2.0 * a_max, 2.0 * a_max)  # noqa: E731
-        cost = lambda zz: task.smooth_cost(task.project(b @ box(zz)))  # noqa: E731
-        solver = optax.lbfgs()
-        value_and_grad = optax.value_and_grad_from_state(cost)
+        if line_search:
+            cost = lambda zz: task.smooth_cost(task.project(b @ box(zz)))  # noqa: E731
+            value_and_grad = optax.value_and_grad_from_state(cost)
+            extra = lambda value, grad: dict(value=value, grad=grad, value_fn=cost)  # noqa: E731
+        else:
+            plain = jax.value_and_grad(lambda zz: task.smooth_cost(task.project(b @ zz)))
+            value_and_grad = lambda zz, state: plain(zz)  # noqa: E731
+            extra = lambda value, grad: {}  # noqa: E731
 
         def body(carry, _):
             zz, opt_state, best, best_value = carry
@@ -414,13 +400,11 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             better = value < best_value
             best = jnp.where(better, zz, best)
             best_value = jnp.where(better, value, best_value)
-            updates, opt_state = solver.update(
-                grad, opt_state, zz, value=value, grad=grad, value_fn=cost
-            )
+            updates, opt_state = optimizer.update(grad, opt_state, zz, **extra(value, grad))
             return (box(zz + updates), opt_state, best, best_value), None
 
         inf = jnp.asarray(jnp.inf, z.dtype)
-        carry = (z, solver.init(z), z, inf)
+        carry = (z, optimizer.init(z), z, inf)
         (_, _, best, _), _ = jax.lax.scan(body, carry, None, length=length)
         return best
 
