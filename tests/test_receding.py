@@ -368,6 +368,8 @@ def test_the_first_plan_by_lbfgs_finds_what_adam_misses(recommended):
             np.asarray(srl_jax.episode(s, system, params, scenario, jax.random.key(0)).moment_norm)
             for s in (static, adam, lbfgs)
         )
+    means = ", ".join(f"{x.mean():.2f}" for x in (without, by_adam, by_lbfgs))
+    print(f"mean |M| without a first plan, by Adam, by L-BFGS: {means} N m")
     assert by_adam.mean() > 0.995 * without.mean()  # the case for L-BFGS
     assert by_lbfgs.mean() < 0.97 * min(without.mean(), by_adam.mean())
 
