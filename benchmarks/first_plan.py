@@ -4,6 +4,8 @@
                                     [--workers 2] [--out benchmarks/results/first_plan.json]
     python benchmarks/first_plan.py --lbfgs-steps 60 --diagnose 0 \
                                     --out benchmarks/results/first_plan_lbfgs.json
+    python benchmarks/first_plan.py --lbfgs-steps 60 --polish-steps 60 --diagnose 0 \
+                                    --out benchmarks/results/first_plan_polish.json
 
 Why the recommended planner's worst states sit 5-90 % above the offline optimum, and what
 closes the gap. configs/recommended.yaml (float32, PRNG seed 0) with each value of
@@ -19,7 +21,11 @@ percentile, worst, min), the episodes whose mean or max |M| is above the uncompe
 episode's, and the whole seed's episodes as one vmapped call (s, this machine's cores).
 
 ``--lbfgs-steps N ...`` adds rows with ``plan.first_solver: lbfgs`` (N L-BFGS iterations
-for the first plan; the label ``lbfgs N``) beside the Adam ones.
+for the first plan; the label ``lbfgs N``) beside the Adam ones. ``--polish-steps M ...``
+adds rows with the largest ``--first-steps`` value's Adam steps, then ``plan.first_polish:
+M`` L-BFGS iterations from the three best of their ends (the label ``A+lbfgs M``).
+``--refine-steps K`` sets ``planner.refine.steps`` of every row (the per-step Adam steps;
+configs/recommended.yaml has 3).
 
 ``--diagnose N`` adds, for the N worst states of the first seed without a first plan,
 the cause: the optimum's own plan fitted to the planner's knots (least squares), scored
@@ -142,15 +148,33 @@ def main() -> None:
         default=[],
         help="also these first plans by L-BFGS (plan.first_solver: lbfgs), iterations each",
     )
+    parser.add_argument(
+        "--polish-steps",
+        type=int,
+        nargs="*",
+        default=[],
+        help="also the largest --first-steps, then these L-BFGS iterations from its 3 best "
+        "ends (plan.first_polish)",
+    )
+    parser.add_argument(
+        "--refine-steps", type=int, default=None, help="planner.refine.steps of every row"
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--diagnose", type=int, default=8, help="worst states to diagnose")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "first_plan.json"))
     args = parser.parse_args()
     base = srl_jax.load_config(CONFIG)
+    if args.refine_steps is not None:
+        base = srl_jax.replace(base, {"planner.refine.steps": args.refine_steps})
     configs = {n: srl_jax.replace(base, {"planner.plan.first_steps": n}) for n in args.first_steps}
     for n in args.lbfgs_steps:
         configs[f"lbfgs {n}"] = srl_jax.replace(
             base, {"planner.plan.first_steps": n, "planner.plan.first_solver": "lbfgs"}
+        )
+    adam = max(args.first_steps)
+    for n in args.polish_steps:
+        configs[f"{adam}+lbfgs {n}"] = srl_jax.replace(
+            base, {"planner.plan.first_steps": adam, "planner.plan.first_polish": n}
         )
     static, params = srl_jax.build_planner(base)
     system = srl_jax.build_system(base)
@@ -211,6 +235,7 @@ def main() -> None:
         states=args.states,
         seeds=args.seeds,
         first_steps=list(configs),
+        refine_steps=base.planner.refine.steps,
     )
     out = Path(args.out)
     out.write_text(json.dumps(dict(meta=meta, rows=rows, diagnosis=diagnosis), indent=2) + "\n")
@@ -249,7 +274,8 @@ def print_tables(meta, rows, diagnosis) -> None:
     """The per-seed table, the pooled one, and the diagnosis."""
     print(
         f"\nfirst plan on {meta['device']} ({meta['cpu']}, {meta['cpu_cores']} cores), jax "
-        f"{meta['jax']}; configs/recommended.yaml, float32; {meta['states']} random states "
+        f"{meta['jax']}; configs/recommended.yaml (refine.steps {meta['refine_steps']}), "
+        f"float32; {meta['states']} random states "
         f"a seed + cases 1-1, 2-1; optimum float64"
     )
     print("mean|M| / optimum's over a seed's random states; above uncompensated (mean / max)")

@@ -200,6 +200,14 @@ MUTANTS = (
         "plan.first_solver: lbfgs descends the unfiltered plan's cost",
     ),
     Mutant(
+        "first plan's polished descents dropped",
+        "srl_jax/planners/receding.py",
+        "ends = jnp.concatenate([ends, polished])",
+        "ends = jnp.concatenate([ends, ends[top]])",
+        ("tests/test_receding.py::test_the_first_plan_by_lbfgs_finds_what_adam_misses",),
+        "plan.first_polish runs its L-BFGS iterations and keeps none of their ends",
+    ),
+    Mutant(
         "receding loses the shifted previous plan",
         "srl_jax/planners/receding.py",
         "incumbents = jnp.stack([z, jnp.zeros_like(z)])",

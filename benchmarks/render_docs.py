@@ -342,6 +342,25 @@ FIGURES: dict[str, Callable[[], str]] = {
         for field in ("median", "p95", "worst")
     },
     "first_lbfgs.ms_per_episode": lambda: _first_plan_ms("lbfgs 60", "first_plan_lbfgs.json"),
+    # benchmarks/first_plan.py --lbfgs-steps 60 --polish-steps 60 (first_plan_polish.json)
+    **{
+        f"first_polish.{short}.{field}": lambda fs=fs, field=field: (
+            f"{_first_pooled(fs, 'first_plan_polish.json')[field]:.4f}"
+        )
+        for short, fs in (
+            ("without", 0),
+            ("adam", 150),
+            ("lbfgs", "lbfgs 60"),
+            ("polish", "150+lbfgs 60"),
+        )
+        for field in ("median", "p95", "worst")
+    },
+    **{
+        f"first_polish.{short}.ms_per_episode": lambda fs=fs: _first_plan_ms(
+            fs, "first_plan_polish.json"
+        )
+        for short, fs in (("lbfgs", "lbfgs 60"), ("polish", "150+lbfgs 60"))
+    },
     "first.states": lambda: f"{_first_pooled(0)['states']}",
     "first.seeds": lambda: f"{len(_json('first_plan.json')['meta']['seeds'])}",
     "first.time_ratio": lambda: (

@@ -141,6 +141,7 @@ class PlannerConfig:
         first_steps: a receding planner's first plan, descended this many steps from
             every start before the first step (:mod:`srl_jax.planners.receding`; 0: off).
         first_solver: the first plan's descent, ``adam`` or ``lbfgs``.
+        first_polish: L-BFGS iterations from the first plan's best descents (0: none).
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.task.objective`); empty: |M| about T10, the paper's.
         mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.physics.mjx_scoring`):
@@ -175,6 +176,7 @@ class PlannerConfig:
     peak_ratchet: bool = False
     first_steps: int = 0
     first_solver: Literal["adam", "lbfgs"] = "adam"
+    first_polish: int = 0
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
     disturbance_future: Literal["known", "predicted"] = "known"

@@ -79,7 +79,10 @@ of them (scored exactly) the first step's shifted previous plan. Those steps des
 feasible plans; the per-step ones above do not, and from a good plan they can wander off
 (benchmarks/first_plan.py; docs/planners.md, "The first plan"). With ``plan.first_solver:
 lbfgs`` the first plan's descents are N L-BFGS iterations instead (optax's, with its zoom
-line search), on the same cost from the same starts.
+line search), on the same cost from the same starts. With ``plan.first_polish`` = M > 0,
+M L-BFGS iterations then start from the :data:`POLISH_STARTS` best of those ends (scored
+exactly), and the best of every end is kept: most of what the L-BFGS descents find, at a
+fraction of their cost (benchmarks/first_plan.py ``--polish-steps``).
 """
 
 from __future__ import annotations
@@ -109,6 +112,8 @@ EXCESS_STEPS = 30
 """Where no plan keeps the actuator limits: gradient steps on the bounds' squared excess."""
 EXCESS_STEP_FRACTION = 0.1
 """Their Adam step size, as a fraction of alpha_max."""
+POLISH_STARTS = 3
+"""With ``plan.first_polish``: the first plan's best descents that L-BFGS then polishes."""
 CHECKED_LIMITED = 4
 """On a window's model with actuator limits, the plans it ranks best that are scored by
 inverse dynamics (without limits: the best one)."""
@@ -226,7 +231,9 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         plan, each runs ``first_steps`` Adam steps (cosine-decayed from the refinement's
         learning rate; L-BFGS iterations with ``first_solver: lbfgs``) on the filtered
         plan's smooth cost (:func:`_descend_filtered`); the
-        plan that scores best (exactly, as a step scores) is the first step's shifted
+        plan that scores best (exactly, as a step scores; with ``first_polish``, after
+        that many L-BFGS iterations from the :data:`POLISH_STARTS` best ends, every end
+        scored) is the first step's shifted
         previous plan (phase -1: the first step spends none of it). If none is feasible,
         or the state is not finite, the nominal continuation (zero knots), as without.
         """
@@ -251,7 +258,17 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             )
         )(starts)
         exact = task.evaluate if task.evaluate_exact is None else task.evaluate_exact
-        costs = _safe(jax.vmap(lambda z: exact(b @ z).cost)(ends))
+        score = jax.vmap(lambda z: _safe(exact(b @ z).cost))
+        costs = score(ends)
+        if config.first_polish:
+            top = jnp.argsort(costs)[: min(POLISH_STARTS, costs.shape[0])]
+            polished = jax.vmap(
+                lambda z: _descend_filtered(
+                    task, optax.lbfgs(), b, z, a_max, config.first_polish, True
+                )
+            )(ends[top])
+            ends = jnp.concatenate([ends, polished])
+            costs = jnp.concatenate([costs, score(polished)])
         i = jnp.argmin(costs)
         ok = jnp.isfinite(costs[i]) & jnp.all(jnp.isfinite(ends[i]))
         knots = jnp.where(ok, ends[i], z0)

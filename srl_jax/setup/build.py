@@ -329,6 +329,7 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         peak_ratchet=p.plan.peak_ratchet,
         first_steps=p.plan.first_steps,
         first_solver=p.plan.first_solver,
+        first_polish=p.plan.first_polish,
         objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
         mjx_scoring=p.mjx_scoring,
         disturbance_future=config.wearer.sensing.disturbance_future,

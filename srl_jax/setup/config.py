@@ -181,6 +181,12 @@ class Config(StrictModel):
                 f"planner.plan.first_steps: value {self.planner.plan.first_steps} is not "
                 "allowed with planner.kind 'held'; allowed: 0, or a receding planner (rh_*)"
             )
+        if self.planner.plan.first_polish and not self.planner.plan.first_steps:
+            raise ValueError(
+                f"planner.plan.first_polish: value {self.planner.plan.first_polish} is not "
+                "allowed with planner.plan.first_steps 0; allowed: 0, or first_steps > 0 "
+                "(it polishes the first plan's descents)"
+            )
         self._check_loads()
         self._check_wearer()
         n_comp = len(self.moving_limbs)

@@ -205,6 +205,8 @@ class PlanConfig(StrictModel):
         first_solver: the first plan's descents: ``adam`` (``first_steps`` Adam steps,
             cosine-decayed from ``refine.learning_rate``) or ``lbfgs`` (``first_steps``
             L-BFGS iterations with a line search: fewer needed, each dearer).
+        first_polish: then this many L-BFGS iterations from the 3 best of those descents'
+            ends, the best of all kept (0: none; needs ``first_steps``).
     """
 
     horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
@@ -215,6 +217,7 @@ class PlanConfig(StrictModel):
     peak_ratchet: bool = False
     first_steps: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
     first_solver: Literal["adam", "lbfgs"] = "adam"
+    first_polish: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
 
 
 MAX_STEP_STATES = 10**9
