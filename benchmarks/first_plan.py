@@ -6,6 +6,8 @@
                                     --out benchmarks/results/first_plan_lbfgs.json
     python benchmarks/first_plan.py --lbfgs-steps 60 --polish-steps 60 --diagnose 0 \
                                     --out benchmarks/results/first_plan_polish.json
+    python benchmarks/first_plan.py --first-steps 0 --lbfgs-steps 60 --refine-steps 0 \
+                                    --diagnose 0 --out benchmarks/results/first_plan_refine0.json
 
 Why the recommended planner's worst states sit 5-90 % above the offline optimum, and what
 closes the gap. configs/recommended.yaml (float32, PRNG seed 0) with each value of

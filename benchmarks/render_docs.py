@@ -194,6 +194,22 @@ def _alternated_rows(small: bool) -> list[tuple[str, str, str]]:
     return rows
 
 
+def _step_variant(label: str, column: int) -> str:
+    """A row of benchmarks/step_latency.py's log (median, p99, in a scan; ms)."""
+    for line in (RESULTS / "step_latency.log").read_text().splitlines():
+        if line.startswith(label + " "):
+            return f"{float(line[len(label) :].split()[column]):.3f} ms"
+    raise KeyError(f"no {label!r} row in benchmarks/results/step_latency.log")
+
+
+def _first_plan_added(label: str) -> str:
+    """benchmarks/first_plan_latency.py's log: what a first plan adds to one episode (s)."""
+    for line in (RESULTS / "first_plan_latency.log").read_text().splitlines():
+        if line.startswith(label + " "):
+            return f"{float(line.split()[-1]):.1f} s"
+    raise KeyError(f"no {label!r} row in benchmarks/results/first_plan_latency.log")
+
+
 def _alternated(small: bool, column: int) -> float:
     """The median over rounds of one column of step_latency.py --alternate's rows."""
     return float(np.median([float(r[column]) for r in _alternated_rows(small)]))
@@ -342,6 +358,18 @@ FIGURES: dict[str, Callable[[], str]] = {
         for field in ("median", "p95", "worst")
     },
     "first_lbfgs.ms_per_episode": lambda: _first_plan_ms("lbfgs 60", "first_plan_lbfgs.json"),
+    # benchmarks/first_plan.py --first-steps 0 --lbfgs-steps 60 --refine-steps 0
+    **{
+        f"first_refine0.{short}.{field}": lambda fs=fs, field=field: (
+            f"{_first_pooled(fs, 'first_plan_refine0.json')[field]:.4f}"
+        )
+        for short, fs in (("without", 0), ("lbfgs", "lbfgs 60"))
+        for field in ("median", "p95", "worst")
+    },
+    "step.refine0.median": lambda: _step_variant("without the Adam steps (refine.steps 0)", 0),
+    "first_latency.lbfgs": lambda: _first_plan_added("60 L-BFGS iterations"),
+    "first_latency.adam": lambda: _first_plan_added("150 Adam steps"),
+    "first_latency.polish": lambda: _first_plan_added("150 Adam, then 60 L-BFGS from the best 3"),
     # benchmarks/first_plan.py --lbfgs-steps 60 --polish-steps 60 (first_plan_polish.json)
     **{
         f"first_polish.{short}.{field}": lambda fs=fs, field=field: (
