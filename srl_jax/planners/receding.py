@@ -81,8 +81,9 @@ feasible plans; the per-step ones above do not, and from a good plan they can wa
 lbfgs`` the first plan's descents are N L-BFGS iterations instead (optax's, with its zoom
 line search), on the same cost from the same starts. With ``plan.first_polish`` = M > 0,
 M L-BFGS iterations then start from the :data:`POLISH_STARTS` best of those ends (scored
-exactly), and the best of every end is kept: most of what the L-BFGS descents find, at a
-fraction of their cost (benchmarks/first_plan.py ``--polish-steps``).
+exactly), and the best of every end is kept: in about half the time of the L-BFGS
+descents, which it matches in the median but not on the worst states (docs/planners.md,
+"Adam, then L-BFGS from the best ends").
 """
 
 from __future__ import annotations
