@@ -176,6 +176,10 @@ def limits_table(data: dict, model: str) -> str:
 
 KILLED = r"SIGKILL after ([\d.]+) s"
 RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
+# benchmarks/step_latency.py's row without the Adam steps: its median (ms)
+STEP_REFINE0 = r"(?m)^without the Adam steps \(refine\.steps 0\) +([\d.]+)"
+# benchmarks/first_plan_latency.py: a first plan's row (its label in {}), the time it adds (s)
+FIRST_PLAN_ADDED = r"(?m)^{} .* ([\d.]+)$"
 # benchmarks/step_latency.py --alternate: median ms, p99 ms, in a scan (ms)
 LATENCY_COLUMNS = {"median": 0, "p99": 1, "scan": 2}
 SMALL_LOOPS_LOG = "step_latency_small_loops.log"  # step_latency.py --alternate
@@ -192,22 +196,6 @@ def _alternated_rows(small: bool) -> list[tuple[str, str, str]]:
     if not rows:
         raise KeyError(f"no {label!r} rows in benchmarks/results/{SMALL_LOOPS_LOG}")
     return rows
-
-
-def _step_variant(label: str, column: int) -> str:
-    """A row of benchmarks/step_latency.py's log (median, p99, in a scan; ms)."""
-    for line in (RESULTS / "step_latency.log").read_text().splitlines():
-        if line.startswith(label + " "):
-            return f"{float(line[len(label) :].split()[column]):.3f} ms"
-    raise KeyError(f"no {label!r} row in benchmarks/results/step_latency.log")
-
-
-def _first_plan_added(label: str) -> str:
-    """benchmarks/first_plan_latency.py's log: what a first plan adds to one episode (s)."""
-    for line in (RESULTS / "first_plan_latency.log").read_text().splitlines():
-        if line.startswith(label + " "):
-            return f"{float(line.split()[-1]):.1f} s"
-    raise KeyError(f"no {label!r} row in benchmarks/results/first_plan_latency.log")
 
 
 def _alternated(small: bool, column: int) -> float:
@@ -366,10 +354,17 @@ FIGURES: dict[str, Callable[[], str]] = {
         for short, fs in (("without", 0), ("lbfgs", "lbfgs 60"))
         for field in ("median", "p95", "worst")
     },
-    "step.refine0.median": lambda: _step_variant("without the Adam steps (refine.steps 0)", 0),
-    "first_latency.lbfgs": lambda: _first_plan_added("60 L-BFGS iterations"),
-    "first_latency.adam": lambda: _first_plan_added("150 Adam steps"),
-    "first_latency.polish": lambda: _first_plan_added("150 Adam, then 60 L-BFGS from the best 3"),
+    "step.refine0.median": lambda: f"{_log('step_latency.log', STEP_REFINE0):.3f} ms",
+    **{
+        f"first_latency.{short}": lambda label=label: (
+            f"{_log('first_plan_latency.log', FIRST_PLAN_ADDED.format(re.escape(label))):.1f} s"
+        )
+        for short, label in (
+            ("adam", "150 Adam steps"),
+            ("lbfgs", "60 L-BFGS iterations"),
+            ("polish", "150 Adam, then 60 L-BFGS from the best 3"),
+        )
+    },
     # benchmarks/first_plan.py --lbfgs-steps 60 --polish-steps 60 (first_plan_polish.json)
     **{
         f"first_polish.{short}.{field}": lambda fs=fs, field=field: (
