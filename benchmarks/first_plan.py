@@ -8,6 +8,9 @@
                                     --out benchmarks/results/first_plan_polish.json
     python benchmarks/first_plan.py --first-steps 0 --lbfgs-steps 60 --refine-steps 0 \
                                     --diagnose 0 --out benchmarks/results/first_plan_refine0.json
+    python benchmarks/first_plan.py --first-steps 0 --lbfgs-steps 30 60 --refine-steps 0 \
+                                    --linesearch backtracking --diagnose 0 \
+                                    --out benchmarks/results/first_plan_backtracking.json
 
 Why the recommended planner's worst states sit 5-90 % above the offline optimum, and what
 closes the gap. configs/recommended.yaml (float32, PRNG seed 0) with each value of
@@ -27,7 +30,9 @@ for the first plan; the label ``lbfgs N``) beside the Adam ones. ``--polish-step
 adds rows with the largest ``--first-steps`` value's Adam steps, then ``plan.first_polish:
 M`` L-BFGS iterations from the three best of their ends (the label ``A+lbfgs M``).
 ``--refine-steps K`` sets ``planner.refine.steps`` of every row (the per-step Adam steps;
-configs/recommended.yaml has 3).
+configs/recommended.yaml has 3). ``--linesearch backtracking`` gives the L-BFGS rows
+``plan.first_linesearch: backtracking`` (labels ``lbfgs-bt N``, ``A+lbfgs-bt M``) instead of
+optax's zoom line search.
 
 ``--diagnose N`` adds, for the N worst states of the first seed without a first plan,
 the cause: the optimum's own plan fitted to the planner's knots (least squares), scored
@@ -161,6 +166,12 @@ def main() -> None:
     parser.add_argument(
         "--refine-steps", type=int, default=None, help="planner.refine.steps of every row"
     )
+    parser.add_argument(
+        "--linesearch",
+        choices=("zoom", "backtracking"),
+        default="zoom",
+        help="the L-BFGS rows' line search (plan.first_linesearch)",
+    )
     parser.add_argument("--workers", type=int, default=2, help="processes for the optima")
     parser.add_argument("--diagnose", type=int, default=8, help="worst states to diagnose")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "first_plan.json"))
@@ -169,14 +180,16 @@ def main() -> None:
     if args.refine_steps is not None:
         base = srl_jax.replace(base, {"planner.refine.steps": args.refine_steps})
     configs = {n: srl_jax.replace(base, {"planner.plan.first_steps": n}) for n in args.first_steps}
+    search = {"planner.plan.first_linesearch": args.linesearch}
+    lbfgs = "lbfgs" if args.linesearch == "zoom" else "lbfgs-bt"
     for n in args.lbfgs_steps:
-        configs[f"lbfgs {n}"] = srl_jax.replace(
-            base, {"planner.plan.first_steps": n, "planner.plan.first_solver": "lbfgs"}
+        configs[f"{lbfgs} {n}"] = srl_jax.replace(
+            base, {"planner.plan.first_steps": n, "planner.plan.first_solver": "lbfgs", **search}
         )
     adam = max(args.first_steps)
     for n in args.polish_steps:
-        configs[f"{adam}+lbfgs {n}"] = srl_jax.replace(
-            base, {"planner.plan.first_steps": adam, "planner.plan.first_polish": n}
+        configs[f"{adam}+{lbfgs} {n}"] = srl_jax.replace(
+            base, {"planner.plan.first_steps": adam, "planner.plan.first_polish": n, **search}
         )
     static, params = srl_jax.build_planner(base)
     system = srl_jax.build_system(base)

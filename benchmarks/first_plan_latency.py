@@ -10,10 +10,12 @@ jitted call each, pinned to one core, from the first ``--states`` random start s
 benchmarks/planners.py's seed 0 and the paper's case 2-1: without a first plan, with 150
 Adam steps (``plan.first_steps: 150``), with 60 L-BFGS iterations (``first_solver:
 lbfgs``), and with the Adam steps then 60 L-BFGS iterations from their 3 best ends
-(``first_polish: 60``). Each start's episode is timed ``--repeats`` times after compiling,
-the variants in turn within a repeat (so that a spell of contention falls on all alike),
-and its fastest time kept. Printed per variant over the starts: the median and the worst
-episode, and the median of what the first plan adds to the same start's episode without it.
+(``first_polish: 60``), and with 30 and 60 L-BFGS iterations whose line search
+backtracks (``first_linesearch: backtracking``). Each start's episode is timed
+``--repeats`` times after compiling, the variants in turn within a repeat (so that a spell
+of contention falls on all alike), and its fastest time kept. Printed per variant over the
+starts: the median and the worst episode, and the median of what the first plan adds to
+the same start's episode without it.
 """
 
 from __future__ import annotations
@@ -52,6 +54,16 @@ VARIANTS = {
     "150 Adam, then 60 L-BFGS from the best 3": {
         "planner.plan.first_steps": 150,
         "planner.plan.first_polish": 60,
+    },
+    "30 L-BFGS iterations, backtracking": {
+        "planner.plan.first_steps": 30,
+        "planner.plan.first_solver": "lbfgs",
+        "planner.plan.first_linesearch": "backtracking",
+    },
+    "60 L-BFGS iterations, backtracking": {
+        "planner.plan.first_steps": 60,
+        "planner.plan.first_solver": "lbfgs",
+        "planner.plan.first_linesearch": "backtracking",
     },
 }
 

@@ -354,6 +354,20 @@ FIGURES: dict[str, Callable[[], str]] = {
         for short, fs in (("without", 0), ("lbfgs", "lbfgs 60"))
         for field in ("median", "p95", "worst")
     },
+    # ... --lbfgs-steps 30 60 --refine-steps 0 --linesearch backtracking
+    **{
+        f"first_bt.{short}.{field}": lambda fs=fs, field=field: (
+            f"{_first_pooled(fs, 'first_plan_backtracking.json')[field]:.4f}"
+        )
+        for short, fs in (("without", 0), ("bt30", "lbfgs-bt 30"), ("bt60", "lbfgs-bt 60"))
+        for field in ("median", "p95", "worst")
+    },
+    **{
+        f"first_bt.{short}.ms_per_episode": lambda fs=fs: _first_plan_ms(
+            fs, "first_plan_backtracking.json"
+        )
+        for short, fs in (("bt30", "lbfgs-bt 30"), ("bt60", "lbfgs-bt 60"))
+    },
     "step.refine0.median": lambda: f"{_log('step_latency.log', STEP_REFINE0):.3f} ms",
     **{
         f"first_latency.{short}": lambda label=label: (
@@ -363,6 +377,8 @@ FIGURES: dict[str, Callable[[], str]] = {
             ("adam", "150 Adam steps"),
             ("lbfgs", "60 L-BFGS iterations"),
             ("polish", "150 Adam, then 60 L-BFGS from the best 3"),
+            ("bt30", "30 L-BFGS iterations, backtracking"),
+            ("bt60", "60 L-BFGS iterations, backtracking"),
         )
     },
     # benchmarks/first_plan.py --lbfgs-steps 60 --polish-steps 60 (first_plan_polish.json)

@@ -5,6 +5,8 @@
     python benchmarks/trunk.py --latency [--latency-episodes 3]
         # the control step on one core, with prediction; the configs take turns, one
         # episode each per round (printed; its lines go into the log)
+    python benchmarks/trunk.py --series 195
+        # one bend's |M| and deviations over time, each future (printed; into the log)
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
@@ -180,6 +182,46 @@ BALANCE_OBJECTIVE = {"terms": [{"kind": "t10_moment", "weight": 0.01},
                                {"kind": "com_support", "weight": 1000.0}]}  # fmt: skip
 """The balance objective of ``--balance``: the centre of mass's distance from the support's
 centre (1000 N m per metre) beside a small |M| about T10."""
+
+
+def series(base, row: dict, i: int, every: int = 25) -> str:
+    """One bend's |M| and its compensating limbs' deviations, every ``every`` steps.
+
+    For each future (and no compensation): |M| (N m), then each compensating limb's angle
+    minus the uncompensated twin's (deg), the band being +-``delta_max_deg``.
+    """
+    import srl_jax
+    import srl_jax.app.experiments
+    from srl_jax.app.experiments import scenario_of
+
+    m = row["motion"]
+    lines = [
+        f"bend {i}: flexion {m['flexion_deg']:.1f} deg, lateral {m['lateral_deg']:.1f}, "
+        f"axial {m['axial_deg']:.1f}, from {m['start_s']:.2f} s over {m['duration_s']:.2f} s, "
+        f"held {m['hold_s']:.2f} s; every {every} steps from t = 0 (|M| N m; limbs' "
+        "deviations from the uncompensated twin, deg)"
+    ]
+    for future in FUTURES:
+        sensing = dict(base.wearer.sensing.model_dump(), future=future, seed=i)
+        config = srl_jax.replace(base, {"wearer": {"motion": m, "sensing": sensing}})
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+        p = params._replace(trunk=srl_jax.build_trunk(config, dtype=jnp.float64))
+        theta0, omega0 = np.radians(row["theta0_deg"]), np.radians(row["omega0_deg_s"])
+        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+        result = srl_jax.episode(static, system, p, scenario, jax.random.key(i))
+        twin = srl_jax.app.experiments.uncompensated(static, system, p, scenario)
+        if future == FUTURES[0]:
+            off = np.asarray(result.moment_norm_off)[::every]
+            lines.append(f"{'no comp. |M|':>18} " + " ".join(f"{x:>5.1f}" for x in off))
+        on = np.asarray(result.moment_norm)[::every]
+        lines.append(f"{future + ' |M|':>18} " + " ".join(f"{x:>5.1f}" for x in on))
+        dev = np.degrees(np.asarray(result.theta) - np.asarray(twin.theta))[::every]
+        for j in static.compensating:
+            name = config.limbs[j].name
+            lines.append(
+                f"{future + ' limb ' + name:>18} " + " ".join(f"{x:>5.1f}" for x in dev[:, j])
+            )
+    return "\n".join(lines)
 
 
 def balance_summary(t10: list[dict], balance: list[dict]) -> dict:
@@ -430,6 +472,12 @@ def main() -> None:
         "rerun knowing the future with the peak guard off",
     )
     parser.add_argument(
+        "--series",
+        type=int,
+        default=None,
+        help="only bend N's |M| and limb deviations over time, each future (printed)",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -467,6 +515,10 @@ def main() -> None:
             k, p = saved["rows"][i]["known"], saved["rows"][i]["predicted"]
             print(f"{i:>5d} {k['mean']:>8.2f} {row['mean']:>9.2f} {p['mean']:>10.2f} "
                   f"{k['mean_off']:>9.2f}")  # fmt: skip
+        return
+    if args.series is not None:
+        print(f"# python benchmarks/trunk.py --series {args.series} --seed {args.seed}")
+        print(series(base, rows[args.series], args.series))
         return
     if args.balance:
         out = Path(args.out)

@@ -167,10 +167,13 @@ def test_the_plan_section_reaches_the_planner():
         "planner.plan.first_steps": 30,
         "planner.plan.first_solver": "lbfgs",
         "planner.plan.first_polish": 20,
+        "planner.plan.first_linesearch": "backtracking",
     }
     static, _ = srl_jax.build_planner(srl_jax.replace(config, given))
     assert (static.knot_periods, static.interpolation, static.probe_fraction) == (5, "linear", 0.25)
     assert (static.peak_guard, static.peak_ratchet) == (False, False)
     assert (static.first_steps, static.first_solver, static.first_polish) == (30, "lbfgs", 20)
+    assert static.first_linesearch == "backtracking"
     default = srl_jax.build_planner(config)[0]
     assert (default.first_solver, default.first_polish) == ("adam", 0)
+    assert default.first_linesearch == "zoom"

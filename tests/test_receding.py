@@ -350,7 +350,8 @@ ADAM_MISS_START = (
 """benchmarks/first_plan.py's worst state of seed 1 with 150 Adam steps for the first plan
 (deg, deg/s; state 46): float64, mean |M| 4.04 N m without a first plan, 4.05 with those
 steps, 3.88 with 30 L-BFGS iterations, 3.82 with the 150 Adam steps then 60 L-BFGS
-iterations from their 3 best ends (``first_polish``)."""
+iterations from their 3 best ends (``first_polish``), 3.83 with 30 L-BFGS iterations whose line
+search backtracks (``first_linesearch: backtracking``)."""
 
 
 @pytest.mark.slow
@@ -358,24 +359,31 @@ def test_the_first_plan_by_lbfgs_finds_what_adam_misses(recommended):
     # plan.first_solver: lbfgs, the first plan's descents by L-BFGS with a line search. On
     # this start 150 Adam steps end where the steps alone do; 30 L-BFGS iterations find a
     # plan 4 % lower, and the chain of never-worse holds from it. So do 60 L-BFGS
-    # iterations from the best 3 of the Adam steps' ends (plan.first_polish).
+    # iterations from the best 3 of the Adam steps' ends (plan.first_polish), and 30 L-BFGS
+    # iterations whose line search backtracks (plan.first_linesearch: backtracking).
     config, static, params, system = recommended
     adam = dataclasses.replace(static, first_steps=150)
     lbfgs = dataclasses.replace(static, first_steps=30, first_solver="lbfgs")
     polish = dataclasses.replace(adam, first_polish=60)
+    backtracking = dataclasses.replace(lbfgs, first_linesearch="backtracking")
     _never_worse(config, lbfgs, params, system, ADAM_MISS_START, note=print)
     theta0, omega0 = np.radians(ADAM_MISS_START[:3]), np.radians(ADAM_MISS_START[3:])
     with jax.enable_x64(True):
         scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
-        without, by_adam, by_lbfgs, by_polish = (
+        without, by_adam, by_lbfgs, by_polish, by_backtracking = (
             np.asarray(srl_jax.episode(s, system, params, scenario, jax.random.key(0)).moment_norm)
-            for s in (static, adam, lbfgs, polish)
+            for s in (static, adam, lbfgs, polish, backtracking)
         )
-    means = ", ".join(f"{x.mean():.2f}" for x in (without, by_adam, by_lbfgs, by_polish))
-    print(f"mean |M| without a first plan, by Adam, by L-BFGS, by Adam then L-BFGS: {means} N m")
+    runs = (without, by_adam, by_lbfgs, by_polish, by_backtracking)
+    means = ", ".join(f"{x.mean():.2f}" for x in runs)
+    print(
+        "mean |M| without a first plan, by Adam, by L-BFGS, by Adam then L-BFGS, by L-BFGS "
+        f"backtracking: {means} N m"
+    )
     assert by_adam.mean() > 0.995 * without.mean()  # the case for L-BFGS
     assert by_lbfgs.mean() < 0.97 * min(without.mean(), by_adam.mean())
     assert by_polish.mean() < 0.97 * min(without.mean(), by_adam.mean())
+    assert by_backtracking.mean() < 0.97 * min(without.mean(), by_adam.mean())
 
 
 PEAK_STARTS = [

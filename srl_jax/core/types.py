@@ -142,6 +142,7 @@ class PlannerConfig:
             every start before the first step (:mod:`srl_jax.planners.receding`; 0: off).
         first_solver: the first plan's descent, ``adam`` or ``lbfgs``.
         first_polish: L-BFGS iterations from the first plan's best descents (0: none).
+        first_linesearch: those L-BFGS iterations' line search, ``zoom`` or ``backtracking``.
         objective: the kinds of the objective's terms, in config order
             (:mod:`srl_jax.task.objective`); empty: |M| about T10, the paper's.
         mjx_scoring: how an MJX model scores candidates (:mod:`srl_jax.physics.mjx_scoring`):
@@ -177,6 +178,7 @@ class PlannerConfig:
     first_steps: int = 0
     first_solver: Literal["adam", "lbfgs"] = "adam"
     first_polish: int = 0
+    first_linesearch: Literal["zoom", "backtracking"] = "zoom"
     objective: tuple[str, ...] = ()
     mjx_scoring: Literal["quadratic", "exact"] = "quadratic"
     disturbance_future: Literal["known", "predicted"] = "known"

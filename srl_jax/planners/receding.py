@@ -83,7 +83,9 @@ line search), on the same cost from the same starts. With ``plan.first_polish`` 
 M L-BFGS iterations then start from the :data:`POLISH_STARTS` best of those ends (scored
 exactly), and the best of every end is kept: in about half the time of the L-BFGS
 descents, which it matches in the median but not on the worst states (docs/planners.md,
-"Adam, then L-BFGS from the best ends").
+"Adam, then L-BFGS from the best ends"). ``plan.first_linesearch: backtracking`` gives
+those L-BFGS iterations optax's backtracking line search (sufficient decrease only)
+instead of the zoom one (docs/planners.md, "A backtracking line search").
 """
 
 from __future__ import annotations
@@ -118,6 +120,22 @@ POLISH_STARTS = 3
 CHECKED_LIMITED = 4
 """On a window's model with actuator limits, the plans it ranks best that are scored by
 inverse dynamics (without limits: the best one)."""
+BACKTRACKING_STEPS = 15
+"""With ``plan.first_linesearch: backtracking``: the most trial points of one line search."""
+
+
+def _lbfgs(linesearch: str) -> optax.GradientTransformationExtraArgs:
+    """L-BFGS (optax's) with the first plan's line search (``zoom``: optax's default).
+
+    The backtracking search stores the gradient of the point it accepts, so that
+    :func:`optax.value_and_grad_from_state` reuses it, as it does the zoom search's.
+    """
+    if linesearch == "backtracking":
+        search = optax.scale_by_backtracking_linesearch(
+            max_backtracking_steps=BACKTRACKING_STEPS, store_grad=True
+        )
+        return optax.lbfgs(linesearch=search)
+    return optax.lbfgs()
 
 
 def _probes(z: Array, a_max: Array, fraction: float) -> Array:
@@ -247,7 +265,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         starts = _starts(task, z0, a_max, params.dt)[1:]
         line_search = config.first_solver == "lbfgs"
         if line_search:
-            optimizer = optax.lbfgs()
+            optimizer = _lbfgs(config.first_linesearch)
         else:
             schedule = optax.cosine_decay_schedule(
                 params.refine_learning_rate, config.first_steps, alpha=0.05
@@ -265,7 +283,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
             top = jnp.argsort(costs)[: min(POLISH_STARTS, costs.shape[0])]
             polished = jax.vmap(
                 lambda z: _descend_filtered(
-                    task, optax.lbfgs(), b, z, a_max, config.first_polish, True
+                    task, _lbfgs(config.first_linesearch), b, z, a_max, config.first_polish, True
                 )
             )(ends[top])
             ends = jnp.concatenate([ends, polished])

@@ -330,6 +330,7 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         first_steps=p.plan.first_steps,
         first_solver=p.plan.first_solver,
         first_polish=p.plan.first_polish,
+        first_linesearch=p.plan.first_linesearch,
         objective=tuple(t.kind for t in config.objective.terms) if config.objective else (),
         mjx_scoring=p.mjx_scoring,
         disturbance_future=config.wearer.sensing.disturbance_future,

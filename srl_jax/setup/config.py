@@ -187,6 +187,15 @@ class Config(StrictModel):
                 "allowed with planner.plan.first_steps 0; allowed: 0, or first_steps > 0 "
                 "(it polishes the first plan's descents)"
             )
+        plan = self.planner.plan
+        if plan.first_linesearch != "zoom" and not (
+            plan.first_steps and (plan.first_solver == "lbfgs" or plan.first_polish)
+        ):
+            raise ValueError(
+                f"planner.plan.first_linesearch: value {plan.first_linesearch!r} is not "
+                "allowed without L-BFGS iterations in the first plan; allowed: 'zoom', or "
+                "first_steps > 0 with first_solver 'lbfgs' or first_polish > 0"
+            )
         self._check_loads()
         self._check_wearer()
         n_comp = len(self.moving_limbs)

@@ -207,6 +207,10 @@ class PlanConfig(StrictModel):
             L-BFGS iterations with a line search: fewer needed, each dearer).
         first_polish: then this many L-BFGS iterations from the 3 best of those descents'
             ends, the best of all kept (0: none; needs ``first_steps``).
+        first_linesearch: the line search of the first plan's L-BFGS iterations
+            (``first_solver: lbfgs`` or ``first_polish``): ``zoom`` (optax's default, strong
+            Wolfe conditions) or ``backtracking`` (sufficient decrease only: fewer trial
+            points an iteration).
     """
 
     horizon_s: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] = 2.5
@@ -218,6 +222,7 @@ class PlanConfig(StrictModel):
     first_steps: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
     first_solver: Literal["adam", "lbfgs"] = "adam"
     first_polish: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
+    first_linesearch: Literal["zoom", "backtracking"] = "zoom"
 
 
 MAX_STEP_STATES = 10**9
