@@ -208,6 +208,14 @@ MUTANTS = (
         "plan.first_polish runs its L-BFGS iterations and keeps none of their ends",
     ),
     Mutant(
+        "first plan's line search ignored",
+        "srl_jax/planners/receding.py",
+        "optimizer = _lbfgs(config.first_linesearch)",
+        'optimizer = _lbfgs("zoom")',
+        ("tests/test_receding.py::test_the_first_plan_by_lbfgs_finds_what_adam_misses",),
+        "plan.first_linesearch: backtracking runs the zoom line search all the same",
+    ),
+    Mutant(
         "receding loses the shifted previous plan",
         "srl_jax/planners/receding.py",
         "incumbents = jnp.stack([z, jnp.zeros_like(z)])",

@@ -97,3 +97,4 @@ def test_reliability_doc_lists_the_corpus():
         p.name for p in CORPUS if f"| `{p.name}` | {_expected(p)}" not in doc.replace("\\|", "|")
     ]
     assert not missing, f"docs/reliability.md does not list {missing}"
+    assert f"| {len(CORPUS)} bad configs |" in doc  # the table's count of the corpus

@@ -384,6 +384,8 @@ def test_the_first_plan_by_lbfgs_finds_what_adam_misses(recommended):
     assert by_lbfgs.mean() < 0.97 * min(without.mean(), by_adam.mean())
     assert by_polish.mean() < 0.97 * min(without.mean(), by_adam.mean())
     assert by_backtracking.mean() < 0.97 * min(without.mean(), by_adam.mean())
+    # The line search asked for: its first plan is not the zoom search's (3.83 against 3.88).
+    assert abs(by_backtracking.mean() - by_lbfgs.mean()) > 1e-3 * by_lbfgs.mean()
 
 
 PEAK_STARTS = [
