@@ -210,8 +210,8 @@ MUTANTS = (
     Mutant(
         "first plan's line search ignored",
         "srl_jax/planners/receding.py",
-        "optimizer = _lbfgs(config.first_linesearch)",
-        'optimizer = _lbfgs("zoom")',
+        "lbfgs = _lbfgs(config.first_linesearch)",
+        'lbfgs = _lbfgs("zoom")',
         ("tests/test_receding.py::test_the_first_plan_by_lbfgs_finds_what_adam_misses",),
         "plan.first_linesearch: backtracking runs the zoom line search all the same",
     ),

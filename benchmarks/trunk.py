@@ -135,6 +135,35 @@ def draws(n: int, seed: int) -> list[dict]:
     return out
 
 
+def bend_config(
+    base, row: dict, i: int, future: str, objective: dict | None = None, guard: bool = True
+):
+    """``base`` with draw i's bend and ``future`` (the IMU's noise seeded by i); with
+    ``objective`` (or without ``guard``) the peak guard off."""
+    import srl_jax
+
+    sensing = dict(base.wearer.sensing.model_dump(), future=future, seed=i)
+    update = {"wearer": {"motion": row["motion"], "sensing": sensing}}
+    if objective is not None:
+        update.update(objective=objective, **{"planner.plan.peak_guard": False})
+    if not guard:
+        update["planner.plan.peak_guard"] = False
+    return srl_jax.replace(base, update)
+
+
+def draw_episode(static, params, system, config, row: dict, i: int):
+    """Draw i (``config``: its :func:`bend_config`) on a built planner: (episode, twin)."""
+    import srl_jax
+    import srl_jax.app.experiments
+    from srl_jax.app.experiments import scenario_of
+
+    p = params._replace(trunk=srl_jax.build_trunk(config, dtype=jnp.float64))
+    theta0, omega0 = np.radians(row["theta0_deg"]), np.radians(row["omega0_deg_s"])
+    scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+    result = srl_jax.episode(static, system, p, scenario, jax.random.key(i))
+    return result, srl_jax.app.experiments.uncompensated(static, system, p, scenario)
+
+
 def episodes(
     base, rows: list[dict], future: str, objective: dict | None = None, guard: bool = True
 ) -> list[dict]:
@@ -144,29 +173,14 @@ def episodes(
     bend's angles and times, the IMU noise's key).
     """
     import srl_jax
-    import srl_jax.app.experiments
-    from srl_jax.app.experiments import scenario_of
 
-    def config_of(row, i):
-        sensing = dict(base.wearer.sensing.model_dump(), future=future, seed=i)
-        update = {"wearer": {"motion": row["motion"], "sensing": sensing}}
-        if objective is not None:
-            update.update(objective=objective, **{"planner.plan.peak_guard": False})
-        if not guard:
-            update["planner.plan.peak_guard"] = False
-        return srl_jax.replace(base, update)
-
-    config = config_of(rows[0], 0)
+    config = bend_config(base, rows[0], 0, future, objective, guard)
     static, params, system = srl_jax.build(config, dtype=jnp.float64)
     out = []
     for i, row in enumerate(rows):
-        trunk = srl_jax.build_trunk(config_of(row, i), dtype=jnp.float64)
-        theta0, omega0 = np.radians(row["theta0_deg"]), np.radians(row["omega0_deg_s"])
-        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
-        p = params._replace(trunk=trunk)
-        result = srl_jax.episode(static, system, p, scenario, jax.random.key(i))
+        draw = bend_config(base, row, i, future, objective, guard)
+        result, twin = draw_episode(static, params, system, draw, row, i)
         on, off = np.asarray(result.moment_norm), np.asarray(result.moment_norm_off)
-        twin = srl_jax.app.experiments.uncompensated(static, system, p, scenario)
         out.append(dict(max=float(on.max()), mean=float(on.mean()),
                         max_off=float(off.max()), mean_off=float(off.mean()),
                         lumbar=float(np.mean(result.lumbar_total)),
@@ -191,8 +205,6 @@ def series(base, row: dict, i: int, every: int = 25) -> str:
     minus the uncompensated twin's (deg), the band being +-``delta_max_deg``.
     """
     import srl_jax
-    import srl_jax.app.experiments
-    from srl_jax.app.experiments import scenario_of
 
     m = row["motion"]
     lines = [
@@ -202,14 +214,9 @@ def series(base, row: dict, i: int, every: int = 25) -> str:
         "deviations from the uncompensated twin, deg)"
     ]
     for future in FUTURES:
-        sensing = dict(base.wearer.sensing.model_dump(), future=future, seed=i)
-        config = srl_jax.replace(base, {"wearer": {"motion": m, "sensing": sensing}})
+        config = bend_config(base, row, i, future)
         static, params, system = srl_jax.build(config, dtype=jnp.float64)
-        p = params._replace(trunk=srl_jax.build_trunk(config, dtype=jnp.float64))
-        theta0, omega0 = np.radians(row["theta0_deg"]), np.radians(row["omega0_deg_s"])
-        scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
-        result = srl_jax.episode(static, system, p, scenario, jax.random.key(i))
-        twin = srl_jax.app.experiments.uncompensated(static, system, p, scenario)
+        result, twin = draw_episode(static, params, system, config, row, i)
         if future == FUTURES[0]:
             off = np.asarray(result.moment_norm_off)[::every]
             lines.append(f"{'no comp. |M|':>18} " + " ".join(f"{x:>5.1f}" for x in off))

@@ -263,9 +263,10 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         z0 = jnp.zeros_like(state.knots)
         a_max = jnp.broadcast_to(params.alpha_max, z0.shape[-1:])
         starts = _starts(task, z0, a_max, params.dt)[1:]
+        lbfgs = _lbfgs(config.first_linesearch)
         line_search = config.first_solver == "lbfgs"
         if line_search:
-            optimizer = _lbfgs(config.first_linesearch)
+            optimizer = lbfgs
         else:
             schedule = optax.cosine_decay_schedule(
                 params.refine_learning_rate, config.first_steps, alpha=0.05
@@ -282,9 +283,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         if config.first_polish:
             top = jnp.argsort(costs)[: min(POLISH_STARTS, costs.shape[0])]
             polished = jax.vmap(
-                lambda z: _descend_filtered(
-                    task, _lbfgs(config.first_linesearch), b, z, a_max, config.first_polish, True
-                )
+                lambda z: _descend_filtered(task, lbfgs, b, z, a_max, config.first_polish, True)
             )(ends[top])
             ends = jnp.concatenate([ends, polished])
             costs = jnp.concatenate([costs, score(polished)])
