@@ -601,21 +601,27 @@ def test_the_tasks_stage_cost_has_the_loads_in_both_layouts(name):
     static, params, system = srl_jax.build(config, dtype=jnp.float64)
     scenario = Scenario.on_nominal(jnp.asarray([0.3, -0.5, 0.2]), jnp.asarray([0.1, 0.2, -0.3]))
     rows_t = jnp.linspace(0.0, 2.0, 9)
-    task = make_task(static, system, params, paper_nominal(static, params, scenario, rows_t))
     rng = np.random.default_rng(11)
     rows = jnp.asarray(rng.integers(0, 9, 40))
     th, om, al = (jnp.asarray(rng.normal(size=(40, 3))) for _ in range(3))
-    row_major = task.squares(rows, th, om, al)
-    limb_major = task.squares(rows, th.T, om.T, al.T, limb_axis=0)
-    comp = jnp.asarray(static.compensating)
-    full = [x[rows].at[:, comp].set(y) for x, y in zip(task.nominal[:3], (th, om, al), strict=True)]
-    load = loads_at(params.loads, rows_t[rows])
-    wrench = srl_jax.physics.backend.system_wrench(system, *full, load)
-    if static.objective:
-        expect = jnp.sum(term_vectors(static.objective, params.objective, system, wrench) ** 2, -1)
-        expect = tuple(expect.T)
-    else:
-        expect = (jnp.sum(wrench[:, :3] ** 2, -1),)
+
+    @jax.jit  # one program for both layouts and the physics (op by op: 200 small kernels)
+    def layouts(rows, th, om, al):
+        task = make_task(static, system, params, paper_nominal(static, params, scenario, rows_t))
+        row_major = task.squares(rows, th, om, al)
+        limb_major = task.squares(rows, th.T, om.T, al.T, limb_axis=0)
+        comp = jnp.asarray(static.compensating)
+        full = [
+            x[rows].at[:, comp].set(y) for x, y in zip(task.nominal[:3], (th, om, al), strict=True)
+        ]
+        load = loads_at(params.loads, rows_t[rows])
+        wrench = srl_jax.physics.backend.system_wrench(system, *full, load)
+        if static.objective:
+            vectors = term_vectors(static.objective, params.objective, system, wrench)
+            return row_major, limb_major, tuple(jnp.sum(vectors**2, -1).T)
+        return row_major, limb_major, (jnp.sum(wrench[:, :3] ** 2, -1),)
+
+    row_major, limb_major, expect = layouts(rows, th, om, al)
     assert len(row_major) == len(expect)
     for a, b, c in zip(row_major, limb_major, expect, strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-11)

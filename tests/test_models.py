@@ -361,7 +361,7 @@ def test_optimum_keeps_ranges_and_actuator_limits(two_joint_file):
     no_braking = OptimumSettings(terminal_braking=False)
     with jax.enable_x64(True):
         static, params, system = srl_jax.build(config, dtype=jnp.float64)
-        c, comp = len(static.compensating), np.asarray(static.compensating)
+        c = len(static.compensating)
         # Limb 1's shoulder near its range's top, rising; limb 3's shoulder held out at
         # 0.35 rad, where gravity asks more than LIMIT; the plan: the nominal's.
         theta0 = np.zeros(c)
@@ -369,18 +369,22 @@ def test_optimum_keeps_ranges_and_actuator_limits(two_joint_file):
         omega0 = np.zeros(c)
         omega0[0] = 0.1
         scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
-        result = evaluate_plan(static, system, params, scenario)
-        plan = result.alpha[:, comp]
-        problem = jax.jit(
-            lambda s, a: episode_problem(static, no_braking, s, params, scenario).constraints(a)
-        )
-        g = np.asarray(problem(system, plan))
+
+        # Compiled, each model's nominal episode and its constraints at the nominal plan
+        # (op by op, the analytic half alone compiled some 800 small kernels).
+        @functools.partial(jax.jit, static_argnums=(0, 1))
+        def nominal_constraints(static, settings, system, params, scenario):
+            result = evaluate_plan(static, system, params, scenario)
+            plan = result.alpha[:, np.asarray(static.compensating)]
+            problem = episode_problem(static, settings, system, params, scenario)
+            return result, problem.constraints(plan)
+
+        result, g = nominal_constraints(static, no_braking, system, params, scenario)
+        g = np.asarray(g)
         a_static, a_params, a_system = srl_jax.build(analytic, dtype=jnp.float64)
         a_scenario = scenario_of(analytic, "1-1", dtype=jnp.float64)
-        a_plan = evaluate_plan(a_static, a_system, a_params, a_scenario).alpha
         a_comp = np.asarray(a_static.compensating)
-        a_problem = episode_problem(a_static, OptimumSettings(), a_system, a_params, a_scenario)
-        a_g = a_problem.constraints(a_plan[:, a_comp])
+        _, a_g = nominal_constraints(a_static, OptimumSettings(), a_system, a_params, a_scenario)
     # The analytic model: the band, the box and the terminal braking condition, no more.
     assert a_g.shape == (4 * steps * len(a_comp) + 2 * len(a_comp),)
 
@@ -661,7 +665,8 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
         rng = np.random.default_rng(1)
         for k in (0, 120):
             at = episode.theta[k, comp], episode.omega[k, comp]
-            fast, exact = both(k, *at, jnp.zeros((1, periods, 6)))
+            # (32 copies of the nominal plan: the random plans' shape, one compiled program)
+            fast, exact = both(k, *at, jnp.zeros((32, periods, 6)))
             np.testing.assert_allclose(fast.cost, exact.cost, rtol=1e-12)
             # Random states and plans: the model, a quadratic through points at the band's
             # edge, is off by well under 1 % of the cost in the median, and what the

@@ -107,6 +107,10 @@ def test_binding_states_occur():
     assert kinds == {"edge", "braking", "peak"}
 
 
+# Compiled once, as the planners run it (op by op, its scan compiled anew at every call).
+_filter = jax.jit(filter_plan)
+
+
 @given(
     st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
     st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
@@ -118,16 +122,14 @@ def test_filter_makes_any_plan_feasible_and_keeps_feasible_ones(dev_frac, v_frac
     raw = np.random.default_rng(seed).uniform(-3 * A_MAX, 3 * A_MAX, (60, 3))
     box = np.full((60, 3), A_MAX)
     with jax.enable_x64(True):
-        r, dev, v, ok = (
-            np.asarray(x) for x in filter_plan(dev0, v0, raw, DT, -box, box, A_MAX, DELTA)
-        )
+        r, dev, v, ok = (np.asarray(x) for x in _filter(dev0, v0, raw, DT, -box, box, A_MAX, DELTA))
         assert bool(ok)
         assert np.all(np.abs(r) <= A_MAX + 1e-12)
         for j in range(60):
             for i in range(3):
                 low, high = _dense_extremes(dev[j, i], v[j, i], r[j, i], DT, n=201)
                 assert -DELTA - 1e-12 <= low and high <= DELTA + 1e-12
-        again = np.asarray(filter_plan(dev0, v0, r, DT, -box, box, A_MAX, DELTA)[0])
+        again = np.asarray(_filter(dev0, v0, r, DT, -box, box, A_MAX, DELTA)[0])
     np.testing.assert_allclose(again, r, rtol=0, atol=1e-12)
 
 

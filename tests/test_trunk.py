@@ -747,21 +747,27 @@ def test_the_tasks_stage_cost_has_the_moving_trunk_in_both_layouts(objective):
     static, params, system = srl_jax.build(_held_bending(update), dtype=jnp.float64)
     tilted = jnp.asarray([0.6, 0.0, -0.8])  # still perpendicular to the axes (+y)
     system = system._replace(zero_direction=jnp.broadcast_to(tilted, system.axis.shape))
-    nominal, task, _, comp = _task_window(static, system, params)
     rng = np.random.default_rng(5)
     rows = jnp.asarray(rng.integers(0, 6, 30))
     th, om, al = (jnp.asarray(rng.normal(0, 1.0, (30, 3))) for _ in range(3))
-    row_major = jax.jit(task.squares)(rows, th, om, al)
-    limb_major = jax.jit(functools.partial(task.squares, limb_axis=0))(rows, th.T, om.T, al.T)
-    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
-    load = jax.tree.map(lambda x: x[rows], nominal.load)
-    assert float(jnp.min(jnp.max(jnp.abs(load.trunk.rate), 0))) > 0.05  # every axis
-    wrench = system_wrench(system, *full, load)
-    if static.objective:
-        vectors = term_vectors(static.objective, params.objective, system, wrench)
-        expect = tuple(jnp.sum(vectors**2, -1).T)
-    else:
-        expect = (jnp.sum(wrench[:, :3] ** 2, -1),)
+
+    @jax.jit  # one program for both layouts and the physics (op by op: 290 small kernels)
+    def layouts(rows, th, om, al):
+        nominal, task, _, comp = _task_window(static, system, params)
+        row_major = task.squares(rows, th, om, al)
+        limb_major = task.squares(rows, th.T, om.T, al.T, limb_axis=0)
+        full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
+        load = jax.tree.map(lambda x: x[rows], nominal.load)
+        wrench = system_wrench(system, *full, load)
+        if static.objective:
+            vectors = term_vectors(static.objective, params.objective, system, wrench)
+            expect = tuple(jnp.sum(vectors**2, -1).T)
+        else:
+            expect = (jnp.sum(wrench[:, :3] ** 2, -1),)
+        return row_major, limb_major, expect, load.trunk.rate
+
+    row_major, limb_major, expect, rate = layouts(rows, th, om, al)
+    assert float(jnp.min(jnp.max(jnp.abs(rate), 0))) > 0.05  # every axis
     assert len(row_major) == len(limb_major) == len(expect)
     for a, b, c in zip(row_major, limb_major, expect, strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-11)

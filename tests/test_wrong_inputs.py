@@ -223,14 +223,13 @@ def test_layer_step_never_returns_a_non_finite_acceleration(step_inputs):
     static, system, params, state, nominal = step_inputs
     theta = jnp.asarray([0.1, 0.0, -0.1])
     nominal = nominal._replace(alpha=nominal.alpha.at[:, 0].set(0.05))
+    step = jax.jit(srl_jax.layer_step, static_argnums=0)  # (op by op: 170 small kernels)
     for omega in ([jnp.nan, 0.0, 0.0], [0.0, jnp.inf, 0.0]):
-        alpha, new, info = jax.jit(srl_jax.layer_step, static_argnums=0)(
-            static, system, params, state, theta, jnp.asarray(omega), nominal
-        )
+        alpha, new, info = step(static, system, params, state, theta, jnp.asarray(omega), nominal)
         np.testing.assert_array_equal(np.asarray(alpha), [0.05, 0.0, 0.0])  # the nominal
         assert bool(info.invalid) and not bool(info.active)
         np.testing.assert_array_equal(np.asarray(new.previous), np.asarray(state.previous))
-    alpha, _, info = srl_jax.layer_step(static, system, params, state, theta, theta, nominal)
+    alpha, _, info = step(static, system, params, state, theta, theta, nominal)
     assert not bool(info.invalid) and bool(jnp.all(jnp.isfinite(alpha)))
 
 

@@ -375,10 +375,12 @@ def joint_forces(system, result, loads=None, trunk=None):
     """
     import jax.numpy as jnp
 
-    state = [jnp.asarray(x) for x in (result.theta, result.omega, result.alpha)]
+    # Through NumPy: a jitted episode's outputs are committed to their device and NumPy
+    # arrays are not, and jit compiles once for each (the same forces, compiled twice).
+    state = [jnp.asarray(np.asarray(x)) for x in (result.theta, result.omega, result.alpha)]
     load = None
     if loads is not None or trunk is not None:  # (a result without times needs neither)
-        t = jnp.asarray(result.t)
+        t = jnp.asarray(np.asarray(result.t))
         load = with_trunk(
             None if loads is None else loads_at(loads, t),
             None if trunk is None else trunk_motion(trunk, t),
