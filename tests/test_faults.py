@@ -36,7 +36,7 @@ def test_no_feasible_candidate_takes_the_brake(paper64):
     dev = DELTA - v**2 / (2 * A_MAX)
     theta, omega = jnp.asarray([dev, 0.0, 0.0]), jnp.asarray([v, 0.0, 0.0])
     state = srl_jax.LayerState(jax.random.key(0), jnp.asarray([0.1, 0.1, 0.1]))
-    alpha, _, info = srl_jax.layer_step(
+    alpha, _, info = srl_jax.layer_step(  # op by op, as a user may call it
         static, system, params, state, theta, omega, _nominal_at_rest(static)
     )
     assert bool(info.fallback) and int(info.n_feasible) == 0

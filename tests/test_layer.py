@@ -1,6 +1,7 @@
 """The compensation layer and whole episodes (SPEC sections 5-7)."""
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -107,7 +108,12 @@ def _step(static, system, params, theta, omega, previous, key, nominal_alpha=0.0
     )
     del tau
     state = srl_jax.LayerState(key=key, previous=previous)
-    return srl_jax.layer_step(static, system, params, state, theta, omega, nominal)
+    return _layer_step(static, system, params, state, theta, omega, nominal)
+
+
+# Compiled once per planner config, as a rollout runs it (op by op, each step compiled some
+# 160 small kernels; tests/test_faults.py keeps a step op by op).
+_layer_step = jax.jit(srl_jax.layer_step, static_argnums=0)
 
 
 def test_candidates_zero_and_one_are_nominal_and_previous(paper64):
@@ -232,6 +238,30 @@ def test_feasible_interval_is_exact(kind, braking, u, sign, horizon):
             assert not feasible(a), (lo, hi, a)
 
 
+@functools.partial(jax.jit, static_argnums=0)
+def _scores_and_rules(static, system, params, dev, v, alpha):
+    """The layer's scores of candidates ``alpha`` from (dev, v) on nominals at rest, and
+    the SPEC's conditions at every predicted state: feasible, the smallest margin to a
+    boundary, in the box (compiled once per planner config; op by op, some 250 kernels)."""
+    zeros = jnp.zeros((static.horizon + 1, 4))
+    nominal = srl_jax.Nominal(theta=zeros, omega=zeros, alpha=zeros)
+    scores = srl_jax.score_candidates(static, system, params, dev, v, nominal, alpha)
+    tau = params.dt * jnp.arange(1, static.horizon + 1)
+    th, om = jax.vmap(lambda a: predict(dev, v, a, tau))(alpha)  # (m, H, c)
+    in_box = jnp.all(jnp.abs(alpha) <= A_MAX, axis=1)
+    band = jnp.all(band_ok(th, DELTA), axis=(1, 2)) & in_box
+    stop = jnp.all(braking_ok(th[:, -1], om[:, -1], A_MAX, DELTA), axis=1)
+    expected = band & stop if static.feasibility == "braking" else band
+    # Candidates within round-off of a boundary may go either way.
+    margin = jnp.minimum(
+        jnp.min(DELTA - jnp.abs(th), axis=(1, 2)), jnp.min(A_MAX - jnp.abs(alpha), axis=1)
+    )
+    if static.feasibility == "braking":
+        stop_gap = DELTA - jnp.abs(th[:, -1] + om[:, -1] * jnp.abs(om[:, -1]) / (2 * A_MAX))
+        margin = jnp.minimum(margin, jnp.min(stop_gap, axis=1))
+    return scores, expected, margin, in_box
+
+
 @pytest.mark.parametrize("rule", ["braking", "paper"])
 @pytest.mark.parametrize("first", ["edge", "braking"])
 @given(
@@ -253,32 +283,16 @@ def test_scores_apply_the_band_and_braking_conditions(
     kinds = [first] + [k if k != "beyond" else "braking" for k in others]  # all can stop
     state = [_bound_state(k, u, sign) for k, u, sign in zip(kinds, us, signs, strict=True)]
     dev, v = jnp.asarray([x[0] for x in state]), jnp.asarray([x[1] for x in state])
-    zeros = jnp.zeros((horizon + 1, 4))
-    nominal = srl_jax.Nominal(theta=zeros, omega=zeros, alpha=zeros)
     alpha = jax.random.uniform(jax.random.key(seed), (400, 3), jnp.float64, -1.1, 1.1) * A_MAX
-    scores = srl_jax.score_candidates(static, system, params, dev, v, nominal, alpha)
-    tau = params.dt * jnp.arange(1, horizon + 1)
-    th, om = jax.vmap(lambda a: predict(dev, v, a, tau))(alpha)  # (m, H, c)
-    in_box = jnp.all(jnp.abs(alpha) <= A_MAX, axis=1)
-    band = jnp.all(band_ok(th, DELTA), axis=(1, 2)) & in_box
-    stop = jnp.all(braking_ok(th[:, -1], om[:, -1], A_MAX, DELTA), axis=1)
-    expected = band & stop if rule == "braking" else band
-    # Candidates within round-off of a boundary may go either way.
-    margin = jnp.minimum(
-        jnp.min(DELTA - jnp.abs(th), axis=(1, 2)), jnp.min(A_MAX - jnp.abs(alpha), axis=1)
-    )
-    if rule == "braking":
-        stop_gap = DELTA - jnp.abs(th[:, -1] + om[:, -1] * jnp.abs(om[:, -1]) / (2 * A_MAX))
-        margin = jnp.minimum(margin, jnp.min(stop_gap, axis=1))
-    clear = np.asarray(jnp.abs(margin) > 1e-12)
-    np.testing.assert_array_equal(
-        np.asarray(jnp.isfinite(scores))[clear], np.asarray(expected)[clear]
-    )
+    scores, expected, margin, in_box = _scores_and_rules(static, system, params, dev, v, alpha)
+    scores, expected, margin, in_box = (np.asarray(x) for x in (scores, expected, margin, in_box))
+    clear = np.abs(margin) > 1e-12
+    np.testing.assert_array_equal(np.isfinite(scores)[clear], expected[clear])
     # The rules decided: some candidates inside the box were rejected by the band or the
     # braking condition.
-    rejected_by_rules = int(np.sum(np.asarray(in_box & ~expected)[clear]))
+    rejected_by_rules = int(np.sum((in_box & ~expected)[clear]))
     binding = "edge" in kinds or (rule == "braking" and "braking" in kinds)
-    accepted = int(np.sum(np.asarray(expected)))
+    accepted = int(np.sum(expected))
     event(f"binding limbs {binding}, some accepted {accepted > 0}")
     if binding:
         assert rejected_by_rules > 0

@@ -854,39 +854,51 @@ def test_the_balance_terms_are_the_balance_series_on_every_path(backend):
         np.testing.assert_allclose(terms["margin"], 200.0 * shortfall, atol=1e-12)
         assert np.any(shortfall > 0) and np.any(shortfall == 0)
         assert np.max(np.asarray(result.com_support)) > 0.02
-    nominal, task, rows, comp = _task_window(static, system, params)
+    # Each part one compiled program (op by op, the window's Task and the step's problem
+    # compiled some 220 small kernels).
+    nominal, rows = jax.jit(lambda: _task_window(static, system, params)[::2])()
+    comp = jnp.asarray(static.compensating)
     rng = np.random.default_rng(3)
     th, om = (
         nominal.theta[rows][:, comp] + rng.normal(0, 0.3, (4, 3)),
         nominal.omega[rows][:, comp] + rng.normal(0, 1.0, (4, 3)),
     )
-    zero = jnp.zeros_like(th)
-    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, zero), strict=True)]
-    load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
-    slow = jax.jit(functools.partial(objective_terms_at, static, system, params))(*full, load)
-    np.testing.assert_allclose(
-        jax.jit(task.balance_at)(rows, th, om), slow["com_support"] + slow["margin"],
-        rtol=1e-10,
-    )  # fmt: skip
+
+    @jax.jit
+    def window_balance(th, om):
+        _, task, rows, comp = _task_window(static, system, params)
+        zero = jnp.zeros_like(th)
+        full = [
+            x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, zero), strict=True)
+        ]
+        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+        slow = objective_terms_at(static, system, params, *full, load)
+        return task.balance_at(rows, th, om), slow["com_support"] + slow["margin"]
+
+    np.testing.assert_allclose(*window_balance(th, om), rtol=1e-10)
     if backend == "mjx":
         return
+
     # The held step's cost: the stage cost (every term, the jerk none) at the states.
-    step_nominal = jax.tree.map(lambda x, n=static.horizon + 1: x[:n], nominal)
-    problem = step_problem(static, system, params, th[0], om[0], step_nominal)
-    alpha = jnp.asarray(rng.normal(0, 0.2, 3))
-    theta_j = th[0] + om[0] * problem.tau[:, None] + 0.5 * alpha * problem.tau[:, None] ** 2
-    omega_j = om[0] + alpha * problem.tau[:, None]
-    steps = jnp.arange(1, 1 + problem.tau.shape[0])
-    full = [
-        x[steps].at[:, comp].set(y)
-        for x, y in zip(nominal[:3], (theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)),
-                        strict=True)
-    ]  # fmt: skip
-    load = jax.tree.map(lambda x, steps=steps: x[steps], nominal.load)
-    stage = sum(
-        jax.jit(functools.partial(objective_terms_at, static, system, params))(*full, load).values()
+    @jax.jit
+    def step_cost(th0, om0, alpha):
+        step_nominal = jax.tree.map(lambda x, n=static.horizon + 1: x[:n], nominal)
+        problem = step_problem(static, system, params, th0, om0, step_nominal)
+        theta_j = th0 + om0 * problem.tau[:, None] + 0.5 * alpha * problem.tau[:, None] ** 2
+        omega_j = om0 + alpha * problem.tau[:, None]
+        steps = jnp.arange(1, 1 + problem.tau.shape[0])
+        full = [
+            x[steps].at[:, comp].set(y)
+            for x, y in zip(nominal[:3], (theta_j, omega_j, jnp.broadcast_to(alpha, theta_j.shape)),
+                            strict=True)
+        ]  # fmt: skip
+        load = jax.tree.map(lambda x, steps=steps: x[steps], nominal.load)
+        stage = sum(objective_terms_at(static, system, params, *full, load).values())
+        return problem.cost(alpha), jnp.mean(stage)
+
+    np.testing.assert_allclose(
+        *step_cost(th[0], om[0], jnp.asarray(rng.normal(0, 0.2, 3))), rtol=1e-10
     )
-    np.testing.assert_allclose(problem.cost(alpha), jnp.mean(stage), rtol=1e-10)
 
 
 @pytest.mark.slow
