@@ -4,9 +4,10 @@ Runs pytest with this file as a plugin (``jax_log_compiles`` on; each process, x
 workers included, writes what it traced, lowered and compiled), then prints per test the
 seconds of tracing, lowering and compiling, the small kernels compiled (under 0.3 s each:
 a test or a function running its physics op by op, one kernel per primitive and shape),
-and the programs one process compiled twice with the same argument types (the same
-function called with a NumPy array and with a jitted episode's output, which is committed
-to its device, compiles once for each). Usage::
+and the candidates for a program compiled twice: a name one process compiled again with
+the same argument types (the same function called with a NumPy array and with a jitted
+episode's output, which is committed to its device, compiles once for each; two closures
+of one name, e.g. two configs' ``episode``, are listed too). Usage::
 
     python benchmarks/compile_profile.py                     # the default run, -n 2
     python benchmarks/compile_profile.py tests/test_models.py -n 0 --top 10
@@ -114,7 +115,7 @@ def summarise(folder: Path, top: int) -> None:
     items = list(per.items())
     table("by compile seconds", lambda kv: -kv[1]["compile"], items)
     table("by small kernels (op by op)", lambda kv: -kv[1]["small_s"], items)
-    print("\nprograms compiled again with the same argument types (over 0.3 s)")
+    print("\nnames compiled again with the same argument types (over 0.3 s; maybe other closures)")
     for test, seconds in twice.most_common(top):
         print(f"{seconds:8.1f} s  {twice_at[test]}  {test}")
 
