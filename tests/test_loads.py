@@ -109,6 +109,7 @@ def test_payloads_and_forces_match_mujoco_on_both_backends(paper_config):
     assert worst_acc < 1e-9, worst_acc
 
 
+@pytest.mark.slow
 def test_loads_at_the_sites_of_an_mjcf_model_match_mujoco():
     """A user's MJCF (configs/two_joint.xml) with its tip sites: MJX against MuJoCo."""
     config = srl_jax.replace(
@@ -238,7 +239,7 @@ def _by_hand(system, load_rows, result):
     return np.asarray(out)
 
 
-@pytest.mark.parametrize("name", ["handover", "drilling"])
+@pytest.mark.parametrize("name", [pytest.param("handover", marks=pytest.mark.slow), "drilling"])
 def test_the_scenarios_load_the_trunk_and_are_never_worse(name):
     """configs/handover.yaml and drilling.yaml: the loads are in every series, by hand."""
     config = load_config(CONFIGS / f"{name}.yaml")
@@ -269,6 +270,7 @@ def test_the_scenarios_load_the_trunk_and_are_never_worse(name):
         assert np.mean(held) > 1.0, np.mean(held)
 
 
+@pytest.mark.slow
 def test_an_unknown_payload_is_seen_only_when_it_is_picked_up():
     """known: false: the planner's choices before the pick are those without any payload."""
     base = srl_jax.replace(

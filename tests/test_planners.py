@@ -243,6 +243,7 @@ def test_offline_optimum_is_feasible_and_locally_optimal(optimum_100):
     assert tried >= 10
 
 
+@pytest.mark.slow
 def test_offline_optimum_of_the_max_objective(optimum_100):
     # objective="max" minimises a smooth max of |M| (a log-sum-exp at 0.5 N m, computed
     # here in NumPy): each objective's optimum wins on its own objective.

@@ -328,6 +328,7 @@ HARD_START = (
 float32, 1.88 x the offline optimum's mean |M| (0.895 N m) without, 1.01 with 150 steps."""
 
 
+@pytest.mark.slow
 def test_the_first_plan_finds_what_the_steps_miss(recommended):
     # plan.first_steps: the first plan descended through the safety filter from every start
     # the first step scores. On this start the steps alone end in the wrong basin; with the
@@ -446,7 +447,10 @@ def test_peak_ratchet_makes_the_max_well_conditioned(recommended):
     assert maxima[0] <= off.max() * (1 + 1e-9)
 
 
-@pytest.mark.parametrize("config_name", ["recommended.yaml", "balance.yaml", "bending.yaml"])
+@pytest.mark.parametrize(
+    "config_name",
+    ["recommended.yaml", "balance.yaml", pytest.param("bending.yaml", marks=pytest.mark.slow)],
+)
 def test_kept_cotangent_leaves_the_windows_gradient_as_it_was(config_name, monkeypatch):
     """``core.fusion.kept_cotangent`` on the terms' components moves where XLA computes
     the smooth cost's gradient, not its value: the window's gradient (float32, as the

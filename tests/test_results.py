@@ -108,6 +108,7 @@ def test_cli_compensating(capsys):
     assert "the disturbing limb '2'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sweep_axis_of_compensating_limbs(small_paper, tmp_path):
     spec = dict(
         mode="random",

@@ -150,6 +150,7 @@ def test_moving_frame_matches_mujoco_on_both_backends(paper_config):
     assert worst < 1e-9, worst
 
 
+@pytest.mark.slow
 def test_joint_forces_with_a_moving_trunk_replay_through_mujoco(paper_config):
     """MJX's joint forces on a moving trunk: forward dynamics with them (and the trunk's
     own hinge forces) gives back the limbs' accelerations."""
@@ -423,8 +424,9 @@ def _hand_made_trunk(xml: str, pivot) -> str:
     )
 
 
-# The file's half (the same model read from disk) is in the slow tier.
-@pytest.mark.parametrize("kind", ["mjcf", pytest.param("file", marks=pytest.mark.slow)])
+# Both halves (the model in memory and read from disk) are in the slow tier.
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["mjcf", "file"])
 def test_a_users_mjcf_model_on_a_moving_trunk_matches_mujoco(tmp_path, kind):
     """configs/two_joint.yaml's model (as it is, ``mjcf``, or through ``file`` with the T10
     sites srl_jax adds) with a bend: the trunk's hinges come first, the joints and their
@@ -660,10 +662,11 @@ def test_balance_series_match_mujoco(paper_config):
     np.testing.assert_allclose(got.com_support, np.linalg.norm(offset, axis=1), atol=1e-12)
 
 
-def test_the_episode_reports_the_wearers_balance(capsys):
+def test_the_episode_reports_the_wearers_balance(capsys, monkeypatch):
     """The balance series in the Result, its dataset (with units), the report's figures
     and the CLI's line; a still wearer with ``wearer.balance`` reports them too."""
     from srl_jax import cli
+    from srl_jax.app import experiments
     from srl_jax.io.report import balance_metrics
 
     config = srl_jax.replace(
@@ -687,11 +690,24 @@ def test_the_episode_reports_the_wearers_balance(capsys):
     still = srl_jax.replace(config, {"wearer": {"balance": {"margin_threshold_m": 0.2}}})
     upright = srl_jax.simulate(still, "2-1", compensate=False, dtype=jnp.float64)
     assert upright.trunk is None and upright.margin is not None
+    # `srl-jax simulate` on bending.yaml's lateral case prints the trunk's and the balance's
+    # lines. Its episode is this test's (the whole recommended config compiled again took a
+    # third of the test's time; test_the_recommended_bending_config_runs_and_is_never_worse
+    # runs that config): what is checked is the CLI's path from its arguments to the lines.
+    calls = []
+
+    def episode_of(config_, case, **kwargs):
+        calls.append((config_.name, case, kwargs["dtype"]))
+        return result
+
+    monkeypatch.setattr(experiments, "simulate", episode_of)
     assert (
         cli.main(["simulate", "--config", str(CONFIGS / "bending.yaml"), "--case", "lateral"]) == 0
     )
+    assert calls == [("bending", "lateral", np.dtype("float64"))]  # the command's default
     out = capsys.readouterr().out
     assert "trunk: bend to flexion 0, lateral 25" in out and "balance: centre of mass" in out
+    assert f"max {float(np.max(result.lumbar_total)):.1f}" in out
 
 
 def _held_bending(update: dict):
@@ -791,22 +807,29 @@ def test_the_lumbar_total_term_is_the_balance_series_on_every_path(backend):
         result = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
         terms = jax.jit(functools.partial(objective_terms, static, system, params))(result)
         np.testing.assert_allclose(terms["lumbar_total"], result.lumbar_total, atol=1e-10)
-    # The Task at a window of rows, compensating limbs off their nominal.
-    nominal, task, rows, comp = _task_window(static, system, params)
+    # The Task at a window of rows, compensating limbs off their nominal; each part one
+    # compiled program (op by op, the window's Task compiled some 160 small kernels).
+    nominal, rows = jax.jit(lambda: _task_window(static, system, params)[::2])()
+    comp = jnp.asarray(static.compensating)
     rng = np.random.default_rng(2)
     th, om, al = (
         nominal.theta[rows][:, comp] + rng.normal(0, 0.2, (4, 3)),
         nominal.omega[rows][:, comp] + rng.normal(0, 0.5, (4, 3)),
         jnp.asarray(rng.normal(0, 1.0, (4, 3))),
     )
-    fast = jax.jit(task.norm_at)(rows, th, om, al)
-    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
-    load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
-    terms_at = jax.jit(functools.partial(objective_terms_at, static, system, params))
-    slow = sum(terms_at(*full, load).values())
-    np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=backend)
+
+    @jax.jit
+    def window_norm(th, om, al):
+        _, task, rows, comp = _task_window(static, system, params)
+        full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
+        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+        slow = sum(objective_terms_at(static, system, params, *full, load).values())
+        return task.norm_at(rows, th, om, al), slow
+
+    np.testing.assert_allclose(*window_norm(th, om, al), rtol=1e-10, err_msg=backend)
 
 
+@pytest.mark.slow
 def test_the_lumbar_total_objective_lowers_the_wearers_lumbar_moment():
     """configs/bending.yaml, case 2-1, the recommended planner minimising lumbar_total:
     the wearer's mean total L5/S1 moment below no compensation's (benchmarks/trunk.py
@@ -925,6 +948,7 @@ def test_a_com_support_objective_keeps_the_centre_of_mass_over_the_feet():
     assert mean["on"] < 0.97 * mean["off"] and mean["on"] < mean["m"], mean
 
 
+@pytest.mark.slow
 def test_the_episode_figure_shows_the_trunk_and_the_balance():
     """srl_jax.plot: |M|, then the trunk's three angles, then the centre of mass against the
     support and the margin, then the limbs; each line holds the result's own data."""
