@@ -1,6 +1,6 @@
 """Planted bugs, and whether the tests named for them catch them (issue 30).
 
-    python benchmarks/planted_mutations.py [--only NAME ...] [--out FILE]
+    python benchmarks/planted_mutations.py [--only NAME ...] [--out FILE] [--default-run]
 
 Each entry of :data:`MUTANTS` is a small, plausible change to the package (a swapped
 column, a unit left out, a constraint dropped, an incumbent lost) and the tests that should
@@ -8,6 +8,11 @@ fail on it. For each, the repository's tracked files are copied to a temporary f
 change is made there (never in this checkout), and those tests run against the copy
 (``PYTHONPATH``); the mutant is *caught* when they fail. Printed as one table; the rows go
 to ``--out`` (JSON). A benchmark, not a CI check: the whole run takes tens of minutes.
+
+The named tests run whatever their tier (``-m "slow or not slow"``). ``--default-run``
+asks what the default run (the README's test command, without the slow tier) sees instead:
+it runs the default run's tests (``-m "not slow"``) of the files the named tests are in, a
+lower bound on what the whole default run catches.
 
 Changes found to be equivalent (no test can see them, and none should) are left out, with
 why: the band's bound at a period's end (``at_end`` in ``physics.feasibility``: where it
@@ -275,8 +280,13 @@ def _copy() -> Path:
     return out
 
 
-def run(mutant: Mutant) -> dict:
-    """Plant one mutant in a copy and run its tests there."""
+def run(mutant: Mutant, default_run: bool = False) -> dict:
+    """Plant one mutant in a copy and run its tests there (``default_run``: the default
+    run's tests of their files instead)."""
+    if default_run:
+        tests, marker = sorted({t.split("::")[0] for t in mutant.tests}), "not slow"
+    else:
+        tests, marker = list(mutant.tests), "slow or not slow"
     folder = _copy()
     try:
         path = folder / mutant.file
@@ -288,7 +298,7 @@ def run(mutant: Mutant) -> dict:
         start = time.perf_counter()
         proc = subprocess.run(
             [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-n", "2",
-             "-m", "slow or not slow", *mutant.tests],
+             "-m", marker, *tests],
             cwd=folder,
             env=env,
             capture_output=True,
@@ -302,7 +312,8 @@ def run(mutant: Mutant) -> dict:
     return dict(
         name=mutant.name,
         what=mutant.what,
-        tests=list(mutant.tests),
+        tests=tests,
+        marker=marker,
         # A failing test (with -x under xdist pytest exits 2, "interrupted"), not an
         # error collecting the tests.
         caught=" failed" in last and proc.returncode in (1, 2),
@@ -316,6 +327,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", help="run only these mutants (by name)")
     parser.add_argument("--out", help="write the rows here (JSON)")
+    parser.add_argument(
+        "--default-run",
+        action="store_true",
+        help="run the default run's tests (-m 'not slow') of the named tests' files instead",
+    )
     args = parser.parse_args()
     chosen = [m for m in MUTANTS if not args.only or m.name in args.only]
     unknown = set(args.only or ()) - {m.name for m in MUTANTS}
@@ -325,7 +341,7 @@ def main() -> None:
     if args.only and args.out and Path(args.out).exists():  # rerun some, keep the others
         rows = {r["name"]: r for r in json.loads(Path(args.out).read_text())}
     for mutant in chosen:
-        rows[mutant.name] = run(mutant)
+        rows[mutant.name] = run(mutant, args.default_run)
         _print(rows[mutant.name])
     ordered = [rows[m.name] for m in MUTANTS if m.name in rows]
     if args.only:
@@ -333,7 +349,10 @@ def main() -> None:
         for row in ordered:
             _print(row)
     caught = sum(r["caught"] for r in ordered)
-    print(f"{caught} of {len(ordered)} planted mutants caught by the tests named for them")
+    by = "the tests named for them"
+    if args.default_run:
+        by = "the default run's tests of their files"
+    print(f"{caught} of {len(ordered)} planted mutants caught by {by}")
     if args.out:
         Path(args.out).write_text(json.dumps(ordered, indent=1))
 

@@ -328,7 +328,6 @@ HARD_START = (
 float32, 1.88 x the offline optimum's mean |M| (0.895 N m) without, 1.01 with 150 steps."""
 
 
-@pytest.mark.slow
 def test_the_first_plan_finds_what_the_steps_miss(recommended):
     # plan.first_steps: the first plan descended through the safety filter from every start
     # the first step scores. On this start the steps alone end in the wrong basin; with the
