@@ -736,6 +736,16 @@ def _task_window(static, system, params):
     return nominal, task, jnp.asarray([0, 2, 5, 5]), jnp.asarray(static.compensating)
 
 
+def _window_states(static, system, params, th, om, al):
+    """The :func:`_task_window` Task, its 4 rows, and every limb's (theta, omega, alpha) and
+    the loads at them, the compensating limbs at (th, om, al) (call it inside a jitted
+    function: op by op, the window's Task compiles some 160 small kernels)."""
+    nominal, task, rows, comp = _task_window(static, system, params)
+    full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
+    load = jax.tree.map(lambda x: x[rows], nominal.load)
+    return task, rows, full, load
+
+
 @pytest.mark.parametrize("objective", [False, True])
 def test_the_tasks_stage_cost_has_the_moving_trunk_in_both_layouts(objective):
     """Task.squares on a bending trunk, row-major (the held step) and limb-major (the
@@ -820,9 +830,7 @@ def test_the_lumbar_total_term_is_the_balance_series_on_every_path(backend):
 
     @jax.jit
     def window_norm(th, om, al):
-        _, task, rows, comp = _task_window(static, system, params)
-        full = [x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, al), strict=True)]
-        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+        task, rows, full, load = _window_states(static, system, params, th, om, al)
         slow = sum(objective_terms_at(static, system, params, *full, load).values())
         return task.norm_at(rows, th, om, al), slow
 
@@ -889,12 +897,7 @@ def test_the_balance_terms_are_the_balance_series_on_every_path(backend):
 
     @jax.jit
     def window_balance(th, om):
-        _, task, rows, comp = _task_window(static, system, params)
-        zero = jnp.zeros_like(th)
-        full = [
-            x[rows].at[:, comp].set(y) for x, y in zip(nominal[:3], (th, om, zero), strict=True)
-        ]
-        load = jax.tree.map(lambda x, rows=rows: x[rows], nominal.load)
+        task, rows, full, load = _window_states(static, system, params, th, om, jnp.zeros_like(th))
         slow = objective_terms_at(static, system, params, *full, load)
         return task.balance_at(rows, th, om), slow["com_support"] + slow["margin"]
 
