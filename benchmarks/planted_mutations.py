@@ -145,6 +145,7 @@ MUTANTS = (
         "least = jnp.argmin(excess)",
         "least = jnp.argmax(jnp.where(jnp.isfinite(excess), excess, -jnp.inf))",
         (
+            "tests/test_models.py::test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding",
             "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
@@ -156,6 +157,7 @@ MUTANTS = (
         "stuck, towards_limits, lambda best: best, (z_best, e_best)",
         "jnp.zeros((), bool), towards_limits, lambda best: best, (z_best, e_best)",
         (
+            "tests/test_models.py::test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding",
             "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
@@ -167,7 +169,7 @@ MUTANTS = (
         "total = total + jnp.sum(weight * over_peak**2)",
         "total = total",
         (
-            "tests/test_models.py::test_the_steps_towards_the_limits_see_every_bound_the_check_keeps",
+            "tests/test_models.py::test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
         "the steps towards the limits descend on the forces' excess only, not the peak's",

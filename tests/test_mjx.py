@@ -34,7 +34,7 @@ def test_analytic_equals_mjx_float32(paper_config, mjx_config):
     assert np.max(np.linalg.norm(f_a - f_b, axis=-1) / np.linalg.norm(f_a, axis=-1)) < 1e-4
 
 
-@settings(max_examples=5)
+@settings(max_examples=3)  # each compiles its own model (CI draws new ones every run)
 @given(random_systems())
 def test_mjcf_of_random_systems_compiles_and_matches(system):
     ref = MujocoReference(system)  # compiles in MuJoCo

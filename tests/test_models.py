@@ -489,15 +489,18 @@ def test_receding_plans_keep_the_limits(two_joint_file, theta, omega):
 
 
 def _window_tasks(config, case):
-    """A receding window's tasks on the window model, in float64 (under ``jax.enable_x64``).
+    """A window's tasks and steps on the window model, in float64 (under ``jax.enable_x64``).
 
-    Returns the config's planner, ``case``'s nominal episode and ``task_at(k, theta, omega,
-    peak=None)``: step k's window task (:func:`srl_jax.task.window.window_task`) on the
-    window model fitted once to that episode, as the rollout fits it (call it inside a
-    jitted function).
+    Returns a namespace: the config's planner (``static``, ``params``), ``case``'s nominal
+    ``episode``, ``task_at(k, theta, omega, peak=None)``: step k's window task
+    (:func:`srl_jax.task.window.window_task`) on the window model fitted once to that
+    episode, as the rollout fits it, and ``inputs_at(k, theta, omega, key, plan)``: the
+    :class:`~srl_jax.planners.base.StepInputs` of the config's planner at that step (no
+    peak bound; call both inside a jitted function).
     """
     from srl_jax.core.types import Nominal
     from srl_jax.physics.mjx_scoring import window_model
+    from srl_jax.planners.base import StepInputs
     from srl_jax.task.task import make_task
     from srl_jax.task.window import window_task
 
@@ -509,10 +512,12 @@ def _window_tasks(config, case):
     episode = paper_nominal(static, params, scenario, rows)
     fitted = jax.jit(functools.partial(window_model, static))(system, params, episode)
 
+    def nominal_at(k):
+        return Nominal(*(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3]))
+
     def task_at(k, theta, omega, peak=None):
-        nominal = Nominal(*(jax.lax.dynamic_slice_in_dim(x, k, periods + 1) for x in episode[:3]))
         return window_task(
-            make_task(static, system, params, nominal),
+            make_task(static, system, params, nominal_at(k)),
             theta,
             omega,
             static.n_steps - k,
@@ -520,43 +525,101 @@ def _window_tasks(config, case):
             peak=peak,
         )
 
-    return static, episode, task_at
+    def inputs_at(k, theta, omega, key, plan):
+        previous = jnp.zeros(len(static.compensating), jnp.float64)
+        window = fitted.rows(k, periods + 1)
+        return StepInputs(
+            static, system, params, key, previous, plan, theta, omega, nominal_at(k),
+            jnp.asarray(static.n_steps - k), window,
+        )  # fmt: skip
+
+    return types.SimpleNamespace(
+        static=static, params=params, episode=episode, task_at=task_at, inputs_at=inputs_at
+    )
 
 
-def test_the_steps_towards_the_limits_see_every_bound_the_check_keeps(two_joint_file):
-    # Where no plan keeps the bounds, the planner descends on their smooth squared excess
-    # (WindowTask.smooth_excess) and applies what it reaches only if the check (evaluate's
-    # excess) agrees. Both must see the same bounds: the actuator limit at the period
-    # starts and at the first period's end (at its acceleration), and the peak guard's
-    # bound on |M|. When the descent saw the limits at the period starts only, it reached
-    # plans it took for within them that the check found over the peak, and
-    # benchmarks/limits.py's start 14 of the tool-in-hand backpack fell back at 67 steps.
-    config = srl_jax.replace(two_joint_file, {"planner.plan.horizon_s": 0.2})
+def test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding(
+    two_joint_file,
+):
+    # A receding step (planners/receding.py) where no plan it scores keeps the bounds
+    # applies the plan that exceeds them least, then descends from it on their smooth
+    # squared excess (WindowTask.smooth_excess), kept if the check (evaluate's excess: the
+    # largest joint force over its limit, minus 1, or |M| over the peak bound) finds it
+    # within them or exceeding them less. rh_sampling, 16 plans, a 0.2 s window, float64.
+    from srl_jax.planners import make_planner
+    from srl_jax.planners.plans import interpolation_tables, n_knots
+
+    config = srl_jax.replace(
+        two_joint_file,
+        {"planner.kind": "rh_sampling", "planner.n_candidates": 16, "planner.plan.horizon_s": 0.2},
+    )
     with jax.enable_x64(True):
-        static, episode, task_at = _window_tasks(config, "1-1")
-        periods, comp = static.horizon, list(static.compensating)
+        window = _window_tasks(config, "1-1")
+        static, params, episode, task_at = (
+            window.static,
+            window.params,
+            window.episode,
+            window.task_at,
+        )
+        periods, comp, k = static.horizon, list(static.compensating), 120
+        planner = make_planner(static)
+        knots = n_knots(periods, static.knot_periods)
+        b = interpolation_tables(periods, static.knot_periods, knots, static.interpolation)[0]
 
         @jax.jit
-        def scored(k, theta, omega, plans, peak):
+        def scored(theta, omega, plans, peak):
             task = task_at(k, theta, omega, peak)
             smooth = jax.vmap(lambda r: task.smooth_excess(task.project(r)))(plans)
             evaluated = jax.vmap(task.evaluate)(plans)
             return smooth, evaluated.excess, evaluated.top
 
+        @jax.jit
+        def one_step(theta, omega):
+            plan = planner.init(params, len(comp), jnp.float64)
+            choice, plan = planner.step(window.inputs_at(k, theta, omega, jax.random.key(0), plan))
+            applied = jnp.asarray(b)[plan.phase] @ plan.knots  # and the nominal's: zeros
+            plans = jnp.stack([applied, jnp.zeros_like(applied)])
+            applied, nominal = jax.vmap(task_at(k, theta, omega).evaluate_exact)(plans).excess
+            return choice.fallback, applied, nominal
+
+        # The descent and the check must see the same bounds: the actuator limit at the
+        # period starts and at the first period's end (at its acceleration), and the peak
+        # guard's bound on |M|. When the descent saw the limits at the period starts only,
+        # it reached plans it took for within them that the check found over the peak, and
+        # benchmarks/limits.py's start 14 of the tool-in-hand backpack fell back at 67
+        # steps. Random plans with limb 3's shoulder where gravity's torque nears its limit
+        # (41 of the 64 over a bound, 25 of them over the peak only, 23 within):
         rng = np.random.default_rng(5)
-        k = 120
-        # Limb 3's shoulder held near where gravity's torque reaches its limit.
-        theta = episode.theta[k, comp] + np.asarray([0.02, 0.02, 0.24, 0.02, 0.02, 0.02])
+        theta = episode.theta[k, comp] + np.asarray([0.02, 0.02, 0.225, 0.02, 0.02, 0.02])
         omega = episode.omega[k, comp] + rng.uniform(-0.03, 0.03, 6)
         plans = jnp.asarray(rng.uniform(-0.35, 0.35, (64, periods, 6)))
-        _, limits_only, top = (np.asarray(x) for x in scored(k, theta, omega, plans, jnp.inf))
+        _, limits_only, top = (np.asarray(x) for x in scored(theta, omega, plans, jnp.inf))
         peak = float(np.median(top))  # a bound half the plans exceed
-        smooth, excess, _ = (np.asarray(x) for x in scored(k, theta, omega, plans, peak))
-    over, within = excess > 1e-6, excess < -1e-6
-    assert over.sum() >= 8 and within.sum() >= 8
-    assert np.any(over & (limits_only < -1e-6))  # over the peak only: both must see it
-    assert np.all(smooth[over] > 0.0)  # the descent sees every bound the check finds over
-    assert np.all(smooth[within] == 0.0)  # and none that the check keeps
+        smooth, excess, _ = (np.asarray(x) for x in scored(theta, omega, plans, peak))
+        over, within = excess > 1e-6, excess < -1e-6
+        assert over.sum() >= 8 and within.sum() >= 8
+        assert np.any(over & (limits_only < -1e-6))  # over the peak only: both must see it
+        assert np.any(over & (limits_only > 1e-6))  # and over the limits
+        assert np.all(smooth[over] > 0.0)  # the descent sees every bound the check finds over
+        assert np.all(smooth[within] == 0.0)  # and none that the check keeps
+
+        # One step at two states of that shoulder 0.3 rad past its nominal, where gravity's
+        # torque alone exceeds the limit: moving with the nominal, where the descent gains
+        # nothing, and swinging back at 0.2 rad/s, where it gains. The nominal continuation
+        # is always among the plans a step scores: the applied plan exceeds the limit no
+        # more than it does (here the least). Where the step applied the plan exceeding
+        # most (then descended), the first state's excess was 0.236 (the least: 0.196);
+        # without the descent, the second state's was 0.196 (with it: 0.098).
+        # benchmarks/planted_mutations.py plants both.
+        theta = episode.theta[k, comp] + np.asarray([0.0, 0.0, 0.3, 0.0, 0.0, 0.0])
+        steps = {}
+        for rate in (0.0, -0.2):
+            omega = episode.omega[k, comp] + np.asarray([0.0, 0.0, rate, 0.0, 0.0, 0.0])
+            fallback, applied, nominal = (float(x) for x in one_step(theta, omega))
+            assert fallback and applied > 0.0 and nominal > 0.0  # no plan within the limit
+            steps[rate] = applied, nominal
+    assert steps[0.0][0] <= steps[0.0][1] + 1e-9  # the least exceeding, not another
+    assert steps[-0.2][0] <= steps[-0.2][1] - 0.05  # and the descent lowered it
 
 
 def _limit_shares(system, result):
@@ -654,7 +717,8 @@ def test_window_model_scores_plans_as_inverse_dynamics_does():
         {"planner.kind": "rh_sampling", "planner.plan.horizon_s": 0.2},
     )
     with jax.enable_x64(True):
-        static, episode, task_at = _window_tasks(config, "2-1")
+        window = _window_tasks(config, "2-1")
+        static, episode, task_at = window.static, window.episode, window.task_at
         periods, comp = static.horizon, list(static.compensating)
 
         @jax.jit
