@@ -7,7 +7,9 @@ a test or a function running its physics op by op, one kernel per primitive and 
 and the candidates for a program compiled twice: a name one process compiled again with
 the same argument types (the same function called with a NumPy array and with a jitted
 episode's output, which is committed to its device, compiles once for each; two closures
-of one name, e.g. two configs' ``episode``, are listed too). Usage::
+of one name, e.g. two configs' ``episode``, are listed too), and a name compiled again for
+argument types that differ only in being weakly typed (``jnp.full(shape, 3.0)`` is a weak
+float, ``jnp.full(shape, 3.0, jnp.float64)`` not: the same program compiled twice). Usage::
 
     python benchmarks/compile_profile.py                     # the default run, -n 2
     python benchmarks/compile_profile.py tests/test_models.py -n 0 --top 10
@@ -38,7 +40,8 @@ class _Recorder(logging.Handler):
         message = record.getMessage()
         start = re.match(r"Compiling (\S+) with global shapes and types (.*)", message, re.S)
         if start:
-            types = hashlib.md5(start.group(2).encode()).hexdigest()
+            strong = re.sub(r", weak_type=True", "", start.group(2))
+            types = "|".join(hashlib.md5(x.encode()).hexdigest() for x in (start.group(2), strong))
             _ROWS.append([_CURRENT["test"], "start", start.group(1), types, 0.0])
             return
         done = re.search(
@@ -78,11 +81,14 @@ def summarise(folder: Path, top: int) -> None:
     totals = collections.Counter()
     twice = collections.Counter()
     twice_at = {}
+    weak = collections.Counter()
+    weak_at = {}
     for path in sorted(folder.glob("*.json")):
-        seen, pending = set(), None
+        seen, seen_strong, pending, pending_strong = set(), set(), None, None
         for test, kind, name, types, seconds in json.loads(path.read_text()):
             if kind == "start":
-                pending = (name, types)
+                exact, strong = types.split("|")
+                pending, pending_strong = (name, exact), (name, strong)
                 continue
             per[test][kind] += seconds
             totals[kind] += seconds
@@ -95,8 +101,12 @@ def summarise(folder: Path, top: int) -> None:
                 elif pending in seen:
                     twice[test] += seconds
                     twice_at[test] = name
+                elif pending_strong in seen_strong:
+                    weak[test] += seconds
+                    weak_at[test] = name
                 seen.add(pending)
-                pending = None
+                seen_strong.add(pending_strong)
+                pending = pending_strong = None
     print(
         f"all processes: tracing {totals['trace']:.0f} s, lowering {totals['lower']:.0f} s, "
         f"compiling {totals['compile']:.0f} s, of which {totals['small']:.0f} small kernels "
@@ -118,6 +128,9 @@ def summarise(folder: Path, top: int) -> None:
     print("\nnames compiled again with the same argument types (over 0.3 s; maybe other closures)")
     for test, seconds in twice.most_common(top):
         print(f"{seconds:8.1f} s  {twice_at[test]}  {test}")
+    print("\nnames compiled again for weakly typed arguments only (over 0.3 s)")
+    for test, seconds in weak.most_common(top):
+        print(f"{seconds:8.1f} s  {weak_at[test]}  {test}")
 
 
 def main() -> None:

@@ -134,10 +134,23 @@ MUTANTS = (
         "                ok &= excess <= 0.0\n",
         "",
         (
+            "tests/test_models.py::test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_limits",
+            "tests/test_models.py::test_receding_plans_keep_the_limits",
             "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
         "a receding plan over an actuator limit counted feasible",
+    ),
+    Mutant(
+        "receding ranges dropped",
+        "srl_jax/task/window.py",
+        "    ranges = _window_ranges(task, theta.dtype)\n",
+        "    ranges = None\n",
+        (
+            "tests/test_models.py::test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_limits",
+            "tests/test_models.py::test_receding_plans_keep_the_limits",
+        ),
+        "a receding plan filtered by the band alone, without the joints' ranges",
     ),
     Mutant(
         "receding fallback asks the most of the motors",
@@ -145,7 +158,7 @@ MUTANTS = (
         "least = jnp.argmin(excess)",
         "least = jnp.argmax(jnp.where(jnp.isfinite(excess), excess, -jnp.inf))",
         (
-            "tests/test_models.py::test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding",
+            "tests/test_models.py::test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_limits",
             "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
@@ -157,7 +170,7 @@ MUTANTS = (
         "stuck, towards_limits, lambda best: best, (z_best, e_best)",
         "jnp.zeros((), bool), towards_limits, lambda best: best, (z_best, e_best)",
         (
-            "tests/test_models.py::test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding",
+            "tests/test_models.py::test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_limits",
             "tests/test_models.py::test_a_window_to_the_end_keeps_the_limits_at_every_step",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
@@ -169,7 +182,7 @@ MUTANTS = (
         "total = total + jnp.sum(weight * over_peak**2)",
         "total = total",
         (
-            "tests/test_models.py::test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding",
+            "tests/test_models.py::test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_limits",
             "tests/test_models.py::test_the_tool_in_hand_keeps_the_actuator_limits_at_every_step",
         ),
         "the steps towards the limits descend on the forces' excess only, not the peak's",

@@ -464,6 +464,7 @@ def test_a_window_to_the_end_keeps_the_limits_at_every_step(two_joint_file, thet
     assert float(result.moment_norm.mean()) <= float(result.moment_norm_off.mean()) * (1 + 1e-6)
 
 
+@pytest.mark.slow
 @settings(max_examples=1, deadline=None)
 @given(**_starts)
 # A start from which a plan's first period ended 7e-5 over the limit at its acceleration
@@ -538,14 +539,16 @@ def _window_tasks(config, case):
     )
 
 
-def test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceeding(
+def test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_limits(
     two_joint_file,
 ):
-    # A receding step (planners/receding.py) where no plan it scores keeps the bounds
-    # applies the plan that exceeds them least, then descends from it on their smooth
-    # squared excess (WindowTask.smooth_excess), kept if the check (evaluate's excess: the
-    # largest joint force over its limit, minus 1, or |M| over the peak bound) finds it
-    # within them or exceeding them less. rh_sampling, 16 plans, a 0.2 s window, float64.
+    # A receding step's filter keeps limb 1's shoulder in its range (a second band), and a
+    # step (planners/receding.py) where no plan it scores keeps the bounds applies the plan
+    # that exceeds them least, then descends from it on their smooth squared excess
+    # (WindowTask.smooth_excess), kept if the check (evaluate's excess: the largest joint
+    # force over its limit, minus 1, or |M| over the peak bound) finds it within them or
+    # exceeding them less. rh_sampling, 16 plans, a 0.2 s window, float64; a whole episode
+    # of it keeps both in the slow tier (test_receding_plans_keep_the_limits).
     from srl_jax.planners import make_planner
     from srl_jax.planners.plans import interpolation_tables, n_knots
 
@@ -571,7 +574,7 @@ def test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceedi
             task = task_at(k, theta, omega, peak)
             smooth = jax.vmap(lambda r: task.smooth_excess(task.project(r)))(plans)
             evaluated = jax.vmap(task.evaluate)(plans)
-            return smooth, evaluated.excess, evaluated.top
+            return smooth, evaluated.excess, evaluated.top, evaluated.r
 
         @jax.jit
         def one_step(theta, omega):
@@ -593,15 +596,31 @@ def test_where_no_plan_keeps_the_limits_the_step_descends_from_the_least_exceedi
         theta = episode.theta[k, comp] + np.asarray([0.02, 0.02, 0.225, 0.02, 0.02, 0.02])
         omega = episode.omega[k, comp] + rng.uniform(-0.03, 0.03, 6)
         plans = jnp.asarray(rng.uniform(-0.35, 0.35, (64, periods, 6)))
-        _, limits_only, top = (np.asarray(x) for x in scored(theta, omega, plans, jnp.inf))
+        _, limits_only, top, _ = (np.asarray(x) for x in scored(theta, omega, plans, jnp.inf))
         peak = float(np.median(top))  # a bound half the plans exceed
-        smooth, excess, _ = (np.asarray(x) for x in scored(theta, omega, plans, peak))
+        smooth, excess, _, _ = (np.asarray(x) for x in scored(theta, omega, plans, peak))
         over, within = excess > 1e-6, excess < -1e-6
         assert over.sum() >= 8 and within.sum() >= 8
         assert np.any(over & (limits_only < -1e-6))  # over the peak only: both must see it
         assert np.any(over & (limits_only > 1e-6))  # and over the limits
         assert np.all(smooth[over] > 0.0)  # the descent sees every bound the check finds over
         assert np.all(smooth[within] == 0.0)  # and none that the check keeps
+
+        # Limb 1's shoulder 8 mrad below its range's top (0.12 rad), rising at 0.06 rad/s:
+        # the filter brakes every plan inside the range (without the range, the filtered
+        # plans all passed 0.12 rad, to 0.1257), as unfiltered they all would.
+        rising = np.array(theta), np.array(omega)
+        rising[0][0], rising[1][0] = 0.112, 0.06
+        filtered = np.asarray(scored(*rising, plans, jnp.inf)[3])
+        dt, nominal = float(params.dt), np.asarray(episode.alpha[k : k + periods, comp[0]])
+
+        def shoulder(r):  # (64, P) limb 1's shoulder at the window's period ends (rad)
+            a = nominal + r[:, :, 0]
+            v = rising[1][0] + dt * (np.cumsum(a, 1) - a)
+            return rising[0][0] + np.cumsum(v * dt + 0.5 * a * dt**2, 1)
+
+        assert shoulder(filtered).max() <= 0.12 + 1e-9
+        assert np.all(shoulder(np.asarray(plans)).max(1) > 0.12)
 
         # One step at two states of that shoulder 0.3 rad past its nominal, where gravity's
         # torque alone exceeds the limit: moving with the nominal, where the descent gains

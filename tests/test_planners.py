@@ -263,6 +263,7 @@ def test_offline_optimum_of_the_max_objective(optimum_100):
 
 
 def test_offline_optimum_without_a_feasible_start_is_refused(paper_config, monkeypatch):
+    import srl_jax.app.experiments as experiments
     import srl_jax.control.offline as offline
 
     config = srl_jax.replace(paper_config, {"planner.n_steps": 20})
@@ -270,14 +271,23 @@ def test_offline_optimum_without_a_feasible_start_is_refused(paper_config, monke
     system = srl_jax.build_system(config, dtype=jnp.float64)
     scenario = scenario_of(config, "2-1", dtype=jnp.float64)
     # Two starts far outside the box and a solver with one step: neither gets feasible;
-    # the least violating start is returned, with its violation.
-    starts = jnp.stack([jnp.full((20, 3), 3.0), jnp.full((20, 3), 30.0)])
+    # the least violating start is returned, with its violation (each start's own: that
+    # start twice, one compiled program for the three).
+    starts = jnp.stack([jnp.full((20, 3), 3.0, jnp.float64), jnp.full((20, 3), 30.0, jnp.float64)])
     settings = OptimumSettings(outer=1, inner=1)
-    _, _, violation = offline.optimise_episode(static, system, params, scenario, starts, settings)
-    each = [float(solve_optimum(static, settings, system, params, scenario, s)[2]) for s in starts]
-    assert min(each) > offline.VIOLATION_TOLERANCE
-    assert float(violation) == pytest.approx(min(each))
-    # srl_jax.optimum says so rather than return an infeasible plan.
+
+    def violation_of(starts):
+        return float(
+            offline.optimise_episode(static, system, params, scenario, starts, settings)[2]
+        )
+
+    each = [violation_of(jnp.stack([s, s])) for s in starts]
+    assert min(each) > offline.VIOLATION_TOLERANCE and max(each) > min(each)
+    assert violation_of(starts) == min(each)
+    # srl_jax.optimum says so rather than return an infeasible plan (with the same
+    # one-step solver, and every plan counted infeasible).
+    one_step = functools.partial(OptimumSettings, **settings._asdict())
+    monkeypatch.setattr(experiments, "OptimumSettings", one_step)
     monkeypatch.setattr(offline, "VIOLATION_TOLERANCE", -1.0)
     with pytest.raises(RuntimeError, match="did not converge to a feasible plan"):
         srl_jax.optimum(config, "2-1")
