@@ -176,6 +176,25 @@ def limits_table(data: dict, model: str) -> str:
 
 KILLED = r"SIGKILL after ([\d.]+) s"
 RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
+# .ci/run from a fresh clone (ci_run.log): its commit, pytest's summary and /usr/bin/time's wall
+CI_COMMIT = r"^# \.ci/run of ([0-9a-f]{7})"
+CI_TESTS = r"^(\d+) passed"
+CI_SUITE = r"^\d+ passed.* in ([\d.]+)s"
+CI_WALL = r"^([\d.]+) s wall"
+
+
+def _ci_text(pattern: str) -> str:
+    match = re.search(pattern, (RESULTS / "ci_run.log").read_text(), re.M)
+    if match is None:
+        raise KeyError(f"{pattern!r} not in benchmarks/results/ci_run.log")
+    return match.group(1)
+
+
+def _minutes(seconds: float) -> str:
+    whole = round(seconds)
+    return f"{whole // 60} min {whole % 60} s"
+
+
 # benchmarks/step_latency.py's row without the Adam steps: its median (ms)
 STEP_REFINE0 = r"(?m)^without the Adam steps \(refine\.steps 0\) +([\d.]+)"
 # benchmarks/first_plan_latency.py: a first plan's row (its label in {}), the time it adds (s)
@@ -415,6 +434,11 @@ FIGURES: dict[str, Callable[[], str]] = {
         for column, i in LATENCY_COLUMNS.items()
     },
     "latency.alternate.rounds": lambda: str(len(_alternated_rows(small=True))),
+    # .ci/run from a fresh clone on this 2-core machine (ci_run.log)
+    "ci.commit": lambda: _ci_text(CI_COMMIT),
+    "ci.tests": lambda: _ci_text(CI_TESTS),
+    "ci.suite": lambda: _minutes(float(_ci_text(CI_SUITE))),
+    "ci.total": lambda: _minutes(float(_ci_text(CI_WALL))),
     # benchmarks/sweep_kill_resume.py (sweep_100k_*.log) and performance.py on the H100
     "sweep100k.cpu_killed": lambda: f"{_log('sweep_100k_cpu.log', KILLED):.0f} s",
     "sweep100k.cpu_resumed": lambda: f"{_log('sweep_100k_cpu.log', RESUMED) / 60:.0f} min",
