@@ -53,12 +53,17 @@ def _row(name: str, key: str, value: str, rows: str = "rows") -> dict:
     return row
 
 
-def _log(name: str, pattern: str) -> float:
-    """The number the regular expression's first group finds in a committed log."""
+def _log_text(name: str, pattern: str) -> str:
+    """What the regular expression's first group finds in a committed log."""
     match = re.search(pattern, (RESULTS / name).read_text())
     if match is None:
         raise KeyError(f"{pattern!r} not in benchmarks/results/{name}")
-    return float(match.group(1))
+    return match.group(1)
+
+
+def _log(name: str, pattern: str) -> float:
+    """The number the regular expression's first group finds in a committed log."""
+    return float(_log_text(name, pattern))
 
 
 def _perf(impl: str, what: str = "control step") -> float:
@@ -177,17 +182,10 @@ def limits_table(data: dict, model: str) -> str:
 KILLED = r"SIGKILL after ([\d.]+) s"
 RESUMED = r"resumed run: exit 0 after ([\d.]+) s"
 # .ci/run from a fresh clone (ci_run.log): its commit, pytest's summary and /usr/bin/time's wall
-CI_COMMIT = r"^# \.ci/run of ([0-9a-f]{7})"
-CI_TESTS = r"^(\d+) passed"
-CI_SUITE = r"^\d+ passed.* in ([\d.]+)s"
-CI_WALL = r"^([\d.]+) s wall"
-
-
-def _ci_text(pattern: str) -> str:
-    match = re.search(pattern, (RESULTS / "ci_run.log").read_text(), re.M)
-    if match is None:
-        raise KeyError(f"{pattern!r} not in benchmarks/results/ci_run.log")
-    return match.group(1)
+CI_COMMIT = r"(?m)^# \.ci/run of ([0-9a-f]{7})"
+CI_TESTS = r"(?m)^(\d+) passed"
+CI_SUITE = r"(?m)^\d+ passed.* in ([\d.]+)s"
+CI_WALL = r"(?m)^([\d.]+) s wall"
 
 
 def _minutes(seconds: float) -> str:
@@ -435,10 +433,10 @@ FIGURES: dict[str, Callable[[], str]] = {
     },
     "latency.alternate.rounds": lambda: str(len(_alternated_rows(small=True))),
     # .ci/run from a fresh clone on this 2-core machine (ci_run.log)
-    "ci.commit": lambda: _ci_text(CI_COMMIT),
-    "ci.tests": lambda: _ci_text(CI_TESTS),
-    "ci.suite": lambda: _minutes(float(_ci_text(CI_SUITE))),
-    "ci.total": lambda: _minutes(float(_ci_text(CI_WALL))),
+    "ci.commit": lambda: _log_text("ci_run.log", CI_COMMIT),
+    "ci.tests": lambda: _log_text("ci_run.log", CI_TESTS),
+    "ci.suite": lambda: _minutes(_log("ci_run.log", CI_SUITE)),
+    "ci.total": lambda: _minutes(_log("ci_run.log", CI_WALL)),
     # benchmarks/sweep_kill_resume.py (sweep_100k_*.log) and performance.py on the H100
     "sweep100k.cpu_killed": lambda: f"{_log('sweep_100k_cpu.log', KILLED):.0f} s",
     "sweep100k.cpu_resumed": lambda: f"{_log('sweep_100k_cpu.log', RESUMED) / 60:.0f} min",

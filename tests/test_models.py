@@ -612,10 +612,10 @@ def test_a_receding_step_keeps_the_range_and_descends_where_no_plan_keeps_the_li
         rising = np.array(theta), np.array(omega)
         rising[0][0], rising[1][0] = 0.112, 0.06
         filtered = np.asarray(scored(*rising, plans, jnp.inf)[3])
-        dt, nominal = float(params.dt), np.asarray(episode.alpha[k : k + periods, comp[0]])
+        dt, alpha_nominal = float(params.dt), np.asarray(episode.alpha[k : k + periods, comp[0]])
 
         def shoulder(r):  # (64, P) limb 1's shoulder at the window's period ends (rad)
-            a = nominal + r[:, :, 0]
+            a = alpha_nominal + r[:, :, 0]
             v = rising[1][0] + dt * (np.cumsum(a, 1) - a)
             return rising[0][0] + np.cumsum(v * dt + 0.5 * a * dt**2, 1)
 
