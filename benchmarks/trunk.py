@@ -7,6 +7,9 @@
         # episode each per round (printed; its lines go into the log)
     python benchmarks/trunk.py --series 195
         # one bend's |M| and deviations over time, each future (printed; into the log)
+    python benchmarks/trunk.py --hedge 2
+        # the sensed futures again with wearer.sensing.hedge 2 (added to --out's JSON;
+        # the table printed); with --latency, a row of the hedged step
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
@@ -24,7 +27,10 @@ back. configs/bending.yaml's system and planner (the recommended one), float64, 
 planner knowing the trunk's future (``known``, the oracle), predicting it from the IMU with
 the Kalman filter (``predicted``: noise 0.5 deg and 2 deg/s, latency one period, each
 episode's own noise seed) and assuming it still (``still``); and without compensation (the
-twin). The disturbance is known in advance, as in the paper.
+twin). The disturbance is known in advance, as in the paper. ``--hedge S`` runs the two
+sensed futures again with ``wearer.sensing.hedge`` S (each plan scored on the expected
+trunk and six hedges of it) on the same bends, rows "predicted, hedge S" and "still, hedge
+S" of the table.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 RESULTS = ROOT / "benchmarks" / "results"
 FUTURES = ("known", "predicted", "still")
+SENSED = ("predicted", "still")
 
 
 def physics(n: int, seed: int) -> dict:
@@ -323,20 +330,23 @@ def summary(runs: dict[str, list[dict]]) -> dict:
 def table(results: dict) -> str:
     p = results["physics"]
     meta = results["meta"]
+    names = [n for n in results["summary"] if n != "none"] + ["none"]
+    width = max(13, *(len(n) + 1 for n in names))  # the unhedged table as it was
     lines = [
         f"moving frame vs mujoco.mj_inverse's T10 sensors, {p['states']} random states and "
         f"trunk motions with loads (float64): worst relative error analytic "
         f"{p['worst_relative']['analytic']:.2e}, mjx {p['worst_relative']['mjx']:.2e}",
         f"{meta['episodes']} random bends with limb 2's swing (seed {meta['seed']}), "
         "configs/bending.yaml's planner; mean |M| against the oracle's (future known)",
-        f"{'planner sees':>13} {'median':>8} {'p95':>8} {'worst':>8} {'<= 5 %':>7} "
+        f"{'planner sees':>{width}} {'median':>8} {'p95':>8} {'worst':>8} {'<= 5 %':>7} "
         f"{'above uncomp. (mean, max)':>26} {'median reduction':>17}",
     ]
-    for name in (*FUTURES, "none"):
+    for name in names:
         s = results["summary"][name]
         label = "no comp." if name == "none" else name
         lines.append(
-            f"{label:>13} {s['median_ratio_to_oracle']:>8.4f} {s['p95_ratio_to_oracle']:>8.4f} "
+            f"{label:>{width}} {s['median_ratio_to_oracle']:>8.4f} "
+            f"{s['p95_ratio_to_oracle']:>8.4f} "
             f"{s['worst_ratio_to_oracle']:>8.4f} {s['within_5_percent']:>7d} "
             f"{s['above_uncompensated_mean']:>13d} {s['above_uncompensated_max']:>12d} "
             f"{100 * s['median_mean_reduction']:>16.1f} %"
@@ -354,8 +364,11 @@ def table(results: dict) -> str:
     return "\n".join(lines)
 
 
-def _episode_timer(name: str, future: str | None):
-    """A config's control step, compiled: (label, run(e) -> (step times, filter time))."""
+def _episode_timer(name: str, future: str | None, hedge: float = 0.0):
+    """A config's control step, compiled: (label, run(e) -> (step times, filter time)).
+
+    ``hedge``: the config with ``wearer.sensing.hedge`` set to it (0: as it is).
+    """
     import srl_jax
     from srl_jax.control.rollout import uncompensated_peak
     from srl_jax.core.types import Scenario
@@ -367,6 +380,8 @@ def _episode_timer(name: str, future: str | None):
     config = srl_jax.load_config(CONFIGS / f"{name}.yaml")
     if future is not None:
         config = srl_jax.replace(config, {"wearer.sensing.future": future})
+    if hedge:
+        config = srl_jax.replace(config, {"wearer.sensing.hedge": hedge})
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
     sensed = future not in (None, "known")
@@ -393,11 +408,13 @@ def _episode_timer(name: str, future: str | None):
         times, scan_time = time_episode(step, scanned, state, dev, v, args, static.n_steps, True)
         return times, filter_time, scan_time
 
-    label = f"{name}.yaml" + (f" ({future})" if future else "")
+    label = f"{name}.yaml" + (
+        f" ({future}" + (f", hedge {hedge:g})" if hedge else ")") if future else ""
+    )
     return label, run, static.n_steps, random_states
 
 
-def latency(episodes_per_config: int) -> str:
+def latency(episodes_per_config: int, hedge: float = 0.0) -> str:
     """The step's median and 99th percentile (ms) on one core, with the trunk predicted.
 
     Each step is one jitted call from Python, as a controller would make it once a
@@ -405,11 +422,14 @@ def latency(episodes_per_config: int) -> str:
     (``lax.scan``, median over the rounds), the step's compute without the per-call
     dispatch. The configs take turns, one episode each per round (``episodes_per_config`` rounds,
     the same random start for every config in a round), so that a spell of contention on
-    a shared machine falls on all of them alike.
+    a shared machine falls on all of them alike. ``hedge``: also bending.yaml's predicted
+    step with ``wearer.sensing.hedge`` set to it.
     """
-    runs = [("recommended", None), ("bending", "predicted"), ("bending", "still"),
-            ("bending", "known")]  # fmt: skip
-    timers = [_episode_timer(name, future) for name, future in runs]
+    runs = [("recommended", None, 0.0), ("bending", "predicted", 0.0), ("bending", "still", 0.0),
+            ("bending", "known", 0.0)]  # fmt: skip
+    if hedge:
+        runs.append(("bending", "predicted", hedge))
+    timers = [_episode_timer(*run) for run in runs]
     theta, omega = timers[0][3](episodes_per_config, 1)
     times = [[] for _ in timers]
     filters = [[] for _ in timers]
@@ -422,20 +442,24 @@ def latency(episodes_per_config: int) -> str:
             if filter_time is not None:
                 filters[i].append(filter_time)
     rows = []
+    width = max(26, *(len(timer[0]) + 1 for timer in timers))
     for (label, _, n_steps, _), t, f, sc in zip(timers, times, filters, scans, strict=True):
         ms = 1e3 * np.asarray(t)
         filt = f" {1e3 * np.median(f) / n_steps:>14.4f}" if f else ""
         rows.append(
-            f"{label:<26} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f} "
+            f"{label:<{width}} {np.median(ms):>9.3f} {np.percentile(ms, 99):>8.3f} "
             f"{1e3 * np.median(sc):>10.3f}{filt}"
         )
     head = (
-        f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}\n"
+        f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}"
+        + (f" --hedge {hedge:g}" if hedge else "")
+        + "\n"
         f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
         f"{platform.node()}, {episodes_per_config} rounds of one episode per config in turn; "
         "the filter's episode (run once before the scan) per step; 'in a scan': the same "
         "steps in one compiled call, the step's compute without Python's dispatch\n"
-        f"{'config':<26} {'median ms':>9} {'p99 ms':>8} {'in a scan':>10} {'filter ms/step':>14}"
+        f"{'config':<{width}} {'median ms':>9} {'p99 ms':>8} {'in a scan':>10} "
+        f"{'filter ms/step':>14}"
     )
     return head + "\n" + "\n".join(rows)
 
@@ -485,6 +509,12 @@ def main() -> None:
         help="only bend N's |M| and limb deviations over time, each future (printed)",
     )
     parser.add_argument(
+        "--hedge",
+        type=float,
+        default=0.0,
+        help="only the sensed futures again with wearer.sensing.hedge S (added to --out's JSON)",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -495,7 +525,7 @@ def main() -> None:
         print(write_motion())
         return
     if args.latency:
-        print(latency(args.latency_episodes))
+        print(latency(args.latency_episodes, args.hedge))
         return
     jax.config.update("jax_enable_x64", True)
     import srl_jax
@@ -526,6 +556,25 @@ def main() -> None:
     if args.series is not None:
         print(f"# python benchmarks/trunk.py --series {args.series} --seed {args.seed}")
         print(series(base, rows[args.series], args.series))
+        return
+    if args.hedge:
+        out = Path(args.out)
+        saved = json.loads(out.read_text())
+        if (saved["meta"]["episodes"], saved["meta"]["seed"]) != (args.episodes, args.seed):
+            raise SystemExit(f"--hedge: {out} holds other bends than --episodes and --seed")
+        hedged = srl_jax.replace(base, {"wearer.sensing.hedge": args.hedge})
+        for future in SENSED:
+            label = f"{future}, hedge {args.hedge:g}"
+            start = time.perf_counter()
+            for row, run in zip(saved["rows"], episodes(hedged, rows, future), strict=True):
+                row[label] = run
+            saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
+        names = [n for n in saved["rows"][0] if n != "draw"]
+        saved["summary"] = summary({n: [row[n] for row in saved["rows"]] for n in names})
+        out.write_text(json.dumps(saved, indent=1) + "\n")
+        print(f"# python benchmarks/trunk.py --hedge {args.hedge:g} --episodes {args.episodes} "
+              f"--seed {args.seed}")  # fmt: skip
+        print("\n".join(table(saved).splitlines()[2:-1]))  # the futures' table
         return
     if args.balance:
         out = Path(args.out)

@@ -347,6 +347,170 @@ def test_the_filter_tracks_the_trunk_and_the_planner_sees_only_the_past(paper_co
     np.testing.assert_array_equal(held.rate, np.zeros((5, 3)))
 
 
+def test_hedged_futures_are_the_expected_trunk_and_a_start_either_way_on_each_axis():
+    """``sensing.hedge``'s seven futures: the expected trunk first, then on each axis in
+    turn the filter's model carried from a rate of +hedge x rate_std started at the
+    estimate, then the same at -hedge x rate_std; rate and acceleration the angle's
+    derivatives (the moving frame's Euler and Coriolis terms see a consistent motion)."""
+    from srl_jax.physics.trunk import hedged_futures
+
+    config = srl_jax.replace(load_config(CONFIGS / "bending.yaml"), {"wearer.sensing.hedge": 1.5})
+    schedule = build_trunk(config, dtype=jnp.float64)
+    rng = np.random.default_rng(3)
+    lead = jnp.asarray(np.sort(rng.uniform(0.0, 2.0, 40)))
+    expected = TrunkState(*(jnp.asarray(rng.normal(0, 0.3, (40, 3))) for _ in range(3)),
+                          jnp.broadcast_to(jnp.asarray(PIVOT), (40, 3)))  # fmt: skip
+    futures = jax.jit(hedged_futures)(schedule, expected, lead)
+    assert futures.angle.shape == (7, 40, 3)
+    fields = ("angle", "rate", "acceleration")
+    for name in (*fields, "pivot"):
+        np.testing.assert_array_equal(getattr(futures, name)[0], getattr(expected, name))
+    step, tau = 1.5 * np.radians(30.0), 0.5  # hedge x rate_std_deg_s (default 30), rate_time_s
+    decay = np.exp(-np.asarray(lead) / tau)
+    offsets = (step * tau * (1 - decay), step * decay, -step / tau * decay)
+    moved = {
+        name: np.asarray(getattr(futures, name)[1:] - getattr(expected, name)) for name in fields
+    }
+    for i in range(6):
+        axis, sign = i % 3, 1.0 if i < 3 else -1.0
+        for name, offset in zip(fields, offsets, strict=True):
+            np.testing.assert_allclose(
+                moved[name][i, :, axis], sign * offset, rtol=1e-12, atol=1e-15
+            )
+            np.testing.assert_array_equal(np.delete(moved[name][i], axis, -1), 0.0)
+    # The offsets' rate and acceleration are the angle's and the rate's derivatives.
+    h = 1e-6
+    ahead = hedged_futures(schedule, expected, lead + h)
+    behind = hedged_futures(schedule, expected, lead - h)
+    for k in range(2):
+        name = fields[k]
+        derivative = np.asarray(getattr(ahead, name)[1:] - getattr(behind, name)[1:]) / (2 * h)
+        np.testing.assert_allclose(derivative, moved[fields[k + 1]], atol=1e-6)
+    np.testing.assert_array_equal(futures.pivot, np.broadcast_to(PIVOT, (7, 40, 3)))
+
+
+def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
+    """configs/bending.yaml's window at 0.5 s with ``sensing.hedge`` 1: a plan's cost is the
+    mean of its costs on the seven futures' windows, each a window of its own (the
+    expected trunk's, and that trunk starting to move either way on each axis); its
+    filtered plan and feasibility are the expected window's (the limbs' own); the smooth
+    cost is the mean of theirs. Without the hedge, the expected window alone."""
+    from srl_jax.physics.trunk import hedged_futures
+    from srl_jax.task.task import make_task
+    from srl_jax.task.window import hedged_window, window_task
+
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"planner.plan.horizon_s": 0.1, "wearer.sensing.hedge": 1.0},
+    )
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    params = params._replace(trunk=sense_trunk(params.trunk, static.n_steps, params.dt))
+    scenario = srl_jax.app.experiments.scenario_of(config, "2-1", dtype=jnp.float64)
+    comp = jnp.asarray(static.compensating)
+    t_k, periods = 0.5, static.horizon
+    rng = np.random.default_rng(4)
+    plans = jnp.asarray(rng.normal(0.0, 0.3, (6, periods, len(static.compensating))))
+
+    @jax.jit
+    def windows(plans):
+        times = t_k + jnp.arange(periods + 1) * params.dt
+        nominal = paper_nominal(static, params, scenario, times, seen_at=jnp.asarray(t_k))
+        theta = nominal.theta[0, comp] + jnp.asarray([0.05, -0.02, 0.1])
+        omega = nominal.omega[0, comp] + jnp.asarray([0.1, 0.0, -0.2])
+
+        def make(nom):
+            return make_task(static, system, params, nom)
+
+        def window(task):
+            return window_task(task, theta, omega, 250 - 50)
+
+        def build(nom):
+            return window(make(nom))
+
+        hedged = hedged_window(make, window, nominal, params)
+        lead = jnp.arange(periods + 1) * params.dt + params.trunk.estimate_lag
+        futures = hedged_futures(params.trunk, nominal.load.trunk, lead)
+        each = []
+        for i in range(7):
+            moving = jax.tree.map(lambda x, i=i: x[i], futures)
+            load = dataclasses.replace(nominal.load, trunk=moving)
+            each.append(build(nominal._replace(load=load)))
+        plain = hedged_window(make, window, nominal, params._replace(trunk=dataclasses.replace(
+            params.trunk, hedge=0.0)))  # fmt: skip
+        scored = lambda w: (jax.vmap(w.evaluate)(plans), jax.vmap(w.smooth_cost)(plans))  # noqa: E731
+        return scored(hedged), [scored(w) for w in each], scored(plain)
+
+    (hedged, smooth), each, (plain, plain_smooth) = windows(plans)
+    costs = np.stack([np.asarray(e[0].cost) for e in each])
+    assert np.all(np.isfinite(costs))
+    assert np.min(np.ptp(costs, axis=0)) > 0.1  # the futures differ by more than 0.1 N m
+    np.testing.assert_allclose(hedged.cost, costs.mean(0), rtol=1e-12)
+    np.testing.assert_allclose(smooth, np.mean([e[1] for e in each], 0), rtol=1e-12)
+    np.testing.assert_array_equal(hedged.r, each[0][0].r)
+    np.testing.assert_array_equal(hedged.ok, each[0][0].ok)
+    np.testing.assert_array_equal(plain.cost, each[0][0].cost)
+    np.testing.assert_array_equal(plain_smooth, each[0][1])
+
+
+def _bend_195(hedge: float):
+    """benchmarks/trunk.py's bend 195 (seed 0) on configs/bending.yaml, the trunk predicted
+    (the IMU's noise seeded 195, as the benchmark seeds it), with ``sensing.hedge``."""
+    motion = {"kind": "bend", "flexion_deg": 59.03577889274897, "lateral_deg": 8.27430623341208,
+              "axial_deg": 8.932617077779568, "start_s": 0.9764469526488561,
+              "duration_s": 0.6846513196472632, "hold_s": 0.8989235452350448}  # fmt: skip
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"wearer.motion": motion, "wearer.sensing.seed": 195, "wearer.sensing.hedge": hedge},
+    )
+    theta0 = np.radians([-12.79574221153134, -75.77708933930367, -50.267787253160606])
+    omega0 = np.radians([-1.2083998756616268, -14.56223455107175, -9.314984901093052])
+    return config, theta0, omega0
+
+
+def test_the_receding_planner_plans_on_the_hedged_futures():
+    """A short receding episode of bend 195 with ``sensing.hedge`` 2 takes other plans than
+    without (the step scores on the hedged window, not the expected trunk's alone), and
+    keeps the band; its twin is the same."""
+    results = {}
+    for hedge in (0.0, 2.0):
+        config, theta0, omega0 = _bend_195(hedge)
+        config = srl_jax.replace(
+            config,
+            {"planner.n_steps": 120, "planner.plan.horizon_s": 0.3, "planner.refine.steps": 1,
+             "disturbance.duration_s": 1.2, "wearer.motion.start_s": 0.3},
+        )  # fmt: skip
+        results[hedge] = srl_jax.simulate(
+            config, theta0=theta0, omega0=omega0, compensate=True, dtype=jnp.float64
+        )
+    plain, hedged = results[0.0], results[2.0]
+    np.testing.assert_array_equal(hedged.moment_norm_off, plain.moment_norm_off)
+    assert float(np.max(np.abs(hedged.theta - plain.theta))) > 1e-3  # rad
+    comp = list(_bend_195(0.0)[0].compensating_limbs)
+    deviation = np.abs(np.asarray(hedged.theta - hedged.theta_nominal))[:, comp]
+    assert float(deviation.max()) <= np.radians(20.0) + 1e-6
+
+
+@pytest.mark.slow
+def test_hedging_the_trunks_future_keeps_bend_195_below_no_compensation():
+    """The benchmark's worst bend for the predicted trunk (docs/trunk.md): without the hedge
+    the sensing planner's mean |M| ends above no compensation's (it readies the limbs for
+    a trunk that stays still); with ``sensing.hedge`` 2 it ends below, as do the max."""
+    means = {}
+    for hedge in (0.0, 2.0):
+        config, theta0, omega0 = _bend_195(hedge)
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+        params = params._replace(trunk=build_trunk(config, dtype=jnp.float64))
+        scenario = srl_jax.app.experiments.scenario_of(
+            config, theta0=theta0, omega0=omega0, dtype=jnp.float64
+        )
+        result = srl_jax.episode(static, system, params, scenario, jax.random.key(195))
+        on, off = np.asarray(result.moment_norm), np.asarray(result.moment_norm_off)
+        means[hedge] = (on.mean(), off.mean(), on.max(), off.max())
+    assert means[0.0][0] > means[0.0][1]  # 34.3 against 27.9 N m (trunk.log)
+    assert means[2.0][0] < means[2.0][1] and means[2.0][2] < means[2.0][3]
+    assert means[2.0][1] == means[0.0][1]  # the same twin
+
+
 def test_a_disturbance_seen_only_as_it_happens(paper_config):
     """``disturbance_future: predicted``: the planner's window holds the limb's current
     rate; the episode moves the limb on its true motion and reports its true moment."""

@@ -48,6 +48,7 @@ __all__ = [
     "extrapolate",
     "frame_motion",
     "frame_gravity",
+    "hedged_futures",
     "rotation",
     "trunk_at",
     "trunk_motion",
@@ -190,7 +191,7 @@ def world_to_h(trunk, vector: Array) -> Array:
         "latency",
         "key",
     ],
-    meta_fields=["kind", "future"],
+    meta_fields=["kind", "future", "hedge"],
 )
 @dataclasses.dataclass(frozen=True)
 class TrunkSchedule:
@@ -207,7 +208,8 @@ class TrunkSchedule:
     ``future`` (static): ``known`` (the planner sees the motion to the end, the oracle),
     ``predicted`` or ``still`` (:mod:`srl_jax.physics.sensing`: the planner at step k sees
     the filter's ``estimate[k]`` (3, 2) of the angles and rates at ``t_k - estimate_lag``
-    and extrapolates it, or holds its angles).
+    and extrapolates it, or holds its angles). ``hedge`` (static): with a future not
+    known, a receding planner's plans are also scored on :func:`hedged_futures` (0: not).
 
     Attributes:
         target: (3,) the bend's angles (rad).
@@ -244,6 +246,7 @@ class TrunkSchedule:
     key: Array
     kind: str = "bend"
     future: str = "known"
+    hedge: float = 0.0
 
 
 def _minimum_jerk(x: Array) -> tuple[Array, Array, Array]:
@@ -326,6 +329,32 @@ def trunk_at(
     tau = t - (seen_at - schedule.estimate_lag)
     angle, rate, acc = extrapolate(angle, rate, tau[..., None], schedule.rate_time)
     return TrunkState(angle, rate, acc, jnp.broadcast_to(schedule.pivot, angle.shape))
+
+
+def hedged_futures(schedule: TrunkSchedule, expected: TrunkState, lead: Array) -> TrunkState:
+    """The expected trunk and six hedges: values (7, ..., 3), the expected one first.
+
+    Hedge i adds to the expected motion the filter's model's mean motion (:func:`extrapolate`)
+    from rest at a rate of +-``hedge`` x ``rate_std`` on one axis, started when the estimate
+    was (``lead`` (...,) s before each time: the window's row times minus the estimate's):
+    the wearer who starts to flex, bend sideways or turn now, either way.
+
+    Args:
+        schedule: the trunk's :class:`TrunkSchedule` (``hedge`` > 0).
+        expected: the :class:`TrunkState` the planner expects (values (..., 3)).
+        lead: (...) time since the estimate of each of ``expected``'s instants (s).
+    """
+    step = schedule.hedge * schedule.rate_std
+    eye = jnp.eye(3, dtype=expected.angle.dtype)
+    rates = jnp.concatenate([jnp.zeros((1, 3), eye.dtype), step * eye, -step * eye])
+    rates = rates.reshape((7,) + (1,) * jnp.ndim(lead) + (3,))
+    zero = jnp.zeros_like(rates)
+    moved = extrapolate(zero, rates, jnp.asarray(lead)[..., None], schedule.rate_time)
+    angle, rate, acc = (
+        x + y
+        for x, y in zip((expected.angle, expected.rate, expected.acceleration), moved, strict=True)
+    )
+    return TrunkState(angle, rate, acc, jnp.broadcast_to(expected.pivot, angle.shape))
 
 
 def extrapolate(angle: Array, rate: Array, tau: Array, rate_time: Array):

@@ -104,7 +104,7 @@ from srl_jax.planners.plans import interpolation_tables, n_knots, shift
 from srl_jax.planners.refine import make_optimizer
 from srl_jax.planners.samplers import elite_fit, mppi_mean, standard_normal
 from srl_jax.task.task import make_task
-from srl_jax.task.window import window_task
+from srl_jax.task.window import hedged_window, window_task
 
 __all__ = ["RecedingState", "SEARCHES", "receding_planner"]
 
@@ -220,15 +220,23 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         peak = inputs.peak if config.peak_guard else None
         if config.peak_ratchet:  # and the applied plan's own predicted peak
             peak = jnp.minimum(peak, inputs.plan.cap)
-        return window_task(
-            make_task(inputs.config, inputs.system, inputs.params, inputs.nominal),
-            inputs.theta,
-            inputs.omega,
-            inputs.remaining,
-            inputs.previous,
-            inputs.window_model,
-            peak,
-        )
+
+        def window(task):
+            return window_task(
+                task,
+                inputs.theta,
+                inputs.omega,
+                inputs.remaining,
+                inputs.previous,
+                inputs.window_model,
+                peak,
+            )
+
+        def make(nominal):
+            return make_task(inputs.config, inputs.system, inputs.params, nominal)
+
+        # sensing.hedge: the plans scored on the expected trunk and six hedges of it.
+        return hedged_window(make, window, inputs.nominal, inputs.params)
 
     def _starts(task, z, a_max, dt):
         """The plans every step scores besides its draws, and how many are anchors."""

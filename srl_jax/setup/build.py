@@ -435,6 +435,7 @@ def _trunk_schedule(config: Config, dtype, body: Body | None) -> TrunkSchedule |
         key=jax.random.PRNGKey(sensing.seed),
         kind=motion.kind,
         future=sensing.future,
+        hedge=sensing.hedge,
     )
 
 

@@ -284,6 +284,12 @@ class Config(StrictModel):
                 f"{where}.sensing.future: value {sensing.future!r} is not allowed without "
                 f"{where}.motion; allowed: 'known' (a still trunk has nothing to sense)"
             )
+        if sensing.hedge > 0 and sensing.future != "known" and self.planner.kind == "held":
+            raise ValueError(
+                f"{where}.sensing.hedge: value {sensing.hedge:g} is not allowed with "
+                f"planner.kind 'held' (it has no plan to score on the hedges); allowed: 0, "
+                "or a receding planner (rh_*)"
+            )
         unknown = sensing.future != "known" or sensing.disturbance_future != "known"
         if (
             unknown

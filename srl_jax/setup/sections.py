@@ -536,6 +536,13 @@ class SensingConfig(StrictModel):
         seed: the IMU noise's seed.
         disturbance_future: ``known`` (the paper's) or ``predicted``: the disturbing limb's
             motion seen only as it happens (as when the wearer teleoperates it).
+        hedge: a receding planner that does not know the trunk's future scores each plan
+            against 7 futures, the expected one and six more in which the wearer starts to
+            move now, at +-``hedge`` x ``rate_std_deg_s`` on each axis (carried by the
+            filter's model: :func:`srl_jax.physics.trunk.hedged_futures`), and keeps the
+            plan best on their mean; 0: the expected future alone. A known future has
+            nothing to hedge against (the hedge is off), and the held planner, which
+            has no plan to score on them, refuses one.
     """
 
     future: Literal["known", "predicted", "still"] = "known"
@@ -546,6 +553,7 @@ class SensingConfig(StrictModel):
     rate_std_deg_s: Annotated[float, Field(strict=True, gt=0, le=1000, allow_inf_nan=False)] = 30.0
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
     disturbance_future: Literal["known", "predicted"] = "known"
+    hedge: Annotated[float, Field(strict=True, ge=0, le=5, allow_inf_nan=False)] = 0.0
 
 
 class BalanceConfig(StrictModel):

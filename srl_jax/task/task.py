@@ -438,6 +438,35 @@ class Task(NamedTuple):
         """The loads at the task's first ``n_rows`` rows (None without loads)."""
         return take_rows(self.nominal.load, slice(0, n_rows))
 
+    def trunk_parts(self) -> tuple:
+        """What of the Task the trunk's motion changes (:meth:`with_trunk_parts` puts it back).
+
+        Each term's fixed part, the compensating limbs' loads with the moving frame's
+        basis and lanes (analytic backend), the wearer's offsets and the nominal's loads
+        (which carry the trunk). The rest (the limbs' bases, the systems, the maps) is the
+        same whatever the trunk does, so a Task per trunk future shares it
+        (:func:`srl_jax.task.window.hedged_window`).
+        """
+        fixed = None if self.terms is None else tuple(f for f, _ in self.terms)
+        loaded = None if self.loaded is None else tuple(self.loaded[i] for i in (1, 3, 4))
+        return fixed, loaded, self.offsets, self.nominal.load
+
+    def with_trunk_parts(self, parts: tuple) -> Task:
+        """The Task with :meth:`trunk_parts` replaced by ``parts`` (another trunk's)."""
+        fixed, loaded, offsets, load = parts
+        terms = self.terms
+        if fixed is not None:
+            terms = tuple((f, basis) for f, (_, basis) in zip(fixed, terms, strict=True))
+        if loaded is not None:
+            sub, _, maps, _, _ = self.loaded
+            loaded = (sub, loaded[0], maps, loaded[1], loaded[2])
+        return self._replace(
+            terms=terms,
+            loaded=loaded,
+            offsets=offsets,
+            nominal=self.nominal._replace(load=load),
+        )
+
     def limits(self, dtype) -> Array:
         """(m,) the actuator force limits of the joints with one, in order (m = 0: none)."""
         if self.terms is not None:

@@ -27,6 +27,7 @@ start inside the episode is infeasible (cost +inf), as a held planner's candidat
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import operator
 from collections.abc import Callable
@@ -40,9 +41,10 @@ from srl_jax.physics.feasibility import filter_plan, period_interval, predict, s
 from srl_jax.physics.loads import take_rows
 from srl_jax.physics.mjx_backend import mjx_outputs
 from srl_jax.physics.mjx_scoring import select_outputs, window_outputs, wrench_size
+from srl_jax.physics.trunk import hedged_futures
 from srl_jax.task.task import Task
 
-__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "window_task"]
+__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "hedged_window", "window_task"]
 
 SMOOTHING_NM = 0.01
 """The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
@@ -360,4 +362,71 @@ def window_task(
         limit is not None or peak is not None,
         evaluator(exact) if model is not None else None,
         smooth_excess,
+    )
+
+
+def hedged_window(
+    make: Callable[[Any], Task], window: Callable[[Task], WindowTask], nominal: Any, params: Any
+) -> WindowTask:
+    """The window of ``nominal``, its plans scored on the trunk's hedged futures if any.
+
+    ``make(nominal)`` is the step's :class:`~srl_jax.task.task.Task` along ``nominal`` (its
+    loads carry the trunk the planner expects), ``window(task)`` its :class:`WindowTask`.
+    Where the trunk's future is not known and ``params.trunk.hedge`` > 0
+    (``wearer.sensing.hedge``), a plan is scored on the expected trunk and six hedges of it
+    (:func:`~srl_jax.physics.trunk.hedged_futures`): its cost is the mean of its costs on
+    the seven (+inf where it is on any), its ``excess`` and ``top`` the largest. The seven
+    Tasks are made once a step and share what the trunk does not change
+    (:meth:`~srl_jax.task.task.Task.trunk_parts`); a plan's filter and feasibility are the
+    limbs' own (joint coordinates, whatever the trunk does) and are computed once, not per
+    future (``vmap`` over the futures' parts leaves them unbatched). Everything else (the
+    first period's interval, the weights, ``norm_at``) is the expected future's. Otherwise
+    ``window(make(nominal))``.
+    """
+    trunk = params.trunk
+    if trunk is None or trunk.future == "known" or not trunk.hedge:
+        return window(make(nominal))
+    rows = jnp.arange(nominal.theta.shape[0], dtype=nominal.theta.dtype)
+    lead = rows * params.dt + trunk.estimate_lag  # since the estimate the planner extrapolates
+    futures = hedged_futures(trunk, nominal.load.trunk, lead)
+
+    def task_on(moving) -> Task:
+        return make(nominal._replace(load=dataclasses.replace(nominal.load, trunk=moving)))
+
+    # The seven Tasks made once, batched only in what the trunk changes.
+    expected = task_on(jax.tree.map(lambda x: x[0], futures))
+    parts = jax.vmap(lambda moving: task_on(moving).trunk_parts())(futures)
+
+    def over(method: str) -> Callable[[Array], Any]:
+        def each(part):
+            return getattr(window(expected.with_trunk_parts(part)), method)
+
+        return lambda r: jax.vmap(lambda part: each(part)(r))(parts)
+
+    def mean_evaluation(method: str) -> Callable[[Array], PlanEvaluation]:
+        def evaluate(r: Array) -> PlanEvaluation:
+            each = over(method)(r)
+            top = None if each.top is None else jnp.max(each.top)
+            return PlanEvaluation(
+                jnp.mean(each.cost), each.r[0], jnp.all(each.ok), jnp.max(each.excess), top
+            )
+
+        return evaluate
+
+    def smooth_cost(r: Array) -> Array:
+        return jnp.mean(over("smooth_cost")(r))
+
+    first = window(expected)
+    smooth_excess = None
+    if first.smooth_excess is not None:
+
+        def smooth_excess(r: Array) -> Array:
+            return jnp.mean(over("smooth_excess")(r))
+
+    exact = None if first.evaluate_exact is None else mean_evaluation("evaluate_exact")
+    return first._replace(
+        evaluate=mean_evaluation("evaluate"),
+        smooth_cost=smooth_cost,
+        evaluate_exact=exact,
+        smooth_excess=smooth_excess,
     )
