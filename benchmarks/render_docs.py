@@ -513,7 +513,50 @@ FIGURES: dict[str, Callable[[], str]] = {
             "optimum_median_mean_reduction",
         )
     },
+    **{
+        f"trunk.{name}.{field}": (
+            lambda run=run, field=field, form=form: form(_json("trunk.json")["summary"][run][field])
+        )
+        for name, run in (("predicted", "predicted"), ("hedge", "predicted, hedge 2"))
+        for field, form in (
+            ("above_uncompensated_mean", str),
+            ("above_uncompensated_max", str),
+            ("within_5_percent", str),
+            ("p95_ratio_to_oracle", lambda x: f"{x:.2f}"),
+            ("worst_ratio_to_oracle", lambda x: f"{x:.2f}"),
+            ("median_mean_reduction", lambda x: f"{100 * x:.1f} %"),
+        )
+    },
+    **{
+        f"trunk.hedge.above_bend.{field}": lambda field=field: _hedged_above()[field]
+        for field in ("bend", "mean", "off", "percent")
+    },
+    "trunk.latency.predicted": lambda: f"{_hedge_latency(PREDICTED_ROW):.2f}",
+    "trunk.latency.hedge": lambda: f"{_hedge_latency(HEDGED_ROW):.1f}",
+    "trunk.latency.ratio": lambda: (
+        f"{_hedge_latency(HEDGED_ROW) / _hedge_latency(PREDICTED_ROW):.1f}"
+    ),
 }
+
+PREDICTED_ROW = r"bending\.yaml \(predicted\)"
+HEDGED_ROW = r"bending\.yaml \(predicted, hedge 2\)"
+
+
+def _hedge_latency(row: str) -> float:
+    """A row's median step (ms) in trunk.log's latency run with ``--hedge 2``."""
+    return _log(
+        "trunk.log", r"(?s)--latency --latency-episodes \d+ --hedge 2\n.*?\n" + row + r"\s+([\d.]+)"
+    )
+
+
+def _hedged_above() -> dict:
+    """The first bend that ends above no compensation in mean |M| with ``hedge: 2``."""
+    for i, row in enumerate(_json("trunk.json")["rows"]):
+        mean, off = row["predicted, hedge 2"]["mean"], row["known"]["mean_off"]
+        if mean > off * (1 + 1e-9):
+            percent = f"{100 * (mean / off - 1):.1f} %"
+            return dict(bend=str(i), mean=f"{mean:.2f}", off=f"{off:.2f}", percent=percent)
+    raise KeyError("no hedged bend above no compensation in trunk.json")
 
 
 def _log_block(file: str, first: int, last: int) -> str:

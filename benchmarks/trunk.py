@@ -9,7 +9,7 @@
         # one bend's |M| and deviations over time, each future (printed; into the log)
     python benchmarks/trunk.py --hedge 2
         # the sensed futures again with wearer.sensing.hedge 2 (added to --out's JSON;
-        # the table printed); with --latency, a row of the hedged step
+        # the table printed); with --latency or --series, a row of the hedged planner
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
@@ -205,11 +205,12 @@ BALANCE_OBJECTIVE = {"terms": [{"kind": "t10_moment", "weight": 0.01},
 centre (1000 N m per metre) beside a small |M| about T10."""
 
 
-def series(base, row: dict, i: int, every: int = 25) -> str:
+def series(base, row: dict, i: int, every: int = 25, hedge: float = 0.0) -> str:
     """One bend's |M| and its compensating limbs' deviations, every ``every`` steps.
 
     For each future (and no compensation): |M| (N m), then each compensating limb's angle
-    minus the uncompensated twin's (deg), the band being +-``delta_max_deg``.
+    minus the uncompensated twin's (deg), the band being +-``delta_max_deg``. ``hedge``:
+    also the predicted trunk with ``wearer.sensing.hedge`` set to it.
     """
     import srl_jax
 
@@ -220,20 +221,24 @@ def series(base, row: dict, i: int, every: int = 25) -> str:
         f"held {m['hold_s']:.2f} s; every {every} steps from t = 0 (|M| N m; limbs' "
         "deviations from the uncompensated twin, deg)"
     ]
-    for future in FUTURES:
-        config = bend_config(base, row, i, future)
+    runs = [(future, base, future) for future in FUTURES]
+    if hedge:
+        hedged = srl_jax.replace(base, {"wearer.sensing.hedge": hedge})
+        runs.append((f"hedge {hedge:g}", hedged, "predicted"))
+    for label, source, future in runs:
+        config = bend_config(source, row, i, future)
         static, params, system = srl_jax.build(config, dtype=jnp.float64)
         result, twin = draw_episode(static, params, system, config, row, i)
         if future == FUTURES[0]:
             off = np.asarray(result.moment_norm_off)[::every]
             lines.append(f"{'no comp. |M|':>18} " + " ".join(f"{x:>5.1f}" for x in off))
         on = np.asarray(result.moment_norm)[::every]
-        lines.append(f"{future + ' |M|':>18} " + " ".join(f"{x:>5.1f}" for x in on))
+        lines.append(f"{label + ' |M|':>18} " + " ".join(f"{x:>5.1f}" for x in on))
         dev = np.degrees(np.asarray(result.theta) - np.asarray(twin.theta))[::every]
         for j in static.compensating:
             name = config.limbs[j].name
             lines.append(
-                f"{future + ' limb ' + name:>18} " + " ".join(f"{x:>5.1f}" for x in dev[:, j])
+                f"{label + ' limb ' + name:>18} " + " ".join(f"{x:>5.1f}" for x in dev[:, j])
             )
     return "\n".join(lines)
 
@@ -506,7 +511,8 @@ def main() -> None:
         "--series",
         type=int,
         default=None,
-        help="only bend N's |M| and limb deviations over time, each future (printed)",
+        help="only bend N's |M| and limb deviations over time, each future (printed; with "
+        "--hedge, also the predicted trunk hedged)",
     )
     parser.add_argument(
         "--hedge",
@@ -554,8 +560,9 @@ def main() -> None:
                   f"{k['mean_off']:>9.2f}")  # fmt: skip
         return
     if args.series is not None:
-        print(f"# python benchmarks/trunk.py --series {args.series} --seed {args.seed}")
-        print(series(base, rows[args.series], args.series))
+        hedge = f" --hedge {args.hedge:g}" if args.hedge else ""
+        print(f"# python benchmarks/trunk.py --series {args.series} --seed {args.seed}{hedge}")
+        print(series(base, rows[args.series], args.series, hedge=args.hedge))
         return
     if args.hedge:
         out = Path(args.out)
