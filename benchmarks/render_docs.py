@@ -517,7 +517,11 @@ FIGURES: dict[str, Callable[[], str]] = {
         f"trunk.{name}.{field}": (
             lambda run=run, field=field, form=form: form(_json("trunk.json")["summary"][run][field])
         )
-        for name, run in (("predicted", "predicted"), ("hedge", "predicted, hedge 2"))
+        for name, run in (
+            ("predicted", "predicted"),
+            ("hedge", "predicted, hedge 2"),
+            ("hedge_every", "predicted, hedge 2, stride 1"),
+        )
         for field, form in (
             ("above_uncompensated_mean", str),
             ("above_uncompensated_max", str),
@@ -536,16 +540,19 @@ FIGURES: dict[str, Callable[[], str]] = {
     "trunk.latency.ratio": lambda: (
         f"{_hedge_latency(HEDGED_ROW) / _hedge_latency(PREDICTED_ROW):.1f}"
     ),
+    "trunk.latency.hedge_every": lambda: f"{_hedge_latency(HEDGED_EVERY_ROW):.1f}",
 }
 
 PREDICTED_ROW = r"bending\.yaml \(predicted\)"
 HEDGED_ROW = r"bending\.yaml \(predicted, hedge 2\)"
+HEDGED_EVERY_ROW = r"bending\.yaml \(predicted, hedge 2, stride 1\)"
 
 
 def _hedge_latency(row: str) -> float:
     """A row's median step (ms) in trunk.log's latency run with ``--hedge 2``."""
     return _log(
-        "trunk.log", r"(?s)--latency --latency-episodes \d+ --hedge 2\n.*?\n" + row + r"\s+([\d.]+)"
+        "trunk.log",
+        r"(?s)--latency --latency-episodes \d+ --hedge 2[^\n]*\n.*?\n" + row + r"\s+([\d.]+)",
     )
 
 

@@ -7,9 +7,10 @@
         # episode each per round (printed; its lines go into the log)
     python benchmarks/trunk.py --series 195
         # one bend's |M| and deviations over time, each future (printed; into the log)
-    python benchmarks/trunk.py --hedge 2
-        # the sensed futures again with wearer.sensing.hedge 2 (added to --out's JSON;
-        # the table printed); with --latency or --series, a row of the hedged planner
+    python benchmarks/trunk.py --hedge 2 [--hedge-stride 5 1]
+        # the sensed futures again with wearer.sensing.hedge 2, for each hedge_stride
+        # (added to --out's JSON; the table printed); with --latency or --series, a row
+        # of the hedged planner for each
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
@@ -30,7 +31,8 @@ episode's own noise seed) and assuming it still (``still``); and without compens
 twin). The disturbance is known in advance, as in the paper. ``--hedge S`` runs the two
 sensed futures again with ``wearer.sensing.hedge`` S (each plan scored on the expected
 trunk and six hedges of it) on the same bends, rows "predicted, hedge S" and "still, hedge
-S" of the table.
+S" of the table; ``--hedge-stride K ...`` with ``wearer.sensing.hedge_stride`` K each (rows
+"..., hedge S, stride K", but for the config's default, :data:`DEFAULT_STRIDE`).
 """
 
 from __future__ import annotations
@@ -55,7 +57,23 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 RESULTS = ROOT / "benchmarks" / "results"
 FUTURES = ("known", "predicted", "still")
+DEFAULT_STRIDE = 5
+"""``wearer.sensing.hedge_stride``'s default (a row with it is labelled without it)."""
 SENSED = ("predicted", "still")
+
+
+def hedged_config(base, hedge: float, stride: int):
+    """``base`` with ``wearer.sensing.hedge`` and ``hedge_stride`` set."""
+    import srl_jax
+
+    return srl_jax.replace(
+        base, {"wearer.sensing.hedge": hedge, "wearer.sensing.hedge_stride": stride}
+    )
+
+
+def hedge_label(hedge: float, stride: int) -> str:
+    """``hedge S``, and ``, stride K`` where K is not the config's default."""
+    return f"hedge {hedge:g}" + ("" if stride == DEFAULT_STRIDE else f", stride {stride}")
 
 
 def physics(n: int, seed: int) -> dict:
@@ -205,12 +223,15 @@ BALANCE_OBJECTIVE = {"terms": [{"kind": "t10_moment", "weight": 0.01},
 centre (1000 N m per metre) beside a small |M| about T10."""
 
 
-def series(base, row: dict, i: int, every: int = 25, hedge: float = 0.0) -> str:
+def series(
+    base, row: dict, i: int, every: int = 25, hedge: float = 0.0, strides=(DEFAULT_STRIDE,)
+) -> str:
     """One bend's |M| and its compensating limbs' deviations, every ``every`` steps.
 
     For each future (and no compensation): |M| (N m), then each compensating limb's angle
     minus the uncompensated twin's (deg), the band being +-``delta_max_deg``. ``hedge``:
-    also the predicted trunk with ``wearer.sensing.hedge`` set to it.
+    also the predicted trunk with ``wearer.sensing.hedge`` set to it, at each of
+    ``strides`` (``hedge_stride``).
     """
     import srl_jax
 
@@ -223,22 +244,24 @@ def series(base, row: dict, i: int, every: int = 25, hedge: float = 0.0) -> str:
     ]
     runs = [(future, base, future) for future in FUTURES]
     if hedge:
-        hedged = srl_jax.replace(base, {"wearer.sensing.hedge": hedge})
-        runs.append((f"hedge {hedge:g}", hedged, "predicted"))
+        for stride in strides:
+            hedged = hedged_config(base, hedge, stride)
+            runs.append((hedge_label(hedge, stride), hedged, "predicted"))
+    width = max(18, *(len(label) + 7 for label, _, _ in runs))
     for label, source, future in runs:
         config = bend_config(source, row, i, future)
         static, params, system = srl_jax.build(config, dtype=jnp.float64)
         result, twin = draw_episode(static, params, system, config, row, i)
         if future == FUTURES[0]:
             off = np.asarray(result.moment_norm_off)[::every]
-            lines.append(f"{'no comp. |M|':>18} " + " ".join(f"{x:>5.1f}" for x in off))
+            lines.append(f"{'no comp. |M|':>{width}} " + " ".join(f"{x:>5.1f}" for x in off))
         on = np.asarray(result.moment_norm)[::every]
-        lines.append(f"{label + ' |M|':>18} " + " ".join(f"{x:>5.1f}" for x in on))
+        lines.append(f"{label + ' |M|':>{width}} " + " ".join(f"{x:>5.1f}" for x in on))
         dev = np.degrees(np.asarray(result.theta) - np.asarray(twin.theta))[::every]
         for j in static.compensating:
             name = config.limbs[j].name
             lines.append(
-                f"{label + ' limb ' + name:>18} " + " ".join(f"{x:>5.1f}" for x in dev[:, j])
+                f"{label + ' limb ' + name:>{width}} " + " ".join(f"{x:>5.1f}" for x in dev[:, j])
             )
     return "\n".join(lines)
 
@@ -369,10 +392,11 @@ def table(results: dict) -> str:
     return "\n".join(lines)
 
 
-def _episode_timer(name: str, future: str | None, hedge: float = 0.0):
+def _episode_timer(name: str, future: str | None, hedge: float = 0.0, stride: int = DEFAULT_STRIDE):
     """A config's control step, compiled: (label, run(e) -> (step times, filter time)).
 
-    ``hedge``: the config with ``wearer.sensing.hedge`` set to it (0: as it is).
+    ``hedge``: the config with ``wearer.sensing.hedge`` set to it (0: as it is), and
+    ``hedge_stride`` to ``stride``.
     """
     import srl_jax
     from srl_jax.control.rollout import uncompensated_peak
@@ -386,7 +410,7 @@ def _episode_timer(name: str, future: str | None, hedge: float = 0.0):
     if future is not None:
         config = srl_jax.replace(config, {"wearer.sensing.future": future})
     if hedge:
-        config = srl_jax.replace(config, {"wearer.sensing.hedge": hedge})
+        config = hedged_config(config, hedge, stride)
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
     sensed = future not in (None, "known")
@@ -414,12 +438,12 @@ def _episode_timer(name: str, future: str | None, hedge: float = 0.0):
         return times, filter_time, scan_time
 
     label = f"{name}.yaml" + (
-        f" ({future}" + (f", hedge {hedge:g})" if hedge else ")") if future else ""
+        f" ({future}" + (f", {hedge_label(hedge, stride)})" if hedge else ")") if future else ""
     )
     return label, run, static.n_steps, random_states
 
 
-def latency(episodes_per_config: int, hedge: float = 0.0) -> str:
+def latency(episodes_per_config: int, hedge: float = 0.0, strides=(DEFAULT_STRIDE,)) -> str:
     """The step's median and 99th percentile (ms) on one core, with the trunk predicted.
 
     Each step is one jitted call from Python, as a controller would make it once a
@@ -428,12 +452,12 @@ def latency(episodes_per_config: int, hedge: float = 0.0) -> str:
     dispatch. The configs take turns, one episode each per round (``episodes_per_config`` rounds,
     the same random start for every config in a round), so that a spell of contention on
     a shared machine falls on all of them alike. ``hedge``: also bending.yaml's predicted
-    step with ``wearer.sensing.hedge`` set to it.
+    step with ``wearer.sensing.hedge`` set to it, at each of ``strides`` (``hedge_stride``).
     """
     runs = [("recommended", None, 0.0), ("bending", "predicted", 0.0), ("bending", "still", 0.0),
             ("bending", "known", 0.0)]  # fmt: skip
     if hedge:
-        runs.append(("bending", "predicted", hedge))
+        runs.extend(("bending", "predicted", hedge, stride) for stride in strides)
     timers = [_episode_timer(*run) for run in runs]
     theta, omega = timers[0][3](episodes_per_config, 1)
     times = [[] for _ in timers]
@@ -458,6 +482,7 @@ def latency(episodes_per_config: int, hedge: float = 0.0) -> str:
     head = (
         f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}"
         + (f" --hedge {hedge:g}" if hedge else "")
+        + _strides_flag(hedge, strides)
         + "\n"
         f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
         f"{platform.node()}, {episodes_per_config} rounds of one episode per config in turn; "
@@ -467,6 +492,13 @@ def latency(episodes_per_config: int, hedge: float = 0.0) -> str:
         f"{'filter ms/step':>14}"
     )
     return head + "\n" + "\n".join(rows)
+
+
+def _strides_flag(hedge: float, strides) -> str:
+    """`` --hedge-stride K ...`` as the command line had it (nothing for the default)."""
+    if not hedge or tuple(strides) == (DEFAULT_STRIDE,):
+        return ""
+    return " --hedge-stride " + " ".join(str(k) for k in strides)
 
 
 def write_motion() -> Path:
@@ -521,6 +553,13 @@ def main() -> None:
         help="only the sensed futures again with wearer.sensing.hedge S (added to --out's JSON)",
     )
     parser.add_argument(
+        "--hedge-stride",
+        type=int,
+        nargs="+",
+        default=[DEFAULT_STRIDE],
+        help="with --hedge: wearer.sensing.hedge_stride K, a run for each K given",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -531,7 +570,7 @@ def main() -> None:
         print(write_motion())
         return
     if args.latency:
-        print(latency(args.latency_episodes, args.hedge))
+        print(latency(args.latency_episodes, args.hedge, args.hedge_stride))
         return
     jax.config.update("jax_enable_x64", True)
     import srl_jax
@@ -561,26 +600,33 @@ def main() -> None:
         return
     if args.series is not None:
         hedge = f" --hedge {args.hedge:g}" if args.hedge else ""
+        hedge += _strides_flag(args.hedge, args.hedge_stride)
         print(f"# python benchmarks/trunk.py --series {args.series} --seed {args.seed}{hedge}")
-        print(series(base, rows[args.series], args.series, hedge=args.hedge))
+        print(
+            series(
+                base, rows[args.series], args.series, hedge=args.hedge, strides=args.hedge_stride
+            )
+        )
         return
     if args.hedge:
         out = Path(args.out)
         saved = json.loads(out.read_text())
         if (saved["meta"]["episodes"], saved["meta"]["seed"]) != (args.episodes, args.seed):
             raise SystemExit(f"--hedge: {out} holds other bends than --episodes and --seed")
-        hedged = srl_jax.replace(base, {"wearer.sensing.hedge": args.hedge})
-        for future in SENSED:
-            label = f"{future}, hedge {args.hedge:g}"
-            start = time.perf_counter()
-            for row, run in zip(saved["rows"], episodes(hedged, rows, future), strict=True):
-                row[label] = run
-            saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
+        for stride in args.hedge_stride:
+            hedged = hedged_config(base, args.hedge, stride)
+            for future in SENSED:
+                label = f"{future}, {hedge_label(args.hedge, stride)}"
+                start = time.perf_counter()
+                for row, run in zip(saved["rows"], episodes(hedged, rows, future), strict=True):
+                    row[label] = run
+                saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
         names = [n for n in saved["rows"][0] if n != "draw"]
         saved["summary"] = summary({n: [row[n] for row in saved["rows"]] for n in names})
         out.write_text(json.dumps(saved, indent=1) + "\n")
-        print(f"# python benchmarks/trunk.py --hedge {args.hedge:g} --episodes {args.episodes} "
-              f"--seed {args.seed}")  # fmt: skip
+        strides = _strides_flag(args.hedge, args.hedge_stride)
+        print(f"# python benchmarks/trunk.py --hedge {args.hedge:g}{strides} --episodes "
+              f"{args.episodes} --seed {args.seed}")  # fmt: skip
         print("\n".join(table(saved).splitlines()[2:-1]))  # the futures' table
         return
     if args.balance:

@@ -302,6 +302,26 @@ def test_bend_sway_and_recorded_motions(paper_config):
     assert state.angle.shape == (csv.shape[0], 3)
 
 
+def test_a_float32_trunk_is_sensed_in_float32(paper_config):
+    """A float32 schedule is filtered (dynamax's filter runs in JAX's default float: in
+    float32 under x64 it failed on its own log-likelihood's carry), its estimates come back
+    in float32 and track the trunk better than its readings do, as in float64."""
+    config = srl_jax.replace(
+        paper_config,
+        {"wearer": {"motion": {"kind": "bend", "flexion_deg": 40, "start_s": 0.2},
+                    "sensing": {"future": "predicted"}}},
+    )  # fmt: skip
+    schedule = build_trunk(config, dtype=jnp.float32)
+    dt = jnp.asarray(0.01, jnp.float32)
+    sensed = sense_trunk(schedule, 250, dt)
+    assert sensed.estimate.dtype == jnp.float32 and sensed.estimate_lag.dtype == jnp.float32
+    truth = trunk_motion(schedule, jnp.maximum(jnp.arange(250) - 1, 0) * dt).angle
+    readings = imu_readings(schedule, 250, dt)[:, :3]
+    error = np.asarray(sensed.estimate[50:, :, 0] - truth[50:], np.float64)
+    noise = np.asarray(readings[50:] - truth[50:], np.float64)
+    assert np.sqrt(np.mean(error**2)) < np.sqrt(np.mean(noise**2))
+
+
 def test_the_filter_tracks_the_trunk_and_the_planner_sees_only_the_past(paper_config):
     """The IMU's readings are the truth latency steps late plus noise; the filter's error
     is below the readings'; a planner's window at t_k depends on nothing after t_k."""
@@ -391,13 +411,15 @@ def test_hedged_futures_are_the_expected_trunk_and_a_start_either_way_on_each_ax
 
 def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
     """configs/bending.yaml's window at 0.5 s with ``sensing.hedge`` 1: a plan's cost is the
-    mean of its costs on the seven futures' windows, each a window of its own (the
-    expected trunk's, and that trunk starting to move either way on each axis); its
-    filtered plan and feasibility are the expected window's (the limbs' own); the smooth
-    cost is the mean of theirs. Without the hedge, the expected window alone."""
+    mean of its costs on the seven futures (the expected trunk, and that trunk starting to
+    move either way on each axis), each computed here on that future's own Task, row-major
+    (another code path than the window's), the expected one's over every period start and
+    each hedge's over every ``hedge_stride``-th (5); the smooth cost likewise. Its filtered plan
+    and feasibility are the expected window's (the limbs' own). Without the hedge, the
+    expected window alone."""
     from srl_jax.physics.trunk import hedged_futures
     from srl_jax.task.task import make_task
-    from srl_jax.task.window import hedged_window, window_task
+    from srl_jax.task.window import SMOOTHING_NM, hedged_window, window_task
 
     config = srl_jax.replace(
         load_config(CONFIGS / "bending.yaml"),
@@ -407,49 +429,81 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
     params = params._replace(trunk=sense_trunk(params.trunk, static.n_steps, params.dt))
     scenario = srl_jax.app.experiments.scenario_of(config, "2-1", dtype=jnp.float64)
     comp = jnp.asarray(static.compensating)
-    t_k, periods = 0.5, static.horizon
+    t_k, periods, dt = 0.5, static.horizon, params.dt
     rng = np.random.default_rng(4)
     plans = jnp.asarray(rng.normal(0.0, 0.3, (6, periods, len(static.compensating))))
+    stride = params.trunk.hedge_stride
+    assert 1 < stride < periods
+
+    def states(r, dev0, v0):  # the deviation and relative rate (P, c) of accelerations r
+        v = v0 + dt * (jnp.cumsum(r, 0) - r)
+        step = v * dt + 0.5 * r * dt**2
+        return dev0 + jnp.cumsum(step, 0) - step, v
 
     @jax.jit
     def windows(plans):
-        times = t_k + jnp.arange(periods + 1) * params.dt
+        times = t_k + jnp.arange(periods + 1) * dt
         nominal = paper_nominal(static, params, scenario, times, seen_at=jnp.asarray(t_k))
         theta = nominal.theta[0, comp] + jnp.asarray([0.05, -0.02, 0.1])
         omega = nominal.omega[0, comp] + jnp.asarray([0.1, 0.0, -0.2])
+        nom = [x[:periods, comp] for x in nominal[:3]]
 
         def make(nom):
             return make_task(static, system, params, nom)
 
-        def window(task):
-            return window_task(task, theta, omega, 250 - 50)
+        def window(task, futures=1, stride=1):
+            return window_task(task, theta, omega, 250 - 50, futures=futures, stride=stride)
 
-        def build(nom):
-            return window(make(nom))
+        def reference(task, r, smooth, every):  # () the plan's cost on one future's Task
+            dev, v = states(r, theta - nom[0][0], omega - nom[1][0])
+            rows = jnp.arange(0, periods, every)
+            squares = task.squares(rows, *(x[rows] for x in (nom[0] + dev, nom[1] + v, nom[2] + r)))
+            return sum(jnp.sqrt(x + (SMOOTHING_NM**2 if smooth else 0.0)) for x in squares).mean()
 
         hedged = hedged_window(make, window, nominal, params)
-        lead = jnp.arange(periods + 1) * params.dt + params.trunk.estimate_lag
+        lead = jnp.arange(periods + 1) * dt + params.trunk.estimate_lag
         futures = hedged_futures(params.trunk, nominal.load.trunk, lead)
-        each = []
-        for i in range(7):
-            moving = jax.tree.map(lambda x, i=i: x[i], futures)
-            load = dataclasses.replace(nominal.load, trunk=moving)
-            each.append(build(nominal._replace(load=load)))
+        tasks = [
+            make(nominal._replace(load=dataclasses.replace(nominal.load, trunk=moving)))
+            for moving in (jax.tree.map(lambda x, i=i: x[i], futures) for i in range(7))
+        ]
+        evaluated = jax.vmap(hedged.evaluate)(plans)
+        smooth = jax.vmap(hedged.smooth_cost)(plans)
+        expected = window(tasks[0])
+        own = jax.vmap(expected.evaluate)(plans)
+
+        def each(r, smooth):  # (7,) the plan's costs on the futures, here
+            every = [1] + [stride] * 6
+            return jnp.stack(
+                [reference(t, r, smooth, e) for t, e in zip(tasks, every, strict=True)]
+            )
+
+        exact = jax.vmap(lambda r: each(r, False))(evaluated.r)
+        smoothed = jax.vmap(lambda r: each(r, True))(plans)
         plain = hedged_window(make, window, nominal, params._replace(trunk=dataclasses.replace(
             params.trunk, hedge=0.0)))  # fmt: skip
-        scored = lambda w: (jax.vmap(w.evaluate)(plans), jax.vmap(w.smooth_cost)(plans))  # noqa: E731
-        return scored(hedged), [scored(w) for w in each], scored(plain)
+        unhedged = (jax.vmap(plain.evaluate)(plans), jax.vmap(plain.smooth_cost)(plans))
+        return (
+            evaluated,
+            smooth,
+            own,
+            exact,
+            smoothed,
+            unhedged,
+            jax.vmap(expected.smooth_cost)(plans),
+        )
 
-    (hedged, smooth), each, (plain, plain_smooth) = windows(plans)
-    costs = np.stack([np.asarray(e[0].cost) for e in each])
-    assert np.all(np.isfinite(costs))
-    assert np.min(np.ptp(costs, axis=0)) > 0.1  # the futures differ by more than 0.1 N m
-    np.testing.assert_allclose(hedged.cost, costs.mean(0), rtol=1e-12)
-    np.testing.assert_allclose(smooth, np.mean([e[1] for e in each], 0), rtol=1e-12)
-    np.testing.assert_array_equal(hedged.r, each[0][0].r)
-    np.testing.assert_array_equal(hedged.ok, each[0][0].ok)
-    np.testing.assert_array_equal(plain.cost, each[0][0].cost)
-    np.testing.assert_array_equal(plain_smooth, each[0][1])
+    evaluated, smooth, own, exact, smoothed, (plain, plain_smooth), own_smooth = windows(plans)
+    exact, smoothed = np.asarray(exact), np.asarray(smoothed)
+    assert np.all(np.isfinite(exact)) and bool(np.all(evaluated.ok))
+    assert np.min(np.ptp(exact, axis=1)) > 0.1  # the futures differ by more than 0.1 N m
+    np.testing.assert_allclose(evaluated.cost, exact.mean(1), rtol=1e-12)
+    np.testing.assert_allclose(smooth, smoothed.mean(1), rtol=1e-12)
+    np.testing.assert_array_equal(evaluated.r, own.r)
+    np.testing.assert_array_equal(evaluated.ok, own.ok)
+    np.testing.assert_allclose(own.cost, exact[:, 0], rtol=1e-12)  # the reference's own check
+    np.testing.assert_array_equal(plain.cost, own.cost)
+    np.testing.assert_array_equal(plain_smooth, own_smooth)
 
 
 def _bend_195(hedge: float):

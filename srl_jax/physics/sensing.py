@@ -71,28 +71,30 @@ def sense_trunk(schedule: TrunkSchedule, n_steps: int, dt: Array) -> TrunkSchedu
     )
 
     dtype = schedule.pivot.dtype
-    f1, q1 = transition(jnp.asarray(dt, dtype), schedule.rate_time, schedule.rate_std)
+    # dynamax runs its filter in JAX's default float (its log-likelihood starts as a Python
+    # float), so the filter runs in that, and its estimates are cast back to the schedule's.
+    work = jnp.result_type(float)
+    rate_time, rate_std = schedule.rate_time.astype(work), schedule.rate_std.astype(work)
+    f1, q1 = transition(jnp.asarray(dt, work), rate_time, rate_std)
     # State (angle_x, angle_y, angle_z, rate_x, rate_y, rate_z): one 2-state model per axis.
-    eye = jnp.eye(3, dtype=dtype)
+    eye = jnp.eye(3, dtype=work)
     f = jnp.block([[f1[0, 0] * eye, f1[0, 1] * eye], [f1[1, 0] * eye, f1[1, 1] * eye]])
     q = jnp.block([[q1[0, 0] * eye, q1[0, 1] * eye], [q1[1, 0] * eye, q1[1, 1] * eye]])
-    r = jnp.diag(jnp.repeat(schedule.noise**2, 3))
-    start_std = jnp.concatenate(
-        [jnp.full(3, 0.2, dtype), jnp.full(3, 1.0, dtype) * schedule.rate_std]
-    )
+    r = jnp.diag(jnp.repeat(schedule.noise.astype(work) ** 2, 3))
+    start_std = jnp.concatenate([jnp.full(3, 0.2, work), jnp.full(3, 1.0, work) * rate_std])
     params = ParamsLGSSM(
-        initial=ParamsLGSSMInitial(mean=jnp.zeros(6, dtype), cov=jnp.diag(start_std**2)),
+        initial=ParamsLGSSMInitial(mean=jnp.zeros(6, work), cov=jnp.diag(start_std**2)),
         dynamics=ParamsLGSSMDynamics(
-            weights=f, bias=jnp.zeros(6, dtype), input_weights=jnp.zeros((6, 0), dtype), cov=q
+            weights=f, bias=jnp.zeros(6, work), input_weights=jnp.zeros((6, 0), work), cov=q
         ),
         emissions=ParamsLGSSMEmissions(
-            weights=jnp.eye(6, dtype=dtype),
-            bias=jnp.zeros(6, dtype),
-            input_weights=jnp.zeros((6, 0), dtype),
+            weights=jnp.eye(6, dtype=work),
+            bias=jnp.zeros(6, work),
+            input_weights=jnp.zeros((6, 0), work),
             cov=r,
         ),
     )
-    readings = imu_readings(schedule, n_steps, dt)
+    readings = imu_readings(schedule, n_steps, dt).astype(work)
     means = lgssm_filter(params, readings).filtered_means
     estimate = jnp.stack([means[:, :3], means[:, 3:]], -1)
     return dataclasses.replace(

@@ -191,7 +191,7 @@ def world_to_h(trunk, vector: Array) -> Array:
         "latency",
         "key",
     ],
-    meta_fields=["kind", "future", "hedge"],
+    meta_fields=["kind", "future", "hedge", "hedge_stride"],
 )
 @dataclasses.dataclass(frozen=True)
 class TrunkSchedule:
@@ -209,7 +209,8 @@ class TrunkSchedule:
     ``predicted`` or ``still`` (:mod:`srl_jax.physics.sensing`: the planner at step k sees
     the filter's ``estimate[k]`` (3, 2) of the angles and rates at ``t_k - estimate_lag``
     and extrapolates it, or holds its angles). ``hedge`` (static): with a future not
-    known, a receding planner's plans are also scored on :func:`hedged_futures` (0: not).
+    known, a receding planner's plans are also scored on :func:`hedged_futures` (0: not),
+    each hedge at every ``hedge_stride``-th period start of the window (static).
 
     Attributes:
         target: (3,) the bend's angles (rad).
@@ -247,6 +248,7 @@ class TrunkSchedule:
     kind: str = "bend"
     future: str = "known"
     hedge: float = 0.0
+    hedge_stride: int = 1
 
 
 def _minimum_jerk(x: Array) -> tuple[Array, Array, Array]:

@@ -221,7 +221,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         if config.peak_ratchet:  # and the applied plan's own predicted peak
             peak = jnp.minimum(peak, inputs.plan.cap)
 
-        def window(task):
+        def window(task, futures=1, stride=1):
             return window_task(
                 task,
                 inputs.theta,
@@ -230,6 +230,8 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
                 inputs.previous,
                 inputs.window_model,
                 peak,
+                futures,
+                stride,
             )
 
         def make(nominal):

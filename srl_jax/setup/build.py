@@ -436,6 +436,7 @@ def _trunk_schedule(config: Config, dtype, body: Body | None) -> TrunkSchedule |
         kind=motion.kind,
         future=sensing.future,
         hedge=sensing.hedge,
+        hedge_stride=sensing.hedge_stride,
     )
 
 

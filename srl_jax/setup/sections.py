@@ -543,6 +543,10 @@ class SensingConfig(StrictModel):
             plan best on their mean; 0: the expected future alone. A known future has
             nothing to hedge against (the hedge is off), and the held planner, which
             has no plan to score on them, refuses one.
+        hedge_stride: with ``hedge`` (closed form), a plan's cost on each of the six
+            hedges is its mean over every this many period starts of the window (the
+            expected future's over every one): fewer rows to score, where |M| changes
+            little from one period to the next; 1: every period start.
     """
 
     future: Literal["known", "predicted", "still"] = "known"
@@ -554,6 +558,7 @@ class SensingConfig(StrictModel):
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
     disturbance_future: Literal["known", "predicted"] = "known"
     hedge: Annotated[float, Field(strict=True, ge=0, le=5, allow_inf_nan=False)] = 0.0
+    hedge_stride: Annotated[int, Field(strict=True, ge=1, le=100)] = 5
 
 
 class BalanceConfig(StrictModel):

@@ -162,7 +162,9 @@ def term_models(
     return list(zip(parts, bases, strict=True))
 
 
-def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, lanes=None) -> Array:
+def _limb_major_square(
+    fixed, basis, theta, omega, alpha, extra=None, lanes=None, spread=None
+) -> Array:
     """|fixed + basis(state)|^2 (K,) from limb-major states (c, K) each; ``fixed`` (K, 3).
 
     The terms of :func:`~srl_jax.physics.dynamics.moment_components`, summed limb by limb
@@ -173,8 +175,12 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, lanes=None
     ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``lanes``:
     a moving trunk's per-row part of the term (:func:`_frame_lanes`), or None; its
     features share the limb's cos and sin, and its lanes of c and s carry the still
-    basis's coefficients of c and s.
+    basis's coefficients of c and s. ``spread``: where the states (c, P) are given once for
+    K rows of several trunks (``fixed``, ``extra`` and ``lanes`` have K rows), the map of
+    a (P,) value to its (K,) rows: what does not depend on the trunk is computed once.
     """
+    blocks = (lambda x: x) if spread is None else spread  # noqa: E731
+
     parts = [fixed[:, k] + basis.constant[k] for k in range(3)]
     if extra is not None:
         parts = [part + extra[:, k] for k, part in enumerate(parts)]
@@ -187,12 +193,13 @@ def _limb_major_square(fixed, basis, theta, omega, alpha, extra=None, lanes=None
         features = (c, s, -al * s - w2 * c, al * c - w2 * s, al)
         if lanes is None:
             for k in range(3):
-                parts[k] = parts[k] + sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+                still = sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
+                parts[k] = parts[k] + blocks(still)
             continue
         cc, cs = c * c, c * s
-        moving = (c, s, cc, cs, om * s, om * c, om * cs, om * cc, om)
+        moving = tuple(blocks(x) for x in (c, s, cc, cs, om * s, om * c, om * cs, om * cc, om))
         for k in range(3):
-            still = sum(x * basis.basis[i, f, k] for f, x in enumerate(features) if f >= 2)
+            still = blocks(sum(x * basis.basis[i, f, k] for f, x in enumerate(features) if f >= 2))
             parts[k] = parts[k] + still + sum(x * lanes[f][i, k] for f, x in enumerate(moving))
     parts = kept_cotangent(parts)  # the gradient's components once (core.fusion)
     return sum(part**2 for part in parts)
@@ -306,23 +313,40 @@ class Task(NamedTuple):
         """Whether a compensating joint has a range (static; never analytic)."""
         return self.terms is None and has_ranges(self.system, self.config)
 
-    def squares(self, rows, theta, omega, alpha, limb_axis: int = -1) -> tuple[Array, ...]:
+    def squares(
+        self, rows, theta, omega, alpha, limb_axis: int = -1, spread=None
+    ) -> tuple[Array, ...]:
         """Each wrench term's square |K_t (M, F)|^2 (K,) at the nominal rows (K,).
 
         The compensating limbs are at the given states, (K, c) each (``limb_axis=-1``) or
         limb-major (c, K) (``limb_axis=0``: contiguous rows, fast forward and backward);
         the other limbs are on their nominal. Without an objective: ``(|M|^2,)``.
+        ``spread``: the states are given at P rows for the K ``rows`` of several trunks'
+        futures (:func:`srl_jax.task.window.hedged_window`), and ``spread`` maps a value
+        (..., P) to its (..., K) rows; in closed form, limb-major, what the trunk does not
+        change is computed once.
         """
+        if spread is not None:
+
+            def repeat(x: Array) -> Array:  # the states at the K rows
+                return spread(x) if limb_axis == 0 else spread(x.T).T
+
+            if self.terms is None or limb_axis != 0:
+                theta, omega, alpha = repeat(theta), repeat(omega), repeat(alpha)
+                return self.squares(rows, theta, omega, alpha, limb_axis)
         if self.terms is not None:
             if limb_axis == 0:
-                extras = self._load_terms(rows, theta, omega, alpha, limb_axis, with_frame=False)
+                states = (theta, omega, alpha)
+                if spread is not None and self.loaded is not None and self.loaded[1].n_loads:
+                    states = tuple(repeat(x) for x in states)
+                extras = self._load_terms(rows, *states, limb_axis, with_frame=False)
                 lanes = self.loaded[4] if self.loaded is not None else None
                 if lanes is None:
                     lanes = (None,) * len(self.terms)
                 else:
                     lanes = jax.tree.map(lambda x: jnp.take(x, rows, axis=-1), lanes)
                 return tuple(
-                    _limb_major_square(fixed[rows], basis, theta, omega, alpha, extra, lane)
+                    _limb_major_square(fixed[rows], basis, theta, omega, alpha, extra, lane, spread)
                     for (fixed, basis), extra, lane in zip(self.terms, extras, lanes, strict=True)
                 )
             extras = self._load_terms(rows, theta, omega, alpha, limb_axis)

@@ -35,6 +35,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from srl_jax.physics.feasibility import filter_plan, period_interval, predict, stopping_point
@@ -44,7 +45,13 @@ from srl_jax.physics.mjx_scoring import select_outputs, window_outputs, wrench_s
 from srl_jax.physics.trunk import hedged_futures
 from srl_jax.task.task import Task
 
-__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "hedged_window", "window_task"]
+__all__ = [
+    "SMOOTHING_NM",
+    "PlanEvaluation",
+    "WindowTask",
+    "hedged_window",
+    "window_task",
+]
 
 SMOOTHING_NM = 0.01
 """The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
@@ -185,7 +192,15 @@ def _window_ranges(task: Task, dtype) -> tuple[Array, ...] | None:
 
 
 def window_task(
-    task: Task, theta, omega, remaining, previous=None, model=None, peak=None
+    task: Task,
+    theta,
+    omega,
+    remaining,
+    previous=None,
+    model=None,
+    peak=None,
+    futures: int = 1,
+    stride: int = 1,
 ) -> WindowTask:
     """The window's task of one step: a plan r (P, c) filtered and scored by ``task``.
 
@@ -204,6 +219,12 @@ def window_task(
             inside the episode is infeasible (``excess`` then includes its excess over it,
             relative), the uncompensated episode's peak with ``peak_guard``; None: no bound.
             For a config without an objective (|M| is the cost's only term).
+        futures: (static) analytic backend: ``task``'s rows are this many blocks of the
+            same nominal, each with its own trunk (:func:`hedged_window`): the window's P +
+            1 rows, then each hedge's every ``stride``-th of them. A plan is filtered once
+            and scored on every block (a hedge at every ``stride``-th period start), its
+            cost the mean of the blocks' costs, its ``top`` and ``excess`` the largest.
+        stride: (static) with ``futures`` > 1, the hedges' rows: every this many periods.
     """
     config, params, nominal = task.config, task.params, task.nominal
     comp = jnp.asarray(config.compensating)
@@ -218,10 +239,48 @@ def window_task(
     weight = (rows < remaining).astype(theta.dtype)
     ranges = _window_ranges(task, theta.dtype)
     exact = fast = limit = None
+    # The task's rows a plan is scored at: the window's P, then each hedge's every
+    # stride-th period start in its block of rows (:func:`hedged_window`).
+    n_hedges = futures - 1
+    coarse = np.arange(0, periods, stride)
+    block = len(range(0, periods + 1, stride))
+    scored = rows
+    if n_hedges:
+        starts = periods + 1 + block * np.arange(n_hedges)[:, None]
+        scored = jnp.concatenate([rows, jnp.asarray((starts + np.arange(len(coarse))).ravel())])
+
+    def spread(x: Array, axis: int = -1) -> Array:  # (..., P) at the window's rows -> scored
+        if not n_hedges:
+            return x
+        return jnp.concatenate([x] + [jnp.take(x, coarse, axis)] * n_hedges, axis)
+
+    def split(x: Array) -> list[tuple[Array, Array]]:
+        """A value at the scored rows (K,): per future (values, weights) of its rows."""
+        if not n_hedges:
+            return [(x, weight)]
+        hedges = x[periods:].reshape(n_hedges, len(coarse))
+        return [(x[:periods], weight), (hedges, weight[coarse])]
+
+    def block_costs(blocks) -> list[Array]:  # each future's weighted mean, () or (F - 1,)
+        return [jnp.sum(w * n, -1) / jnp.maximum(jnp.sum(w), 1.0) for n, w in blocks]
+
+    def mean_cost(costs: list[Array]) -> Array:  # the futures' mean of their costs
+        if len(costs) == 1:
+            return costs[0]
+        return jnp.mean(jnp.concatenate([jnp.atleast_1d(c) for c in costs]))
+
+    def largest(blocks, value) -> Array:  # the largest of value(n, w) over the futures
+        return functools.reduce(jnp.maximum, [jnp.max(value(n, w)) for n, w in blocks])
+
     if task.terms is not None:
 
         def squares(theta_c, omega_c, alpha_c):  # limb-major (c, P) each
-            return task.squares(rows, theta_c, omega_c, alpha_c, limb_axis=0)
+            return task.squares(
+                scored, theta_c, omega_c, alpha_c, limb_axis=0, spread=spread if n_hedges else None
+            )
+
+    elif n_hedges:
+        raise ValueError("window_task: futures > 1 is for the analytic backend only")
 
     else:
         exact = _mjx_window(task)
@@ -287,17 +346,19 @@ def window_task(
             norm = functools.reduce(operator.add, [jnp.sqrt(x) for x in parts])
             top = None
             if peak is not None:  # |M| (no objective: the only part) within the peak
-                top = jnp.max(jnp.where(weight > 0, norm, 0.0))
-                over = jnp.where(weight > 0, norm / peak - 1.0, -1.0)
-                over = jnp.max(over) - peak_tolerance
+                blocks = split(norm)
+                top = largest(blocks, lambda n, w: jnp.where(w > 0, n, 0.0))
+                over = largest(blocks, lambda n, w: jnp.where(w > 0, n / peak - 1.0, -1.0))
+                over = over - peak_tolerance
                 excess = over if limit is None else jnp.maximum(excess, over)
                 ok &= over <= 0.0
             if jerk:
-                norm = norm + jerk_cost(r)
+                norm = norm + spread(jerk_cost(r))
             if balance:
-                norm = norm + task.balance_at(rows, theta_nom + dev, omega_nom + v)
-            cost = jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
-            cost = jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf)
+                states = (spread(x, 0) for x in (theta_nom + dev, omega_nom + v))
+                norm = norm + task.balance_at(scored, *states)
+            costs = block_costs(split(norm))
+            cost = mean_cost([jnp.where(ok & jnp.isfinite(c), c, jnp.inf) for c in costs])
             return PlanEvaluation(cost, r, ok, excess, top)
 
         return evaluate
@@ -323,10 +384,11 @@ def window_task(
             parts = fast(dev.T, v.T, r.T)[0]
         norm = smooth_norm(parts)
         if jerk:
-            norm = norm + jerk_cost(r.T)
+            norm = norm + spread(jerk_cost(r.T))
         if balance:
-            norm = norm + task.balance_at(rows, theta_nom + dev.T, omega_nom + v.T)
-        return jnp.sum(weight * norm) / jnp.maximum(jnp.sum(weight), 1.0)
+            states = (spread(x, 0) for x in (theta_nom + dev.T, omega_nom + v.T))
+            norm = norm + task.balance_at(scored, *states)
+        return mean_cost(block_costs(split(norm)))
 
     def project(r: Array) -> Array:
         return filter_plan(dev0, v0, r, dt, box_lo, box_hi, a_max, delta, ranges=ranges)[0]
@@ -366,22 +428,29 @@ def window_task(
 
 
 def hedged_window(
-    make: Callable[[Any], Task], window: Callable[[Task], WindowTask], nominal: Any, params: Any
+    make: Callable[[Any], Task], window: Callable[..., WindowTask], nominal: Any, params: Any
 ) -> WindowTask:
     """The window of ``nominal``, its plans scored on the trunk's hedged futures if any.
 
     ``make(nominal)`` is the step's :class:`~srl_jax.task.task.Task` along ``nominal`` (its
-    loads carry the trunk the planner expects), ``window(task)`` its :class:`WindowTask`.
-    Where the trunk's future is not known and ``params.trunk.hedge`` > 0
-    (``wearer.sensing.hedge``), a plan is scored on the expected trunk and six hedges of it
-    (:func:`~srl_jax.physics.trunk.hedged_futures`): its cost is the mean of its costs on
-    the seven (+inf where it is on any), its ``excess`` and ``top`` the largest. The seven
-    Tasks are made once a step and share what the trunk does not change
-    (:meth:`~srl_jax.task.task.Task.trunk_parts`); a plan's filter and feasibility are the
-    limbs' own (joint coordinates, whatever the trunk does) and are computed once, not per
-    future (``vmap`` over the futures' parts leaves them unbatched). Everything else (the
-    first period's interval, the weights, ``norm_at``) is the expected future's. Otherwise
-    ``window(make(nominal))``.
+    loads carry the trunk the planner expects), ``window(task, futures=1)`` its
+    :class:`WindowTask`. Where the trunk's future is not known and ``params.trunk.hedge`` >
+    0 (``wearer.sensing.hedge``), a plan is scored on the expected trunk and six hedges of
+    it (:func:`~srl_jax.physics.trunk.hedged_futures`): its cost is the mean of its costs on
+    the seven (+inf where it is on any), its ``excess`` and ``top`` the largest. A plan's
+    filter and feasibility are the limbs' own (joint coordinates, whatever the trunk does)
+    and are computed once, not per future; everything else (the first period's interval,
+    the weights, ``norm_at``) is the expected future's. Otherwise ``window(make(nominal))``.
+
+    In closed form the seven futures are one Task over seven blocks of rows, each the same
+    nominal with its own trunk: the expected trunk's at the window's every row, each
+    hedge's at every ``hedge_stride``-th (``wearer.sensing.hedge_stride``; ``window_task``'s
+    ``futures`` and ``stride``), so a hedge's cost is its mean over every
+    ``hedge_stride``-th period start. A plan is scored, and differentiated, in one pass
+    over the blocks' rows, as one future's rows are, and what the trunk does not change
+    (the limbs' cos, sin and rates) is computed once. On an MJX model the seven Tasks
+    share what the trunk does not change (:meth:`~srl_jax.task.task.Task.trunk_parts`)
+    and are mapped over (``vmap``), each at every period start.
     """
     trunk = params.trunk
     if trunk is None or trunk.future == "known" or not trunk.hedge:
@@ -389,11 +458,38 @@ def hedged_window(
     rows = jnp.arange(nominal.theta.shape[0], dtype=nominal.theta.dtype)
     lead = rows * params.dt + trunk.estimate_lag  # since the estimate the planner extrapolates
     futures = hedged_futures(trunk, nominal.load.trunk, lead)
+    n_futures = futures.angle.shape[0]
+
+    # Closed form: one Task over the futures' blocks of rows, the expected trunk's at every
+    # row, each hedge's at every hedge_stride-th.
+    stride = trunk.hedge_stride
+    coarse = np.arange(0, nominal.theta.shape[0], stride)
+
+    def blocks(x: Array) -> Array:  # (R, ...) -> the futures' rows, every future's alike
+        return jnp.concatenate([x] + [x[coarse]] * (n_futures - 1))
+
+    def each_trunk(x: Array) -> Array:  # (F, R, ...) -> the futures' rows
+        return jnp.concatenate([x[0]] + [x[i, coarse] for i in range(1, n_futures)])
+
+    stacked_load = dataclasses.replace(
+        jax.tree.map(blocks, dataclasses.replace(nominal.load, trunk=None)),
+        trunk=jax.tree.map(each_trunk, futures),
+    )
+    stacked = make(
+        nominal._replace(
+            theta=blocks(nominal.theta),
+            omega=blocks(nominal.omega),
+            alpha=blocks(nominal.alpha),
+            load=stacked_load,
+        )
+    )
+    if stacked.terms is not None:
+        return window(stacked, futures=n_futures, stride=stride)
 
     def task_on(moving) -> Task:
         return make(nominal._replace(load=dataclasses.replace(nominal.load, trunk=moving)))
 
-    # The seven Tasks made once, batched only in what the trunk changes.
+    # An MJX model: the seven Tasks made once, batched only in what the trunk changes.
     expected = task_on(jax.tree.map(lambda x: x[0], futures))
     parts = jax.vmap(lambda moving: task_on(moving).trunk_parts())(futures)
 
