@@ -45,13 +45,7 @@ from srl_jax.physics.mjx_scoring import select_outputs, window_outputs, wrench_s
 from srl_jax.physics.trunk import hedged_futures
 from srl_jax.task.task import Task
 
-__all__ = [
-    "SMOOTHING_NM",
-    "PlanEvaluation",
-    "WindowTask",
-    "hedged_window",
-    "window_task",
-]
+__all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "hedged_window", "window_task"]
 
 SMOOTHING_NM = 0.01
 """The smooth cost's |M| is sqrt(|M|^2 + s^2) with this s (N m), so that its gradient is
@@ -243,9 +237,9 @@ def window_task(
     # stride-th period start in its block of rows (:func:`hedged_window`).
     n_hedges = futures - 1
     coarse = np.arange(0, periods, stride)
-    block = len(range(0, periods + 1, stride))
     scored = rows
-    if n_hedges:
+    if n_hedges:  # the expected trunk's P + 1 rows, then the hedges' blocks, alike
+        block = (nominal.theta.shape[0] - periods - 1) // n_hedges
         starts = periods + 1 + block * np.arange(n_hedges)[:, None]
         scored = jnp.concatenate([rows, jnp.asarray((starts + np.arange(len(coarse))).ravel())])
 
