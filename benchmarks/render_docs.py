@@ -541,6 +541,16 @@ FIGURES: dict[str, Callable[[], str]] = {
         f"{_hedge_latency(HEDGED_ROW) / _hedge_latency(PREDICTED_ROW):.1f}"
     ),
     "trunk.latency.hedge_every": lambda: f"{_hedge_latency(HEDGED_EVERY_ROW):.1f}",
+    "trunk.shared.bends": lambda: str(len(_json("trunk.json")["shared_prefix"])),
+    "trunk.shared.kept": lambda: str(
+        sum(max(r["ratio"]) <= 1.05 for r in _json("trunk.json")["shared_prefix"])
+    ),
+    "trunk.shared.lowest": lambda: (
+        f"{min(r['bound'] for r in _json('trunk.json')['shared_prefix']):.3f}"
+    ),
+    "trunk.shared.highest": lambda: (
+        f"{max(r['bound'] for r in _json('trunk.json')['shared_prefix']):.3f}"
+    ),
 }
 
 PREDICTED_ROW = r"bending\.yaml \(predicted\)"

@@ -11,6 +11,10 @@
         # the sensed futures again with wearer.sensing.hedge 2, for each hedge_stride
         # (added to --out's JSON; the table printed); with --latency or --series, a row
         # of the hedged planner for each
+    python benchmarks/trunk.py --shared-prefix 12
+        # the N bends furthest from the oracle, each with two other bends from its start:
+        # the best plans that cannot tell them apart before the bend is read (added to
+        # --out's JSON; the table printed)
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
@@ -263,6 +267,110 @@ def series(
             lines.append(
                 f"{label + ' limb ' + name:>{width}} " + " ".join(f"{x:>5.1f}" for x in dev[:, j])
             )
+    return "\n".join(lines)
+
+
+def partners(motion: dict) -> list[dict]:
+    """Two other bends of the benchmark's range that start as ``motion`` does: its flexion at
+    the range's other end, its lateral and axial angles kept, then turned the other way."""
+    flexion = 10.0 if motion["flexion_deg"] >= 35.0 else 60.0
+    first = dict(motion, flexion_deg=flexion)
+    return [first, dict(first, lateral_deg=-motion["lateral_deg"], axial_deg=-motion["axial_deg"])]
+
+
+def shared_prefix(base, row: dict, i: int) -> dict:
+    """The best any planner can do on bend i and its :func:`partners` without telling them
+    apart before the bend starts (``srl_jax.control.offline.solve_shared_prefix``).
+
+    The three futures share the plan until the IMU's first reading of the bend arrives (the
+    first period start after ``start_s``, ``latency_steps`` late), as if it were noiseless
+    and read at once; after it each future has its own plan. Each future's reference is the
+    oracle's mean |M| (the planner knowing that future). The shared plans minimise the mean
+    of the three ratios: every planner that cannot tell the bends apart sooner has one of
+    them at least that far above its oracle. Solved from four starts (each oracle's plan,
+    and no compensation); the lowest feasible one is kept.
+    """
+    import srl_jax
+    from srl_jax.app.experiments import scenario_of
+    from srl_jax.control.offline import (
+        VIOLATION_TOLERANCE,
+        OptimumSettings,
+        evaluate_plan,
+        solve_shared_prefix,
+    )
+
+    motions = [row["motion"], *partners(row["motion"])]
+    config = bend_config(base, row, i, "known")
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    comp = np.asarray(static.compensating)
+    futures, oracles, plans = [], [], []
+    for motion in motions:
+        draw = dict(row, motion=motion)
+        future = bend_config(base, draw, i, "known")
+        result, _ = draw_episode(static, params, system, future, draw, i)
+        futures.append(params._replace(trunk=srl_jax.build_trunk(future, dtype=jnp.float64)))
+        oracles.append(float(np.mean(result.moment_norm)))
+        plans.append(np.asarray(result.alpha)[:, comp])
+    theta0, omega0 = np.radians(row["theta0_deg"]), np.radians(row["omega0_deg_s"])
+    scenario = scenario_of(config, theta0=theta0, omega0=omega0, dtype=jnp.float64)
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *futures)
+    sensing = base.wearer.sensing
+    dt = config.planner.control_period_s
+    shared = int(np.floor(row["motion"]["start_s"] / dt)) + 1 + sensing.latency_steps
+    plans = np.stack(plans)
+    starts = [plans[f, :shared] for f in range(len(motions))] + [np.zeros_like(plans[0, :shared])]
+    refs = jnp.asarray(oracles)
+    found = []
+    for prefix in starts:
+        out, ratios, violation = solve_shared_prefix(
+            static, OptimumSettings(), system, stacked, scenario, refs,
+            jnp.asarray(prefix), jnp.asarray(plans[:, shared:]),
+        )  # fmt: skip
+        if float(violation) <= VIOLATION_TOLERANCE:
+            found.append((float(jnp.mean(ratios)), np.asarray(out)))
+    if not found:
+        raise RuntimeError(f"bend {i}: no start reached a feasible shared plan")
+    bound, best = min(found, key=lambda x: x[0])
+    means = [
+        float(np.mean(evaluate_plan(static, system, f, scenario, jnp.asarray(a)).moment_norm))
+        for f, a in zip(futures, best, strict=True)
+    ]
+    return dict(
+        bend=i,
+        shared_steps=shared,
+        motions=motions,
+        oracle=oracles,
+        shared_mean=means,
+        ratio=[m / o for m, o in zip(means, oracles, strict=True)],
+        bound=float(np.mean([m / o for m, o in zip(means, oracles, strict=True)])),
+        starts_bounds=sorted(b for b, _ in found),
+    )
+
+
+def shared_prefix_table(found: list[dict], saved: dict) -> str:
+    """One line per bend: its three futures' ratios with the shared plans, their mean (no
+    planner that cannot tell them apart sooner does better on all three) and their max
+    (these plans do that well on all three), beside the sensing planners' ratio on the bend
+    itself."""
+    labels = [n for n in ("predicted", "predicted, hedge 2") if n in saved["rows"][0]]
+    head = (f"{'bend':>5} {'shared to':>9} {'bend':>7} {'partner 1':>10} {'partner 2':>10} "
+            f"{'mean':>7} {'max':>7} {'starts (mean)':>15}")  # fmt: skip
+    head += "".join(f" {n:>19}" for n in labels)
+    lines = [head]
+    for r in found:
+        row = saved["rows"][r["bend"]]
+        spread = f"{r['starts_bounds'][0]:.4f}-{r['starts_bounds'][-1]:.4f}"
+        line = (f"{r['bend']:>5d} {r['shared_steps'] * 0.01:>8.2f}s "
+                + " ".join(f"{x:>{w}.4f}" for x, w in zip(r["ratio"], (7, 10, 10), strict=True))
+                + f" {r['bound']:>7.4f} {max(r['ratio']):>7.4f} {spread:>15}")  # fmt: skip
+        line += "".join(f" {row[n]['mean'] / row['known']['mean']:>19.4f}" for n in labels)
+        lines.append(line)
+    kept = sum(max(r["ratio"]) <= 1.05 for r in found)
+    above = sum(r["bound"] > 1.05 for r in found)
+    lines.append(
+        f"on {kept} of {len(found)} bends' starts one plan shared until the bend is read keeps "
+        f"all three within 5 % of their oracles (max <= 1.05); on {above}, none can (mean > 1.05)"
+    )
     return "\n".join(lines)
 
 
@@ -540,6 +648,14 @@ def main() -> None:
         "rerun knowing the future with the peak guard off",
     )
     parser.add_argument(
+        "--shared-prefix",
+        type=int,
+        default=0,
+        help="only the N bends where 'predicted' is furthest from the oracle (--out's rows): "
+        "the best plans that cannot tell each from two other bends before it starts "
+        "(added to --out's JSON)",
+    )
+    parser.add_argument(
         "--series",
         type=int,
         default=None,
@@ -579,6 +695,26 @@ def main() -> None:
     results = {"meta": dict(episodes=args.episodes, seed=args.seed, jax=jax.__version__,
                             machine=platform.node())}  # fmt: skip
     start = time.perf_counter()
+    if args.shared_prefix:
+        out = Path(args.out)
+        saved = json.loads(out.read_text())
+        ratio = [r["predicted"]["mean"] / r["known"]["mean"] for r in saved["rows"]]
+        worst = list(np.argsort(ratio)[::-1][: args.shared_prefix])
+        start = time.perf_counter()
+        found = [shared_prefix(base, draws(args.episodes, args.seed)[i], int(i)) for i in worst]
+        saved["shared_prefix"] = found
+        saved["meta"]["seconds_shared_prefix"] = time.perf_counter() - start
+        out.write_text(json.dumps(saved, indent=1) + "\n")
+        flag = f"--shared-prefix {args.shared_prefix} --seed {args.seed}"
+        print(f"# python benchmarks/trunk.py {flag}")
+        print(
+            f"the {args.shared_prefix} bends where 'predicted' is furthest from the oracle, each "
+            "with two other bends from its start (flexion at the range's other end; lateral "
+            "and axial as it, then reversed): mean |M| over each one's oracle, the plans shared "
+            "until the bend is read (noiseless, one period late), then each future's own"
+        )
+        print(shared_prefix_table(found, saved))
+        return
     results["physics"] = physics(args.states, args.seed)
     results["meta"]["seconds_physics"] = time.perf_counter() - start
     rows = draws(args.episodes, args.seed)

@@ -115,8 +115,8 @@ def test_moving_frame_matches_mujoco_on_both_backends(paper_config):
     )
     only_trunk = with_trunk(None, trunk)
     state = [jnp.asarray(x) for x in (q, v, a)]
-    got = np.asarray(wrench_at_t10(system, *state, closed))
-    bare = np.asarray(wrench_at_t10(system, *state, only_trunk))
+    got = np.asarray(jax.jit(wrench_at_t10)(system, *state, closed))
+    bare = np.asarray(jax.jit(wrench_at_t10)(system, *state, only_trunk))
     out = np.asarray(jax.jit(mjx_outputs)(msys, *state, on_sites))
     worst = 0.0
     spec = mujoco.MjSpec.from_string(xml)
@@ -521,6 +521,7 @@ def _bend_195(hedge: float):
     return config, theta0, omega0
 
 
+@pytest.mark.slow
 def test_the_receding_planner_plans_on_the_hedged_futures():
     """A short receding episode of bend 195 with ``sensing.hedge`` 2 takes other plans than
     without (the step scores on the hedged window, not the expected trunk's alone), and
@@ -1193,3 +1194,56 @@ def test_the_episode_figure_shows_the_trunk_and_the_balance():
     np.testing.assert_allclose(
         balance["centre of mass from the support's centre"], result.com_support
     )
+
+
+def test_plans_shared_until_the_bend_is_read_cost_what_knowing_it_saves():
+    """``solve_shared_prefix`` (docs/trunk.md's "What no planner can know"): two futures,
+    the trunk bending to the left or to the right, one plan until halfway. The result
+    keeps every constraint, is scored as the episode scores it, is no better than each
+    future's own optimum, and no worse than the best shared plan tried (either future's
+    own optimum applied to both); and not knowing costs (its mean ratio above 1)."""
+    from srl_jax.app.experiments import scenario_of
+    from srl_jax.control.offline import (
+        VIOLATION_TOLERANCE,
+        OptimumSettings,
+        evaluate_plan,
+        solve_optimum,
+        solve_shared_prefix,
+    )
+
+    bending = load_config(CONFIGS / "bending.yaml")
+    bend = {"kind": "bend", "start_s": 0.05, "duration_s": 0.3, "hold_s": 0.1}
+    configs = [
+        srl_jax.replace(
+            bending,
+            {
+                "planner.n_steps": 30,
+                "planner.alpha_max_deg_s2": 300.0,
+                "wearer": {"motion": dict(bend, lateral_deg=side), "sensing": {"future": "known"}},
+            },
+        )  # fmt: skip
+        for side in (20.0, -20.0)
+    ]
+    static, params, system = srl_jax.build(configs[0], dtype=jnp.float64)
+    futures = [params._replace(trunk=build_trunk(c, dtype=jnp.float64)) for c in configs]
+    theta0, omega0 = np.radians([40.0, -70.0, -20.0]), np.radians([10.0, -10.0, 20.0])
+    scenario = scenario_of(configs[0], theta0=theta0, omega0=omega0, dtype=jnp.float64)
+    settings, zeros = OptimumSettings(), jnp.zeros((30, 3))
+    own = [solve_optimum(static, settings, system, p, scenario, zeros) for p in futures]
+    refs = jnp.asarray([float(value) for _, value, _ in own])
+
+    def ratios_of(plans):
+        norms = [evaluate_plan(static, system, p, scenario, a).moment_norm for p, a in
+                 zip(futures, plans, strict=True)]  # fmt: skip
+        return np.asarray([float(jnp.mean(n)) for n in norms]) / np.asarray(refs)
+
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *futures)
+    plans, ratios, violation = solve_shared_prefix(
+        static, settings, system, stacked, scenario, refs, zeros[:15], jnp.zeros((2, 15, 3))
+    )
+    assert float(violation) <= VIOLATION_TOLERANCE
+    np.testing.assert_array_equal(plans[0, :15], plans[1, :15])
+    np.testing.assert_allclose(ratios_of(plans), ratios, rtol=1e-9)
+    tried = min(ratios_of([plan, plan]).mean() for plan, _, _ in own)
+    bound = float(np.mean(ratios))
+    assert 1.01 < bound <= tried + 1e-9, (bound, tried)

@@ -64,12 +64,16 @@ __all__ = [
     "VIOLATION_TOLERANCE",
     "EpisodeProblem",
     "OptimumSettings",
+    "SharedPlans",
+    "augmented_lagrangian",
     "deviation_of",
     "episode_problem",
     "evaluate_plan",
     "optimise_episode",
     "progress_bar",
+    "shared_prefix_problem",
     "solve_optimum",
+    "solve_shared_prefix",
 ]
 
 
@@ -213,51 +217,152 @@ def solve_optimum(
         the band and the ranges, rad/s^2 for the box, a fraction for an actuator limit).
     """
     objective, constraints = episode_problem(config, settings, system, params, scenario)
+    return augmented_lagrangian(objective, constraints, alpha_init, settings)
 
-    def lagrangian(alpha, lam, rho):
-        g = constraints(alpha)
+
+def augmented_lagrangian(
+    objective: Callable, constraints: Callable, x_init, settings: OptimumSettings
+) -> tuple:
+    """Minimise ``objective(x)`` subject to ``constraints(x) <= 0`` from ``x_init`` (a pytree).
+
+    The multiplier loop of :func:`solve_optimum` (``settings.outer`` updates of
+    ``settings.inner`` L-BFGS iterations each), for any smooth problem over the plan.
+
+    Returns:
+        x, its objective, and its largest constraint violation (>= 0).
+    """
+
+    def lagrangian(x, lam, rho):
+        g = constraints(x)
         shifted = jnp.maximum(0.0, g + lam / rho)
-        return objective(alpha) + 0.5 * rho * jnp.sum(shifted**2) - 0.5 * jnp.sum(lam**2) / rho
+        return objective(x) + 0.5 * rho * jnp.sum(shifted**2) - 0.5 * jnp.sum(lam**2) / rho
 
     optimizer = optax.lbfgs()
 
-    def minimise(alpha, lam, rho):
-        f = lambda x: lagrangian(x, lam, rho)  # noqa: E731
+    def minimise(x, lam, rho):
+        f = lambda y: lagrangian(y, lam, rho)  # noqa: E731
         value_and_grad = optax.value_and_grad_from_state(f)
 
         def body(carry, _):
-            x, state = carry
-            value, grad = value_and_grad(x, state=state)
-            updates, state = optimizer.update(grad, state, x, value=value, grad=grad, value_fn=f)
-            return (optax.apply_updates(x, updates), state), None
+            y, state = carry
+            value, grad = value_and_grad(y, state=state)
+            updates, state = optimizer.update(grad, state, y, value=value, grad=grad, value_fn=f)
+            return (optax.apply_updates(y, updates), state), None
 
-        (alpha, _), _ = jax.lax.scan(
-            body, (alpha, optimizer.init(alpha)), None, length=settings.inner
-        )
-        return alpha
+        (x, _), _ = jax.lax.scan(body, (x, optimizer.init(x)), None, length=settings.inner)
+        return x
 
     def outer(carry, _):
-        alpha, lam, rho, last = carry
-        alpha = minimise(alpha, lam, rho)
-        g = constraints(alpha)
+        x, lam, rho, last = carry
+        x = minimise(x, lam, rho)
+        g = constraints(x)
         lam = jnp.maximum(0.0, lam + rho * g)
         violation = jnp.max(jnp.maximum(g, 0.0))
         # Raise the penalty only while the violation does not shrink fast enough.
         rho = jnp.where(violation > settings.shrink * last, rho * settings.rho_growth, rho)
         if settings.progress:
-            jax.debug.callback(_report, objective(alpha), violation)
-        return (alpha, lam, rho, jnp.minimum(violation, last)), None
+            jax.debug.callback(_report, objective(x), violation)
+        return (x, lam, rho, jnp.minimum(violation, last)), None
 
-    g0 = constraints(alpha_init)
+    g0 = constraints(x_init)
     carry = (
-        alpha_init,
+        x_init,
         jnp.zeros_like(g0),
         jnp.asarray(settings.rho0, g0.dtype),
         jnp.asarray(jnp.inf, g0.dtype),
     )
-    (alpha, _, _, _), _ = jax.lax.scan(outer, carry, None, length=settings.outer)
-    violation = jnp.max(jnp.maximum(constraints(alpha), 0.0))
-    return alpha, objective(alpha), violation
+    (x, _, _, _), _ = jax.lax.scan(outer, carry, None, length=settings.outer)
+    violation = jnp.max(jnp.maximum(constraints(x), 0.0))
+    return x, objective(x), violation
+
+
+class SharedPlans(NamedTuple):
+    """The unknowns of :func:`shared_prefix_problem`.
+
+    Attributes:
+        prefix: (k, c) the accelerations of the first k steps, the same in every future.
+        suffix: (F, T - k, c) each future's accelerations after them.
+    """
+
+    prefix: Array
+    suffix: Array
+
+    def plans(self) -> Array:
+        """(F, T, c): each future's whole plan."""
+        n = self.suffix.shape[0]
+        prefix = jnp.broadcast_to(self.prefix, (n, *self.prefix.shape))
+        return jnp.concatenate([prefix, self.suffix], axis=1)
+
+
+def shared_prefix_problem(
+    config: PlannerConfig,
+    settings: OptimumSettings,
+    system,
+    futures: PlannerParams,
+    scenario: Scenario,
+    references: Array,
+) -> EpisodeProblem:
+    r"""The best plans that cannot tell F futures apart for their first k steps.
+
+    ``futures`` holds F planner parameters stacked on a leading axis (the same system and
+    start, other trunk motions, say); a :class:`SharedPlans` x gives each future f its plan
+    alpha_f, the same in every future until step k (a non-anticipativity constraint). The
+    problem
+
+        minimise  (1/F) sum_f J_f(alpha_f) / references_f
+        subject to every future's constraints of :func:`episode_problem`
+
+    bounds any planner that sees nothing of which future it is in before step k: for every
+    such plan the largest ratio is at least the mean ratio, so at least this problem's
+    minimum. Like the optimum it is solved locally (the problem is not convex): the bound
+    holds as far as the local minimum is the global one. The objective is kept in the
+    references' units (times their mean), as the optimum's is.
+    """
+    scale = jnp.mean(references)
+
+    def objective(x: SharedPlans):
+        values = jax.vmap(
+            lambda p, a: episode_problem(config, settings, system, p, scenario).objective(a)
+        )(futures, x.plans())
+        return jnp.mean(values / references) * scale
+
+    def constraints(x: SharedPlans):
+        g = jax.vmap(
+            lambda p, a: episode_problem(config, settings, system, p, scenario).constraints(a)
+        )(futures, x.plans())
+        return g.ravel()
+
+    return EpisodeProblem(objective, constraints)
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def solve_shared_prefix(
+    config: PlannerConfig,
+    settings: OptimumSettings,
+    system: System,
+    futures: PlannerParams,
+    scenario: Scenario,
+    references: Array,
+    prefix: Array,
+    suffix: Array,
+) -> tuple[Array, Array, Array]:
+    """Solve :func:`shared_prefix_problem` by the augmented Lagrangian.
+
+    It starts from ``prefix`` (k, c) and ``suffix`` (F, T - k, c).
+
+    Returns:
+        The plans (F, T, c), each future's objective over its reference (F,; their mean is
+        the bound), and the largest constraint violation (>= 0, as :func:`solve_optimum`'s).
+    """
+    problem = shared_prefix_problem(config, settings, system, futures, scenario, references)
+    x, _, violation = augmented_lagrangian(
+        problem.objective, problem.constraints, SharedPlans(prefix, suffix), settings
+    )
+    plans = x.plans()
+    values = jax.vmap(
+        lambda p, a: episode_problem(config, settings, system, p, scenario).objective(a)
+    )(futures, plans)
+    return plans, values / references, violation
 
 
 VIOLATION_TOLERANCE = 1e-7
