@@ -25,7 +25,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import srl_jax  # noqa: E402
-from srl_jax.app.experiments import scenario_of  # noqa: E402
+from srl_jax.app.experiments import for_case, scenario_of  # noqa: E402
 
 PERTURBATIONS = (1e-7, -1e-7, 3e-7, -3e-7)
 SEEDS = (1, 2, 3, 4, 5)
@@ -40,9 +40,11 @@ def moved_start(config, case: str, eps: float):
     """The case's episode (float64) from its start moved by ``eps`` rad in every angle.
 
     Every compensating limb's angle: a moving limb that does not compensate keeps its
-    nominal start (configs/drilling.yaml's limb 1).
+    nominal start (configs/drilling.yaml's limb 1). A case with its own ``wearer``
+    (configs/bending.yaml's ``lateral``, ``recorded``) runs with it.
     """
     scenario = scenario_of(config, case, dtype=jnp.float64)
+    config = for_case(config, case)
     theta0, omega0 = np.asarray(scenario.theta0), np.asarray(scenario.omega0)
     moving = config.moving_limbs
     moved = np.asarray([i in config.compensating_limbs for i in moving], float)

@@ -521,6 +521,7 @@ FIGURES: dict[str, Callable[[], str]] = {
             ("predicted", "predicted"),
             ("hedge", "predicted, hedge 2"),
             ("hedge_every", "predicted, hedge 2, stride 1"),
+            ("prior", "predicted, prior"),
         )
         for field, form in (
             ("above_uncompensated_mean", str),
@@ -541,6 +542,9 @@ FIGURES: dict[str, Callable[[], str]] = {
         f"{_hedge_latency(HEDGED_ROW) / _hedge_latency(PREDICTED_ROW):.1f}"
     ),
     "trunk.latency.hedge_every": lambda: f"{_hedge_latency(HEDGED_EVERY_ROW):.1f}",
+    "trunk.latency.prior": lambda: f"{_prior_latency(PRIOR_ROW):.2f}",
+    "trunk.latency.prior_predicted": lambda: f"{_prior_latency(PREDICTED_ROW):.2f}",
+    "trunk.latency.prior_hedge": lambda: f"{_prior_latency(HEDGED_ROW):.2f}",
     "trunk.shared.bends": lambda: str(len(_json("trunk.json")["shared_prefix"])),
     "trunk.shared.kept": lambda: str(
         sum(max(r["ratio"]) <= 1.05 for r in _json("trunk.json")["shared_prefix"])
@@ -556,6 +560,15 @@ FIGURES: dict[str, Callable[[], str]] = {
 PREDICTED_ROW = r"bending\.yaml \(predicted\)"
 HEDGED_ROW = r"bending\.yaml \(predicted, hedge 2\)"
 HEDGED_EVERY_ROW = r"bending\.yaml \(predicted, hedge 2, stride 1\)"
+PRIOR_ROW = r"bending\.yaml \(predicted, prior\)"
+
+
+def _prior_latency(row: str) -> float:
+    """A row's median step (ms) in trunk.log's latency run with ``--prior``."""
+    return _log(
+        "trunk.log",
+        r"(?s)--latency --latency-episodes \d+ --hedge 2 --prior\n.*?\n" + row + r"\s+([\d.]+)",
+    )
 
 
 def _hedge_latency(row: str) -> float:

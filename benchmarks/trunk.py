@@ -75,6 +75,19 @@ def hedged_config(base, hedge: float, stride: int):
     )
 
 
+PRIOR_POSTURES = [{"flexion_deg": 35.0, "duration_s": 1.0}, {"duration_s": 1.0}]
+"""``--prior``'s ``wearer.sensing.hedge_postures``: a forward bend to the middle of the
+benchmark's range of flexion (10 to 60 deg) over the middle of its durations (0.5 to 1.5
+s), and upright (lateral and axial at their range's middle, 0)."""
+
+
+def prior_config(base):
+    """``base`` with :data:`PRIOR_POSTURES` as its hedges (no ``hedge``)."""
+    import srl_jax
+
+    return srl_jax.replace(base, {"wearer.sensing.hedge_postures": PRIOR_POSTURES})
+
+
 def hedge_label(hedge: float, stride: int) -> str:
     """``hedge S``, and ``, stride K`` where K is not the config's default."""
     return f"hedge {hedge:g}" + ("" if stride == DEFAULT_STRIDE else f", stride {stride}")
@@ -500,11 +513,17 @@ def table(results: dict) -> str:
     return "\n".join(lines)
 
 
-def _episode_timer(name: str, future: str | None, hedge: float = 0.0, stride: int = DEFAULT_STRIDE):
+def _episode_timer(
+    name: str,
+    future: str | None,
+    hedge: float = 0.0,
+    stride: int = DEFAULT_STRIDE,
+    prior: bool = False,
+):
     """A config's control step, compiled: (label, run(e) -> (step times, filter time)).
 
     ``hedge``: the config with ``wearer.sensing.hedge`` set to it (0: as it is), and
-    ``hedge_stride`` to ``stride``.
+    ``hedge_stride`` to ``stride``; ``prior``: with :data:`PRIOR_POSTURES` (:func:`prior_config`).
     """
     import srl_jax
     from srl_jax.control.rollout import uncompensated_peak
@@ -519,6 +538,8 @@ def _episode_timer(name: str, future: str | None, hedge: float = 0.0, stride: in
         config = srl_jax.replace(config, {"wearer.sensing.future": future})
     if hedge:
         config = hedged_config(config, hedge, stride)
+    if prior:
+        config = prior_config(config)
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
     sensed = future not in (None, "known")
@@ -548,10 +569,14 @@ def _episode_timer(name: str, future: str | None, hedge: float = 0.0, stride: in
     label = f"{name}.yaml" + (
         f" ({future}" + (f", {hedge_label(hedge, stride)})" if hedge else ")") if future else ""
     )
+    if prior:
+        label = label[:-1] + ", prior)"
     return label, run, static.n_steps, random_states
 
 
-def latency(episodes_per_config: int, hedge: float = 0.0, strides=(DEFAULT_STRIDE,)) -> str:
+def latency(
+    episodes_per_config: int, hedge: float = 0.0, strides=(DEFAULT_STRIDE,), prior: bool = False
+) -> str:
     """The step's median and 99th percentile (ms) on one core, with the trunk predicted.
 
     Each step is one jitted call from Python, as a controller would make it once a
@@ -560,12 +585,15 @@ def latency(episodes_per_config: int, hedge: float = 0.0, strides=(DEFAULT_STRID
     dispatch. The configs take turns, one episode each per round (``episodes_per_config`` rounds,
     the same random start for every config in a round), so that a spell of contention on
     a shared machine falls on all of them alike. ``hedge``: also bending.yaml's predicted
-    step with ``wearer.sensing.hedge`` set to it, at each of ``strides`` (``hedge_stride``).
+    step with ``wearer.sensing.hedge`` set to it, at each of ``strides`` (``hedge_stride``);
+    ``prior``: and with :data:`PRIOR_POSTURES`.
     """
     runs = [("recommended", None, 0.0), ("bending", "predicted", 0.0), ("bending", "still", 0.0),
             ("bending", "known", 0.0)]  # fmt: skip
     if hedge:
         runs.extend(("bending", "predicted", hedge, stride) for stride in strides)
+    if prior:
+        runs.append(("bending", "predicted", 0.0, DEFAULT_STRIDE, True))
     timers = [_episode_timer(*run) for run in runs]
     theta, omega = timers[0][3](episodes_per_config, 1)
     times = [[] for _ in timers]
@@ -591,6 +619,7 @@ def latency(episodes_per_config: int, hedge: float = 0.0, strides=(DEFAULT_STRID
         f"# python benchmarks/trunk.py --latency --latency-episodes {episodes_per_config}"
         + (f" --hedge {hedge:g}" if hedge else "")
         + _strides_flag(hedge, strides)
+        + (" --prior" if prior else "")
         + "\n"
         f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
         f"{platform.node()}, {episodes_per_config} rounds of one episode per config in turn; "
@@ -676,6 +705,12 @@ def main() -> None:
         help="with --hedge: wearer.sensing.hedge_stride K, a run for each K given",
     )
     parser.add_argument(
+        "--prior",
+        action="store_true",
+        help="only the sensed futures again with PRIOR_POSTURES as wearer.sensing."
+        "hedge_postures (rows '..., prior', added to --out's JSON)",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -686,7 +721,7 @@ def main() -> None:
         print(write_motion())
         return
     if args.latency:
-        print(latency(args.latency_episodes, args.hedge, args.hedge_stride))
+        print(latency(args.latency_episodes, args.hedge, args.hedge_stride, args.prior))
         return
     jax.config.update("jax_enable_x64", True)
     import srl_jax
@@ -743,6 +778,24 @@ def main() -> None:
                 base, rows[args.series], args.series, hedge=args.hedge, strides=args.hedge_stride
             )
         )
+        return
+    if args.prior:
+        out = Path(args.out)
+        saved = json.loads(out.read_text())
+        if (saved["meta"]["episodes"], saved["meta"]["seed"]) != (args.episodes, args.seed):
+            raise SystemExit(f"--prior: {out} holds other bends than --episodes and --seed")
+        for future in SENSED:
+            label = f"{future}, prior"
+            start = time.perf_counter()
+            for row, run in zip(saved["rows"], episodes(prior_config(base), rows, future),
+                                strict=True):  # fmt: skip
+                row[label] = run
+            saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
+        names = [n for n in saved["rows"][0] if n != "draw"]
+        saved["summary"] = summary({n: [row[n] for row in saved["rows"]] for n in names})
+        out.write_text(json.dumps(saved, indent=1) + "\n")
+        print(f"# python benchmarks/trunk.py --prior --episodes {args.episodes} --seed {args.seed}")
+        print("\n".join(table(saved).splitlines()[2:-1]))  # the futures' table
         return
     if args.hedge:
         out = Path(args.out)

@@ -409,10 +409,63 @@ def test_hedged_futures_are_the_expected_trunk_and_a_start_either_way_on_each_ax
     np.testing.assert_array_equal(futures.pivot, np.broadcast_to(PIVOT, (7, 40, 3)))
 
 
+def test_a_posture_hedge_moves_from_the_expected_trunk_to_the_posture():
+    """``sensing.hedge_postures``: each posture's future leaves the expected trunk at the
+    estimate (lead 0) and is at the posture, still, once its move's duration has passed;
+    rate and acceleration the angle's derivatives; after the six of ``hedge``."""
+    from srl_jax.physics.trunk import hedged_futures
+
+    postures = [{"flexion_deg": 35.0, "duration_s": 1.0}, {"axial_deg": 10.0, "duration_s": 0.4}]
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"wearer.sensing.hedge": 1.0, "wearer.sensing.hedge_postures": postures},
+    )
+    schedule = build_trunk(config, dtype=jnp.float64)
+    rng = np.random.default_rng(5)
+    lead = jnp.asarray(np.concatenate([[0.0], np.sort(rng.uniform(0.0, 1.5, 39))]))
+    t = jnp.asarray(lead)
+    # A smooth expected motion, its rate and acceleration its derivatives in lead.
+    w = jnp.asarray([1.3, 0.7, 2.1])
+    expected = TrunkState(0.2 * jnp.sin(w * t[:, None]), 0.2 * w * jnp.cos(w * t[:, None]),
+                          -0.2 * w**2 * jnp.sin(w * t[:, None]),
+                          jnp.broadcast_to(jnp.asarray(PIVOT), (40, 3)))  # fmt: skip
+    futures = jax.jit(hedged_futures)(schedule, expected, lead)
+    assert futures.angle.shape == (9, 40, 3)
+    plain = hedged_futures(
+        dataclasses.replace(schedule, postures=jnp.zeros((0, 4))), expected, lead
+    )
+    np.testing.assert_allclose(futures.angle[:7], plain.angle, atol=1e-15)  # the seven as before
+    for p, posture in enumerate(postures):
+        f = jax.tree.map(lambda x, i=7 + p: np.asarray(x[i]), futures)
+        target = np.radians([posture.get(k, 0.0) for k in ("flexion_deg", "lateral_deg",
+                                                             "axial_deg")])  # fmt: skip
+        np.testing.assert_allclose(f.angle[0], expected.angle[0], atol=1e-15)
+        done = np.asarray(lead) >= posture["duration_s"]
+        assert done.any() and (~done).any()
+        np.testing.assert_allclose(f.angle[done], np.broadcast_to(target, f.angle[done].shape),
+                                   atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(f.rate[done], 0.0, atol=1e-15)
+        h = 1e-6
+        ahead, behind = (
+            jax.tree.map(lambda x, i=7 + p: np.asarray(x[i]),
+                         hedged_futures(schedule, TrunkState(
+                             0.2 * jnp.sin(w * (t + dh)[:, None]),
+                             0.2 * w * jnp.cos(w * (t + dh)[:, None]),
+                             -0.2 * w**2 * jnp.sin(w * (t + dh)[:, None]), expected.pivot),
+                             lead + dh))
+            for dh in (h, -h)
+        )  # fmt: skip
+        inner = (np.asarray(lead) > h) & (np.abs(np.asarray(lead) - posture["duration_s"]) > h)
+        for name, derivative in (("angle", "rate"), ("rate", "acceleration")):
+            fd = (getattr(ahead, name) - getattr(behind, name)) / (2 * h)
+            np.testing.assert_allclose(fd[inner], getattr(f, derivative)[inner], atol=1e-6)
+
+
 def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
-    """configs/bending.yaml's window at 0.5 s with ``sensing.hedge`` 1: a plan's cost is the
-    mean of its costs on the seven futures (the expected trunk, and that trunk starting to
-    move either way on each axis), each computed here on that future's own Task, row-major
+    """configs/bending.yaml's window at 0.5 s with ``sensing.hedge`` 1 and two
+    ``hedge_postures``: a plan's cost is the mean of its costs on the nine futures (the
+    expected trunk, that trunk starting to move either way on each axis, and moving to each
+    posture), each computed here on that future's own Task, row-major
     (another code path than the window's), the expected one's over every period start and
     each hedge's over every ``hedge_stride``-th (5); the smooth cost likewise. Its filtered plan
     and feasibility are the expected window's (the limbs' own). Without the hedge, the
@@ -423,10 +476,13 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
 
     config = srl_jax.replace(
         load_config(CONFIGS / "bending.yaml"),
-        {"planner.plan.horizon_s": 0.1, "wearer.sensing.hedge": 1.0},
-    )
+        {"planner.plan.horizon_s": 0.1, "wearer.sensing.hedge": 1.0,
+         "wearer.sensing.hedge_postures": [{"flexion_deg": 35.0, "duration_s": 1.0},
+                                           {"lateral_deg": -10.0, "duration_s": 0.8}]},
+    )  # fmt: skip
     static, params, system = srl_jax.build(config, dtype=jnp.float64)
     params = params._replace(trunk=sense_trunk(params.trunk, static.n_steps, params.dt))
+    assert params.trunk.hedges == 8
     scenario = srl_jax.app.experiments.scenario_of(config, "2-1", dtype=jnp.float64)
     comp = jnp.asarray(static.compensating)
     t_k, periods, dt = 0.5, static.horizon, params.dt
@@ -465,15 +521,15 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
         futures = hedged_futures(params.trunk, nominal.load.trunk, lead)
         tasks = [
             make(nominal._replace(load=dataclasses.replace(nominal.load, trunk=moving)))
-            for moving in (jax.tree.map(lambda x, i=i: x[i], futures) for i in range(7))
+            for moving in (jax.tree.map(lambda x, i=i: x[i], futures) for i in range(9))
         ]
         evaluated = jax.vmap(hedged.evaluate)(plans)
         smooth = jax.vmap(hedged.smooth_cost)(plans)
         expected = window(tasks[0])
         own = jax.vmap(expected.evaluate)(plans)
 
-        def each(r, smooth):  # (7,) the plan's costs on the futures, here
-            every = [1] + [stride] * 6
+        def each(r, smooth):  # (9,) the plan's costs on the futures, here
+            every = [1] + [stride] * 8
             return jnp.stack(
                 [reference(t, r, smooth, e) for t, e in zip(tasks, every, strict=True)]
             )
@@ -481,7 +537,7 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
         exact = jax.vmap(lambda r: each(r, False))(evaluated.r)
         smoothed = jax.vmap(lambda r: each(r, True))(plans)
         plain = hedged_window(make, window, nominal, params._replace(trunk=dataclasses.replace(
-            params.trunk, hedge=0.0)))  # fmt: skip
+            params.trunk, hedge=0.0, postures=jnp.zeros((0, 4)))))  # fmt: skip
         unhedged = (jax.vmap(plain.evaluate)(plans), jax.vmap(plain.smooth_cost)(plans))
         return (
             evaluated,

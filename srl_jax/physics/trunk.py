@@ -190,6 +190,7 @@ def world_to_h(trunk, vector: Array) -> Array:
         "noise",
         "latency",
         "key",
+        "postures",
     ],
     meta_fields=["kind", "future", "hedge", "hedge_stride"],
 )
@@ -210,7 +211,8 @@ class TrunkSchedule:
     the filter's ``estimate[k]`` (3, 2) of the angles and rates at ``t_k - estimate_lag``
     and extrapolates it, or holds its angles). ``hedge`` (static): with a future not
     known, a receding planner's plans are also scored on :func:`hedged_futures` (0: not),
-    each hedge at every ``hedge_stride``-th period start of the window (static).
+    each hedge at every ``hedge_stride``-th period start of the window (static), and on a
+    move to each of ``postures`` (P >= 1).
 
     Attributes:
         target: (3,) the bend's angles (rad).
@@ -227,6 +229,8 @@ class TrunkSchedule:
         noise: (2,) the IMU's white noise: angles (rad) and rates (rad/s), standard deviations.
         latency: () int, control periods between a motion and its reading.
         key: the PRNG key of the IMU's noise.
+        postures: (P, 4) postures the wearer may move to (``wearer.sensing.hedge_postures``):
+            flexion, lateral, axial (rad) and the move's duration (s); (0, 4): none.
     """
 
     target: Array
@@ -245,10 +249,19 @@ class TrunkSchedule:
     noise: Array
     latency: Array
     key: Array
+    postures: Array
     kind: str = "bend"
     future: str = "known"
     hedge: float = 0.0
     hedge_stride: int = 1
+
+    @property
+    def hedges(self) -> int:
+        """How many hedged futures a plan is also scored on (static).
+
+        Six with ``hedge``, and one per posture.
+        """
+        return 6 * (self.hedge > 0) + self.postures.shape[0]
 
 
 def _minimum_jerk(x: Array) -> tuple[Array, Array, Array]:
@@ -334,28 +347,52 @@ def trunk_at(
 
 
 def hedged_futures(schedule: TrunkSchedule, expected: TrunkState, lead: Array) -> TrunkState:
-    """The expected trunk and six hedges: values (7, ..., 3), the expected one first.
+    """The expected trunk and its hedges: values (1 + H, ..., 3), the expected one first.
 
-    Hedge i adds to the expected motion the filter's model's mean motion (:func:`extrapolate`)
-    from rest at a rate of +-``hedge`` x ``rate_std`` on one axis, started when the estimate
-    was (``lead`` (...,) s before each time: the window's row times minus the estimate's):
-    the wearer who starts to flex, bend sideways or turn now, either way.
+    With ``hedge`` > 0, hedge i adds to the expected motion the filter's model's mean motion
+    (:func:`extrapolate`) from rest at a rate of +-``hedge`` x ``rate_std`` on one axis,
+    started when the estimate was (``lead`` (...,) s before each time: the window's row
+    times minus the estimate's): the wearer who starts to flex, bend sideways or turn now,
+    either way (six futures). Then, for each of ``postures`` (angles X, duration d), the
+    wearer who moves from the expected motion to X in a minimum-jerk move started then:
+
+        angle = e + (X - e) s(lead / d)
+
+    (e the expected angle at each time, s the minimum-jerk profile; the rates and
+    accelerations its derivatives in time).
 
     Args:
-        schedule: the trunk's :class:`TrunkSchedule` (``hedge`` > 0).
+        schedule: the trunk's :class:`TrunkSchedule` (``hedges`` > 0).
         expected: the :class:`TrunkState` the planner expects (values (..., 3)).
         lead: (...) time since the estimate of each of ``expected``'s instants (s).
     """
-    step = schedule.hedge * schedule.rate_std
-    eye = jnp.eye(3, dtype=expected.angle.dtype)
-    rates = jnp.concatenate([jnp.zeros((1, 3), eye.dtype), step * eye, -step * eye])
-    rates = rates.reshape((7,) + (1,) * jnp.ndim(lead) + (3,))
-    zero = jnp.zeros_like(rates)
-    moved = extrapolate(zero, rates, jnp.asarray(lead)[..., None], schedule.rate_time)
-    angle, rate, acc = (
-        x + y
-        for x, y in zip((expected.angle, expected.rate, expected.acceleration), moved, strict=True)
-    )
+    e = (expected.angle, expected.rate, expected.acceleration)
+    if schedule.hedge > 0:  # the expected trunk (a zero offset) and the six
+        step = schedule.hedge * schedule.rate_std
+        eye = jnp.eye(3, dtype=expected.angle.dtype)
+        rates = jnp.concatenate([jnp.zeros((1, 3), eye.dtype), step * eye, -step * eye])
+        rates = rates.reshape((7,) + (1,) * jnp.ndim(lead) + (3,))
+        zero = jnp.zeros_like(rates)
+        moved = extrapolate(zero, rates, jnp.asarray(lead)[..., None], schedule.rate_time)
+        futures = [tuple(x + y for x, y in zip(e, moved, strict=True))]
+    else:
+        futures = [tuple(x[None] for x in e)]
+    if schedule.postures.shape[0]:
+        postures = schedule.postures.astype(expected.angle.dtype)
+        shape = (postures.shape[0],) + (1,) * jnp.ndim(lead)
+        target = postures[:, :3].reshape(shape + (3,))
+        d = postures[:, 3].reshape(shape + (1,))
+        s, ds, d2s = _minimum_jerk(jnp.asarray(lead)[..., None] / d)
+        angle, rate, acc = (x[None] for x in e)
+        gap = target - angle
+        futures.append(
+            (
+                angle + gap * s,
+                rate * (1.0 - s) + gap * ds / d,
+                acc * (1.0 - s) - 2.0 * rate * ds / d + gap * d2s / d**2,
+            )
+        )
+    angle, rate, acc = (jnp.concatenate(x) for x in zip(*futures, strict=True))
     return TrunkState(angle, rate, acc, jnp.broadcast_to(expected.pivot, angle.shape))
 
 

@@ -435,6 +435,12 @@ def _trunk_schedule(config: Config, dtype, body: Body | None) -> TrunkSchedule |
         key=jax.random.PRNGKey(sensing.seed),
         kind=motion.kind,
         future=sensing.future,
+        postures=array(
+            np.asarray(
+                [[*np.deg2rad(p.angles_deg), p.duration_s] for p in sensing.hedge_postures],
+                float,
+            ).reshape(-1, 4)
+        ),
         hedge=sensing.hedge,
         hedge_stride=sensing.hedge_stride,
     )

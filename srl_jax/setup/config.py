@@ -290,6 +290,13 @@ class Config(StrictModel):
                 f"planner.kind 'held' (it has no plan to score on the hedges); allowed: 0, "
                 "or a receding planner (rh_*)"
             )
+        postures = sensing.hedge_postures
+        if postures and sensing.future != "known" and self.planner.kind == "held":
+            raise ValueError(
+                f"{where}.sensing.hedge_postures: {len(postures)} postures are not allowed "
+                "with planner.kind 'held' (it has no plan to score on the hedges); allowed: "
+                "none, or a receding planner (rh_*)"
+            )
         unknown = sensing.future != "known" or sensing.disturbance_future != "known"
         if (
             unknown

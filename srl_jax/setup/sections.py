@@ -45,6 +45,7 @@ __all__ = [
     "PayloadConfig",
     "PlanConfig",
     "PlannerSettings",
+    "PostureConfig",
     "RefineConfig",
     "SamplerConfig",
     "SensingConfig",
@@ -521,6 +522,26 @@ class MotionConfig(StrictModel):
         return self
 
 
+class PostureConfig(StrictModel):
+    """A posture the wearer may move to, a hedge of :class:`SensingConfig`.
+
+    Attributes:
+        flexion_deg, lateral_deg, axial_deg: its angles (the physiological ranges of
+            :class:`MotionConfig`).
+        duration_s: the minimum-jerk move's duration, from the current angles.
+    """
+
+    flexion_deg: _trunk_angle("flexion") = 0.0
+    lateral_deg: _trunk_angle("lateral") = 0.0
+    axial_deg: _trunk_angle("axial") = 0.0
+    duration_s: Annotated[float, Field(strict=True, gt=0, le=60, allow_inf_nan=False)] = 1.0
+
+    @property
+    def angles_deg(self) -> tuple[float, float, float]:
+        """Flexion, lateral, axial (deg)."""
+        return (self.flexion_deg, self.lateral_deg, self.axial_deg)
+
+
 class SensingConfig(StrictModel):
     """What the planner knows of the trunk's and the disturbing limb's future (issue 28).
 
@@ -543,8 +564,14 @@ class SensingConfig(StrictModel):
             plan best on their mean; 0: the expected future alone. A known future has
             nothing to hedge against (the hedge is off), and the held planner, which
             has no plan to score on them, refuses one.
-        hedge_stride: with ``hedge`` (closed form), a plan's cost on each of the six
-            hedges is its mean over every this many period starts of the window (the
+        hedge_postures: postures (:class:`PostureConfig`) the wearer may move to, each
+            one more future a receding planner that does not know the trunk's future
+            scores each plan on: from the expected motion to the posture in a
+            minimum-jerk move of its duration, started now (beside the six of ``hedge``,
+            or alone with ``hedge`` 0). A prior of what the wearer's bends are like,
+            where ``hedge`` is a move either way.
+        hedge_stride: with ``hedge`` or ``hedge_postures`` (closed form), a plan's cost on
+            each hedge is its mean over every this many period starts of the window (the
             expected future's over every one): fewer rows to score, where |M| changes
             little from one period to the next; 1: every period start.
     """
@@ -558,6 +585,7 @@ class SensingConfig(StrictModel):
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
     disturbance_future: Literal["known", "predicted"] = "known"
     hedge: Annotated[float, Field(strict=True, ge=0, le=5, allow_inf_nan=False)] = 0.0
+    hedge_postures: Annotated[list[PostureConfig], Field(max_length=16)] = []
     hedge_stride: Annotated[int, Field(strict=True, ge=1, le=100)] = 5
 
 

@@ -447,7 +447,7 @@ def hedged_window(
     and are mapped over (``vmap``), each at every period start.
     """
     trunk = params.trunk
-    if trunk is None or trunk.future == "known" or not trunk.hedge:
+    if trunk is None or trunk.future == "known" or not trunk.hedges:
         return window(make(nominal))
     rows = jnp.arange(nominal.theta.shape[0], dtype=nominal.theta.dtype)
     lead = rows * params.dt + trunk.estimate_lag  # since the estimate the planner extrapolates
