@@ -321,18 +321,23 @@ def shared_prefix_problem(
     scale = jnp.mean(references)
 
     def objective(x: SharedPlans):
-        values = jax.vmap(
-            lambda p, a: episode_problem(config, settings, system, p, scenario).objective(a)
-        )(futures, x.plans())
+        values = _per_future("objective", config, settings, system, futures, scenario, x.plans())
         return jnp.mean(values / references) * scale
 
     def constraints(x: SharedPlans):
-        g = jax.vmap(
-            lambda p, a: episode_problem(config, settings, system, p, scenario).constraints(a)
-        )(futures, x.plans())
+        g = _per_future("constraints", config, settings, system, futures, scenario, x.plans())
         return g.ravel()
 
     return EpisodeProblem(objective, constraints)
+
+
+def _per_future(name: str, config, settings, system, futures, scenario, plans: Array) -> Array:
+    """Each future's :func:`episode_problem` ``name`` (objective, constraints) at its plan."""
+
+    def one(params, alpha):
+        return getattr(episode_problem(config, settings, system, params, scenario), name)(alpha)
+
+    return jax.vmap(one)(futures, plans)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
@@ -359,9 +364,7 @@ def solve_shared_prefix(
         problem.objective, problem.constraints, SharedPlans(prefix, suffix), settings
     )
     plans = x.plans()
-    values = jax.vmap(
-        lambda p, a: episode_problem(config, settings, system, p, scenario).objective(a)
-    )(futures, plans)
+    values = _per_future("objective", config, settings, system, futures, scenario, plans)
     return plans, values / references, violation
 
 
