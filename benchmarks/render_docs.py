@@ -536,15 +536,15 @@ FIGURES: dict[str, Callable[[], str]] = {
         f"trunk.hedge.above_bend.{field}": lambda field=field: _hedged_above()[field]
         for field in ("bend", "mean", "off", "percent")
     },
-    "trunk.latency.predicted": lambda: f"{_hedge_latency(PREDICTED_ROW):.2f}",
-    "trunk.latency.hedge": lambda: f"{_hedge_latency(HEDGED_ROW):.1f}",
+    "trunk.latency.predicted": lambda: f"{_step_ms(HEDGE_RUN, PREDICTED_ROW):.2f}",
+    "trunk.latency.hedge": lambda: f"{_step_ms(HEDGE_RUN, HEDGED_ROW):.1f}",
     "trunk.latency.ratio": lambda: (
-        f"{_hedge_latency(HEDGED_ROW) / _hedge_latency(PREDICTED_ROW):.1f}"
+        f"{_step_ms(HEDGE_RUN, HEDGED_ROW) / _step_ms(HEDGE_RUN, PREDICTED_ROW):.1f}"
     ),
-    "trunk.latency.hedge_every": lambda: f"{_hedge_latency(HEDGED_EVERY_ROW):.1f}",
-    "trunk.latency.prior": lambda: f"{_prior_latency(PRIOR_ROW):.2f}",
-    "trunk.latency.prior_predicted": lambda: f"{_prior_latency(PREDICTED_ROW):.2f}",
-    "trunk.latency.prior_hedge": lambda: f"{_prior_latency(HEDGED_ROW):.2f}",
+    "trunk.latency.hedge_every": lambda: f"{_step_ms(HEDGE_RUN, HEDGED_EVERY_ROW):.1f}",
+    "trunk.latency.prior": lambda: f"{_step_ms(PRIOR_RUN, PRIOR_ROW):.2f}",
+    "trunk.latency.prior_predicted": lambda: f"{_step_ms(PRIOR_RUN, PREDICTED_ROW):.2f}",
+    "trunk.latency.prior_hedge": lambda: f"{_step_ms(PRIOR_RUN, HEDGED_ROW):.2f}",
     "trunk.shared.bends": lambda: str(len(_json("trunk.json")["shared_prefix"])),
     "trunk.shared.kept": lambda: str(
         sum(max(r["ratio"]) <= 1.05 for r in _json("trunk.json")["shared_prefix"])
@@ -563,19 +563,17 @@ HEDGED_EVERY_ROW = r"bending\.yaml \(predicted, hedge 2, stride 1\)"
 PRIOR_ROW = r"bending\.yaml \(predicted, prior\)"
 
 
-def _prior_latency(row: str) -> float:
-    """A row's median step (ms) in trunk.log's latency run with ``--prior``."""
-    return _log(
-        "trunk.log",
-        r"(?s)--latency --latency-episodes \d+ --hedge 2 --prior\n.*?\n" + row + r"\s+([\d.]+)",
-    )
+HEDGE_RUN = r"--hedge 2[^\n]*"
+"""The first latency run with ``--hedge 2`` in trunk.log (whatever flags follow)."""
+PRIOR_RUN = r"--hedge 2 --prior"
+"""The latency run with ``--hedge 2 --prior``."""
 
 
-def _hedge_latency(row: str) -> float:
-    """A row's median step (ms) in trunk.log's latency run with ``--hedge 2``."""
+def _step_ms(run: str, row: str) -> float:
+    """A row's median step (ms) in trunk.log's first latency run whose flags match ``run``."""
     return _log(
         "trunk.log",
-        r"(?s)--latency --latency-episodes \d+ --hedge 2[^\n]*\n.*?\n" + row + r"\s+([\d.]+)",
+        r"(?s)--latency --latency-episodes \d+ " + run + r"\n.*?\n" + row + r"\s+([\d.]+)",
     )
 
 

@@ -360,11 +360,11 @@ def shared_prefix(base, row: dict, i: int) -> dict:
     )
 
 
-def shared_prefix_table(found: list[dict], saved: dict) -> str:
+def shared_prefix_table(found: list[dict], saved: dict, dt: float) -> str:
     """One line per bend: its three futures' ratios with the shared plans, their mean (no
     planner that cannot tell them apart sooner does better on all three) and their max
     (these plans do that well on all three), beside the sensing planners' ratio on the bend
-    itself."""
+    itself. ``dt``: the control period (s)."""
     labels = [n for n in ("predicted", "predicted, hedge 2") if n in saved["rows"][0]]
     head = (f"{'bend':>5} {'shared to':>9} {'bend':>7} {'partner 1':>10} {'partner 2':>10} "
             f"{'mean':>7} {'max':>7} {'starts (mean)':>15}")  # fmt: skip
@@ -373,7 +373,7 @@ def shared_prefix_table(found: list[dict], saved: dict) -> str:
     for r in found:
         row = saved["rows"][r["bend"]]
         spread = f"{r['starts_bounds'][0]:.4f}-{r['starts_bounds'][-1]:.4f}"
-        line = (f"{r['bend']:>5d} {r['shared_steps'] * 0.01:>8.2f}s "
+        line = (f"{r['bend']:>5d} {r['shared_steps'] * dt:>8.2f}s "
                 + " ".join(f"{x:>{w}.4f}" for x, w in zip(r["ratio"], (7, 10, 10), strict=True))
                 + f" {r['bound']:>7.4f} {max(r['ratio']):>7.4f} {spread:>15}")  # fmt: skip
         line += "".join(f" {row[n]['mean'] / row['known']['mean']:>19.4f}" for n in labels)
@@ -659,6 +659,24 @@ def write_motion() -> Path:
     return path
 
 
+def rerun_sensed(out: Path, args, rows: list[dict], runs, flag: str) -> dict:
+    """Add ``runs`` ((label, config, future), ...) on ``rows`` to ``out``'s JSON, its
+    summary recomputed; ``out`` must hold the same bends (``flag`` names the option that
+    asked)."""
+    saved = json.loads(out.read_text())
+    if (saved["meta"]["episodes"], saved["meta"]["seed"]) != (args.episodes, args.seed):
+        raise SystemExit(f"{flag}: {out} holds other bends than --episodes and --seed")
+    for label, config, future in runs:
+        start = time.perf_counter()
+        for row, run in zip(saved["rows"], episodes(config, rows, future), strict=True):
+            row[label] = run
+        saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
+    names = [n for n in saved["rows"][0] if n != "draw"]
+    saved["summary"] = summary({n: [row[n] for row in saved["rows"]] for n in names})
+    out.write_text(json.dumps(saved, indent=1) + "\n")
+    return saved
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=200)
@@ -748,7 +766,7 @@ def main() -> None:
             "and axial as it, then reversed): mean |M| over each one's oracle, the plans shared "
             "until the bend is read (noiseless, one period late), then each future's own"
         )
-        print(shared_prefix_table(found, saved))
+        print(shared_prefix_table(found, saved, base.planner.control_period_s))
         return
     results["physics"] = physics(args.states, args.seed)
     results["meta"]["seconds_physics"] = time.perf_counter() - start
@@ -780,39 +798,19 @@ def main() -> None:
         )
         return
     if args.prior:
-        out = Path(args.out)
-        saved = json.loads(out.read_text())
-        if (saved["meta"]["episodes"], saved["meta"]["seed"]) != (args.episodes, args.seed):
-            raise SystemExit(f"--prior: {out} holds other bends than --episodes and --seed")
-        for future in SENSED:
-            label = f"{future}, prior"
-            start = time.perf_counter()
-            for row, run in zip(saved["rows"], episodes(prior_config(base), rows, future),
-                                strict=True):  # fmt: skip
-                row[label] = run
-            saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
-        names = [n for n in saved["rows"][0] if n != "draw"]
-        saved["summary"] = summary({n: [row[n] for row in saved["rows"]] for n in names})
-        out.write_text(json.dumps(saved, indent=1) + "\n")
+        runs = [(f"{future}, prior", prior_config(base), future) for future in SENSED]
+        saved = rerun_sensed(Path(args.out), args, rows, runs, "--prior")
         print(f"# python benchmarks/trunk.py --prior --episodes {args.episodes} --seed {args.seed}")
         print("\n".join(table(saved).splitlines()[2:-1]))  # the futures' table
         return
     if args.hedge:
-        out = Path(args.out)
-        saved = json.loads(out.read_text())
-        if (saved["meta"]["episodes"], saved["meta"]["seed"]) != (args.episodes, args.seed):
-            raise SystemExit(f"--hedge: {out} holds other bends than --episodes and --seed")
-        for stride in args.hedge_stride:
-            hedged = hedged_config(base, args.hedge, stride)
-            for future in SENSED:
-                label = f"{future}, {hedge_label(args.hedge, stride)}"
-                start = time.perf_counter()
-                for row, run in zip(saved["rows"], episodes(hedged, rows, future), strict=True):
-                    row[label] = run
-                saved["meta"][f"seconds_{label}"] = time.perf_counter() - start
-        names = [n for n in saved["rows"][0] if n != "draw"]
-        saved["summary"] = summary({n: [row[n] for row in saved["rows"]] for n in names})
-        out.write_text(json.dumps(saved, indent=1) + "\n")
+        runs = [
+            (f"{future}, {hedge_label(args.hedge, stride)}",
+             hedged_config(base, args.hedge, stride), future)
+            for stride in args.hedge_stride
+            for future in SENSED
+        ]  # fmt: skip
+        saved = rerun_sensed(Path(args.out), args, rows, runs, "--hedge")
         strides = _strides_flag(args.hedge, args.hedge_stride)
         print(f"# python benchmarks/trunk.py --hedge {args.hedge:g}{strides} --episodes "
               f"{args.episodes} --seed {args.seed}")  # fmt: skip

@@ -423,20 +423,25 @@ def test_a_posture_hedge_moves_from_the_expected_trunk_to_the_posture():
     schedule = build_trunk(config, dtype=jnp.float64)
     rng = np.random.default_rng(5)
     lead = jnp.asarray(np.concatenate([[0.0], np.sort(rng.uniform(0.0, 1.5, 39))]))
-    t = jnp.asarray(lead)
-    # A smooth expected motion, its rate and acceleration its derivatives in lead.
     w = jnp.asarray([1.3, 0.7, 2.1])
-    expected = TrunkState(0.2 * jnp.sin(w * t[:, None]), 0.2 * w * jnp.cos(w * t[:, None]),
-                          -0.2 * w**2 * jnp.sin(w * t[:, None]),
-                          jnp.broadcast_to(jnp.asarray(PIVOT), (40, 3)))  # fmt: skip
+
+    def expected_at(t):  # a smooth expected motion, its rate and acceleration its derivatives
+        x = w * t[:, None]
+        pivot = jnp.broadcast_to(jnp.asarray(PIVOT), (t.shape[0], 3))
+        return TrunkState(0.2 * jnp.sin(x), 0.2 * w * jnp.cos(x), -0.2 * w**2 * jnp.sin(x), pivot)
+
+    expected = expected_at(lead)
     futures = jax.jit(hedged_futures)(schedule, expected, lead)
     assert futures.angle.shape == (9, 40, 3)
     plain = hedged_futures(
         dataclasses.replace(schedule, postures=jnp.zeros((0, 4))), expected, lead
     )
     np.testing.assert_allclose(futures.angle[:7], plain.angle, atol=1e-15)  # the seven as before
+    h = 1e-6
+    ahead, behind = (hedged_futures(schedule, expected_at(lead + dh), lead + dh) for dh in (h, -h))
     for p, posture in enumerate(postures):
-        f = jax.tree.map(lambda x, i=7 + p: np.asarray(x[i]), futures)
+        f, up, down = (jax.tree.map(lambda x, i=7 + p: np.asarray(x[i]), x)
+                       for x in (futures, ahead, behind))  # fmt: skip
         target = np.radians([posture.get(k, 0.0) for k in ("flexion_deg", "lateral_deg",
                                                              "axial_deg")])  # fmt: skip
         np.testing.assert_allclose(f.angle[0], expected.angle[0], atol=1e-15)
@@ -445,19 +450,9 @@ def test_a_posture_hedge_moves_from_the_expected_trunk_to_the_posture():
         np.testing.assert_allclose(f.angle[done], np.broadcast_to(target, f.angle[done].shape),
                                    atol=1e-15)  # fmt: skip
         np.testing.assert_allclose(f.rate[done], 0.0, atol=1e-15)
-        h = 1e-6
-        ahead, behind = (
-            jax.tree.map(lambda x, i=7 + p: np.asarray(x[i]),
-                         hedged_futures(schedule, TrunkState(
-                             0.2 * jnp.sin(w * (t + dh)[:, None]),
-                             0.2 * w * jnp.cos(w * (t + dh)[:, None]),
-                             -0.2 * w**2 * jnp.sin(w * (t + dh)[:, None]), expected.pivot),
-                             lead + dh))
-            for dh in (h, -h)
-        )  # fmt: skip
         inner = (np.asarray(lead) > h) & (np.abs(np.asarray(lead) - posture["duration_s"]) > h)
         for name, derivative in (("angle", "rate"), ("rate", "acceleration")):
-            fd = (getattr(ahead, name) - getattr(behind, name)) / (2 * h)
+            fd = (getattr(up, name) - getattr(down, name)) / (2 * h)
             np.testing.assert_allclose(fd[inner], getattr(f, derivative)[inner], atol=1e-6)
 
 

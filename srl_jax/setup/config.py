@@ -284,19 +284,19 @@ class Config(StrictModel):
                 f"{where}.sensing.future: value {sensing.future!r} is not allowed without "
                 f"{where}.motion; allowed: 'known' (a still trunk has nothing to sense)"
             )
-        if sensing.hedge > 0 and sensing.future != "known" and self.planner.kind == "held":
-            raise ValueError(
-                f"{where}.sensing.hedge: value {sensing.hedge:g} is not allowed with "
-                f"planner.kind 'held' (it has no plan to score on the hedges); allowed: 0, "
-                "or a receding planner (rh_*)"
-            )
-        postures = sensing.hedge_postures
-        if postures and sensing.future != "known" and self.planner.kind == "held":
-            raise ValueError(
-                f"{where}.sensing.hedge_postures: {len(postures)} postures are not allowed "
-                "with planner.kind 'held' (it has no plan to score on the hedges); allowed: "
-                "none, or a receding planner (rh_*)"
-            )
+        if sensing.future != "known" and self.planner.kind == "held":  # no plan to hedge
+            if sensing.hedge > 0:
+                raise ValueError(
+                    f"{where}.sensing.hedge: value {sensing.hedge:g} is not allowed with "
+                    f"planner.kind 'held' (it has no plan to score on the hedges); allowed: 0, "
+                    "or a receding planner (rh_*)"
+                )
+            if sensing.hedge_postures:
+                raise ValueError(
+                    f"{where}.sensing.hedge_postures: {len(sensing.hedge_postures)} postures "
+                    "are not allowed with planner.kind 'held' (it has no plan to score on the "
+                    "hedges); allowed: none, or a receding planner (rh_*)"
+                )
         unknown = sensing.future != "known" or sensing.disturbance_future != "known"
         if (
             unknown
