@@ -460,10 +460,10 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
     """configs/bending.yaml's window at 0.5 s with ``sensing.hedge`` 1 and two
     ``hedge_postures``: a plan's cost is the mean of its costs on the nine futures (the
     expected trunk, that trunk starting to move either way on each axis, and moving to each
-    posture), each computed here on that future's own Task, row-major
-    (another code path than the window's), the expected one's over every period start and
-    each hedge's over every ``hedge_stride``-th (5); the smooth cost likewise. Its filtered plan
-    and feasibility are the expected window's (the limbs' own). Without the hedge, the
+    posture), each computed here on that future's own Task, row-major (another code path
+    than the window's), the expected one's over every period start and each hedge's over
+    every ``hedge_stride``-th (5); the smooth cost and its gradient likewise. Its filtered
+    plan and feasibility are the expected window's (the limbs' own). Without the hedge, the
     expected window alone."""
     from srl_jax.physics.trunk import hedged_futures
     from srl_jax.task.task import make_task
@@ -534,6 +534,10 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
         plain = hedged_window(make, window, nominal, params._replace(trunk=dataclasses.replace(
             params.trunk, hedge=0.0, postures=jnp.zeros((0, 4)))))  # fmt: skip
         unhedged = (jax.vmap(plain.evaluate)(plans), jax.vmap(plain.smooth_cost)(plans))
+        gradients = (  # the window's, and the reference's
+            jax.vmap(jax.grad(hedged.smooth_cost))(plans),
+            jax.vmap(jax.grad(lambda r: each(r, True).mean()))(plans),
+        )
         return (
             evaluated,
             smooth,
@@ -542,14 +546,20 @@ def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
             smoothed,
             unhedged,
             jax.vmap(expected.smooth_cost)(plans),
+            gradients,
         )
 
-    evaluated, smooth, own, exact, smoothed, (plain, plain_smooth), own_smooth = windows(plans)
+    evaluated, smooth, own, exact, smoothed, (plain, plain_smooth), own_smooth, grads = windows(
+        plans
+    )
     exact, smoothed = np.asarray(exact), np.asarray(smoothed)
     assert np.all(np.isfinite(exact)) and bool(np.all(evaluated.ok))
     assert np.min(np.ptp(exact, axis=1)) > 0.1  # the futures differ by more than 0.1 N m
     np.testing.assert_allclose(evaluated.cost, exact.mean(1), rtol=1e-12)
     np.testing.assert_allclose(smooth, smoothed.mean(1), rtol=1e-12)
+    scale = np.max(np.abs(grads[1]))
+    assert scale > 0.0
+    np.testing.assert_allclose(grads[0], grads[1], rtol=1e-9, atol=1e-12 * scale)
     np.testing.assert_array_equal(evaluated.r, own.r)
     np.testing.assert_array_equal(evaluated.ok, own.ok)
     np.testing.assert_allclose(own.cost, exact[:, 0], rtol=1e-12)  # the reference's own check

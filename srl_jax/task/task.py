@@ -162,6 +162,35 @@ def term_models(
     return list(zip(parts, bases, strict=True))
 
 
+class RowBlocks(NamedTuple):
+    """The rows a plan's P values are scored at, on several trunks' futures.
+
+    The expected future's P rows, then each of ``hedges`` futures' every ``stride``-th
+    (:func:`~srl_jax.task.window.window_task`'s ``futures`` and ``stride``): K = P + hedges
+    n rows, n = ceil(P / stride).
+    """
+
+    periods: int
+    hedges: int
+    stride: int
+
+    def every(self, x: Array, axis: int = -1) -> Array:
+        """(..., P) -> (..., n): every ``stride``-th row (a slice)."""
+        return jax.lax.slice_in_dim(x, 0, None, self.stride, axis)
+
+    def __call__(self, x: Array, axis: int = -1) -> Array:
+        """(..., P) -> (..., K): the value at every scored row."""
+        return jnp.concatenate([x] + [self.every(x, axis)] * self.hedges, axis)
+
+    def at(self, x: Array) -> tuple[Array, Array]:
+        """(P,) -> each block's rows: (P,), and (1, n) for every hedge alike."""
+        return x, self.every(x)[None]
+
+    def blocks(self, x: Array) -> tuple[Array, Array]:
+        """(K,) -> each block's rows: (P,) and (hedges, n)."""
+        return x[: self.periods], x[self.periods :].reshape(self.hedges, -1)
+
+
 def _limb_major_square(
     fixed, basis, theta, omega, alpha, extra=None, lanes=None, spread=None
 ) -> Array:
@@ -175,18 +204,25 @@ def _limb_major_square(
     ``extra`` (K, 3): what point loads on the compensating limbs add, or None. ``lanes``:
     a moving trunk's per-row part of the term (:func:`_frame_lanes`), or None; its
     features share the limb's cos and sin, and its lanes of c and s carry the still
-    basis's coefficients of c and s. ``spread``: where the states (c, P) are given once for
-    K rows of several trunks (``fixed``, ``extra`` and ``lanes`` have K rows), the map of
-    a (P,) value to its (K,) rows: what does not depend on the trunk is computed once.
+    basis's coefficients of c and s. ``spread``: a :class:`RowBlocks`, where the states
+    (c, P) are given once for K rows of several trunks (``fixed``, ``extra`` and ``lanes``
+    have K rows): what does not depend on the trunk is computed once, and each block of
+    rows is summed apart (slices of the states, no per-feature concatenation).
     """
-    blocks = (lambda x: x) if spread is None else spread  # noqa: E731
+    if spread is None:
+        at = blocks = lambda x: (x,)  # noqa: E731
+    else:
+        at, blocks = spread.at, spread.blocks
 
-    parts = [fixed[:, k] + basis.constant[k] for k in range(3)]
+    def plus(part, x):  # each block's part + x's
+        return [p + y for p, y in zip(part, x, strict=True)]
+
+    parts = [list(blocks(fixed[:, k] + basis.constant[k])) for k in range(3)]
     if extra is not None:
-        parts = [part + extra[:, k] for k, part in enumerate(parts)]
+        parts = [plus(part, blocks(extra[:, k])) for k, part in enumerate(parts)]
     if lanes is not None:
         rows, lanes = lanes
-        parts = [part + rows[k] for k, part in enumerate(parts)]
+        parts = [plus(part, blocks(rows[k])) for k, part in enumerate(parts)]
     for i in range(theta.shape[0]):
         th, om, al = theta[i], omega[i], alpha[i]
         c, s, w2 = jnp.cos(th), jnp.sin(th), om**2
@@ -194,15 +230,20 @@ def _limb_major_square(
         if lanes is None:
             for k in range(3):
                 still = sum(x * basis.basis[i, f, k] for f, x in enumerate(features))
-                parts[k] = parts[k] + blocks(still)
+                parts[k] = plus(parts[k], at(still))
             continue
         cc, cs = c * c, c * s
-        moving = tuple(blocks(x) for x in (c, s, cc, cs, om * s, om * c, om * cs, om * cc, om))
+        moving = [at(x) for x in (c, s, cc, cs, om * s, om * c, om * cs, om * cc, om)]
         for k in range(3):
-            still = blocks(sum(x * basis.basis[i, f, k] for f, x in enumerate(features) if f >= 2))
-            parts[k] = parts[k] + still + sum(x * lanes[f][i, k] for f, x in enumerate(moving))
+            still = at(sum(x * basis.basis[i, f, k] for f, x in enumerate(features) if f >= 2))
+            lane = [blocks(lanes[f][i, k]) for f in range(len(moving))]
+            parts[k] = [
+                p + still[b] + sum(x[b] * lane[f][b] for f, x in enumerate(moving))
+                for b, p in enumerate(parts[k])
+            ]
     parts = kept_cotangent(parts)  # the gradient's components once (core.fusion)
-    return sum(part**2 for part in parts)
+    squares = [sum(part[b] ** 2 for part in parts) for b in range(len(parts[0]))]
+    return jnp.concatenate([x.ravel() for x in squares]) if spread is not None else squares[0]
 
 
 def _frame_lanes(features, maps: tuple, outputs: int, bases) -> tuple:

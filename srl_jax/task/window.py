@@ -43,7 +43,7 @@ from srl_jax.physics.loads import take_rows
 from srl_jax.physics.mjx_backend import mjx_outputs
 from srl_jax.physics.mjx_scoring import select_outputs, window_outputs, wrench_size
 from srl_jax.physics.trunk import hedged_futures
-from srl_jax.task.task import Task
+from srl_jax.task.task import RowBlocks, Task
 
 __all__ = ["SMOOTHING_NM", "PlanEvaluation", "WindowTask", "hedged_window", "window_task"]
 
@@ -243,10 +243,8 @@ def window_task(
         starts = periods + 1 + block * np.arange(n_hedges)[:, None]
         scored = jnp.concatenate([rows, jnp.asarray((starts + np.arange(len(coarse))).ravel())])
 
-    def spread(x: Array, axis: int = -1) -> Array:  # (..., P) at the window's rows -> scored
-        if not n_hedges:
-            return x
-        return jnp.concatenate([x] + [jnp.take(x, coarse, axis)] * n_hedges, axis)
+    # (..., P) at the window's rows -> the scored rows (K,)
+    spread = RowBlocks(periods, n_hedges, stride) if n_hedges else (lambda x, axis=-1: x)
 
     def split(x: Array) -> list[tuple[Array, Array]]:
         """A value at the scored rows (K,): per future (values, weights) of its rows."""
