@@ -542,9 +542,18 @@ FIGURES: dict[str, Callable[[], str]] = {
         f"{_step_ms(HEDGE_RUN, HEDGED_ROW) / _step_ms(HEDGE_RUN, PREDICTED_ROW):.1f}"
     ),
     "trunk.latency.hedge_every": lambda: f"{_step_ms(HEDGE_RUN, HEDGED_EVERY_ROW):.1f}",
-    "trunk.latency.prior": lambda: f"{_step_ms(PRIOR_RUN, PRIOR_ROW):.2f}",
-    "trunk.latency.prior_predicted": lambda: f"{_step_ms(PRIOR_RUN, PREDICTED_ROW):.2f}",
-    "trunk.latency.prior_hedge": lambda: f"{_step_ms(PRIOR_RUN, HEDGED_ROW):.2f}",
+    "trunk.latency.prior": lambda: f"{_step_ms(HEDGE_RUN, PRIOR_ROW):.2f}",
+    "trunk.latency.before.predicted": lambda: f"{_step_ms(BEFORE_RUN, PREDICTED_ROW):.2f}",
+    "trunk.latency.before.hedge": lambda: f"{_step_ms(BEFORE_RUN, HEDGED_ROW):.2f}",
+    "trunk.latency.before.prior": lambda: f"{_step_ms(BEFORE_RUN, PRIOR_ROW):.2f}",
+    "kernels.predicted": lambda: str(_kernels(False, "predicted")),
+    "kernels.prior_added": lambda: str(
+        _kernels(False, "predicted, prior") - _kernels(False, "predicted")
+    ),
+    "kernels.before.predicted": lambda: str(_kernels(True, "predicted")),
+    "kernels.before.prior_added": lambda: str(
+        _kernels(True, "predicted, prior") - _kernels(True, "predicted")
+    ),
     "trunk.shared.bends": lambda: str(len(_json("trunk.json")["shared_prefix"])),
     "trunk.shared.kept": lambda: str(
         sum(max(r["ratio"]) <= 1.05 for r in _json("trunk.json")["shared_prefix"])
@@ -563,18 +572,25 @@ HEDGED_EVERY_ROW = r"bending\.yaml \(predicted, hedge 2, stride 1\)"
 PRIOR_ROW = r"bending\.yaml \(predicted, prior\)"
 
 
-HEDGE_RUN = r"--hedge 2[^\n]*"
-"""The first latency run with ``--hedge 2`` in trunk.log (whatever flags follow)."""
-PRIOR_RUN = r"--hedge 2 --prior"
-"""The latency run with ``--hedge 2 --prior``."""
+HEDGE_RUN = r"--latency --latency-episodes \d+ --hedge 2[^\n]*"
+"""trunk.log's first latency run with ``--hedge 2`` (whatever flags follow): the hedged
+configs' steps (``--prior``'s too) in one run with the unhedged ones."""
+BEFORE_RUN = r"at bdf1972[^\n]*\n# python benchmarks/trunk\.py --latency[^\n]*"
+"""The same latency run on a checkout of bdf1972, before each future's rows were slices
+(``srl_jax.task.task.RowBlocks``)."""
 
 
 def _step_ms(run: str, row: str) -> float:
-    """A row's median step (ms) in trunk.log's first latency run whose flags match ``run``."""
-    return _log(
-        "trunk.log",
-        r"(?s)--latency --latency-episodes \d+ " + run + r"\n.*?\n" + row + r"\s+([\d.]+)",
-    )
+    """A row's median step (ms) in trunk.log's first latency run whose header matches ``run``."""
+    return _log("trunk.log", r"(?s)" + run + r"\n.*?\n" + row + r"\s+([\d.]+)")
+
+
+def _kernels(before: bool, row: str) -> int:
+    """A config's kernels per step outside the filter's loop in step_kernels.log: this
+    checkout's run (the first), or bdf1972's (``before``)."""
+    at = r"bdf1972\)" if before else r"[^)]*\)"
+    pattern = r"(?s)srl_jax at " + at + r".*?\n" + re.escape(row) + r" +(\d+)"
+    return int(_log("step_kernels.log", pattern))
 
 
 def _hedged_above() -> dict:
