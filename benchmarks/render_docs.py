@@ -546,7 +546,6 @@ FIGURES: dict[str, Callable[[], str]] = {
     "trunk.latency.before.predicted": lambda: f"{_step_ms(BEFORE_RUN, PREDICTED_ROW):.2f}",
     "trunk.latency.before.hedge": lambda: f"{_step_ms(BEFORE_RUN, HEDGED_ROW):.2f}",
     "trunk.latency.before.prior": lambda: f"{_step_ms(BEFORE_RUN, PRIOR_ROW):.2f}",
-    "kernels.predicted": lambda: str(_kernels(False, "predicted")),
     "kernels.prior_added": lambda: str(
         _kernels(False, "predicted, prior") - _kernels(False, "predicted")
     ),

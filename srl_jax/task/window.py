@@ -250,8 +250,8 @@ def window_task(
         """A value at the scored rows (K,): per future (values, weights) of its rows."""
         if not n_hedges:
             return [(x, weight)]
-        hedges = x[periods:].reshape(n_hedges, len(coarse))
-        return [(x[:periods], weight), (hedges, weight[coarse])]
+        expected, hedges = spread.blocks(x)
+        return [(expected, weight), (hedges, weight[coarse])]
 
     def block_costs(blocks) -> list[Array]:  # each future's weighted mean, () or (F - 1,)
         return [jnp.sum(w * n, -1) / jnp.maximum(jnp.sum(w), 1.0) for n, w in blocks]
