@@ -59,6 +59,7 @@ from srl_jax.app.experiments import scenario_of  # noqa: E402
 from srl_jax.control.rollout import (  # noqa: E402
     paper_nominal,
     rollout,
+    sensed_peak,
     uncompensated,
     uncompensated_peak,
 )
@@ -203,7 +204,7 @@ def optima(path, theta0, omega0, starts, workers: int) -> np.ndarray:
     return np.asarray(out)
 
 
-def control_step(static, system, seen_at: bool = False):
+def control_step(static, system, seen_at: bool = False, sensed_guard: bool = False):
     """The timed control step: ``control(state, k, dev, v, scenario, peak, params)``.
 
     One step as a controller makes it once a period: the nominal over the step's window
@@ -211,7 +212,10 @@ def control_step(static, system, seen_at: bool = False):
     plus ``dev``, ``v``), and that state advanced by the applied acceleration's extra part.
     ``seen_at``: the nominal as seen at the step's time (a trunk or a disturbance known only
     up to now: ``wearer.sensing``); else the whole nominal, as known in advance.
-    ``benchmarks/trunk.py`` times the same step.
+    ``benchmarks/trunk.py`` times the same step. ``sensed_guard``: the step's peak bound
+    computed in it, as the rollout's with ``plan.sensed_guard``
+    (:func:`srl_jax.control.rollout.sensed_peak`; ``peak`` unused), the largest |M| now of
+    the uncompensated twin so far carried beside the layer's state (``state``: the pair).
     """
     comp = jnp.asarray(static.compensating)
     j = jnp.arange(static.horizon + 1, dtype=jnp.float32)
@@ -221,11 +225,18 @@ def control_step(static, system, seen_at: bool = False):
         seen = dict(seen_at=t_k) if seen_at else {}
         nominal = paper_nominal(static, params, scenario, t_k + j * params.dt, **seen)
         th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
+        if sensed_guard:
+            state, so_far = state
+            now, ahead = sensed_peak(static, system, params, scenario)(k, nominal)
+            so_far = jnp.maximum(so_far, now)
+            peak = jnp.maximum(so_far, ahead)
         alpha, state, _ = srl_jax.layer_step(
             static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
         )
         extra = alpha - nominal.alpha[0, comp]
         dt = params.dt
+        if sensed_guard:
+            state = (state, so_far)
         return state, dev + v * dt + 0.5 * extra * dt**2, v + extra * dt
 
     return control

@@ -220,6 +220,15 @@ def _alternated(small: bool, column: int) -> float:
     return float(np.median([float(r[column]) for r in _alternated_rows(small)]))
 
 
+PREDICTED_ROW = r"bending\.yaml \(predicted\)"
+HEDGED_ROW = r"bending\.yaml \(predicted, hedge 2\)"
+HEDGED_EVERY_ROW = r"bending\.yaml \(predicted, hedge 2, stride 1\)"
+PRIOR_ROW = r"bending\.yaml \(predicted, prior\)"
+GUARD_ROW = r"bending\.yaml \(predicted, sensed guard\)"
+PRIOR_GUARD_ROW = r"bending\.yaml \(predicted, prior, sensed guard\)"
+GUARD_RUN = r"--latency --latency-episodes \d+ --prior --sensed-guard"
+"""trunk.log's latency run with ``--sensed-guard``: the guarded steps beside the others."""
+
 RECOMMENDED = "rh_hybrid (recommended)"
 PAPER = "paper (held, random)"
 PLANNER_ROWS = {
@@ -522,6 +531,8 @@ FIGURES: dict[str, Callable[[], str]] = {
             ("hedge", "predicted, hedge 2"),
             ("hedge_every", "predicted, hedge 2, stride 1"),
             ("prior", "predicted, prior"),
+            ("guard", "predicted, sensed guard"),
+            ("prior_guard", "predicted, prior, sensed guard"),
         )
         for field, form in (
             ("above_uncompensated_mean", str),
@@ -546,6 +557,15 @@ FIGURES: dict[str, Callable[[], str]] = {
     "trunk.latency.before.predicted": lambda: f"{_step_ms(BEFORE_RUN, PREDICTED_ROW):.2f}",
     "trunk.latency.before.hedge": lambda: f"{_step_ms(BEFORE_RUN, HEDGED_ROW):.2f}",
     "trunk.latency.before.prior": lambda: f"{_step_ms(BEFORE_RUN, PRIOR_ROW):.2f}",
+    **{
+        f"trunk.latency.guard.{name}": lambda row=row: f"{_step_ms(GUARD_RUN, row):.2f}"
+        for name, row in (
+            ("predicted", PREDICTED_ROW),
+            ("prior", PRIOR_ROW),
+            ("guard", GUARD_ROW),
+            ("prior_guard", PRIOR_GUARD_ROW),
+        )
+    },
     "kernels.prior_added": lambda: str(
         _kernels(False, "predicted, prior") - _kernels(False, "predicted")
     ),
@@ -564,11 +584,6 @@ FIGURES: dict[str, Callable[[], str]] = {
         f"{max(r['bound'] for r in _json('trunk.json')['shared_prefix']):.3f}"
     ),
 }
-
-PREDICTED_ROW = r"bending\.yaml \(predicted\)"
-HEDGED_ROW = r"bending\.yaml \(predicted, hedge 2\)"
-HEDGED_EVERY_ROW = r"bending\.yaml \(predicted, hedge 2, stride 1\)"
-PRIOR_ROW = r"bending\.yaml \(predicted, prior\)"
 
 
 HEDGE_RUN = r"--latency --latency-episodes \d+ --hedge 2[^\n]*"

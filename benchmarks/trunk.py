@@ -2,7 +2,7 @@
 
     python benchmarks/trunk.py [--episodes 200] [--seed 0] [--states 200] [--out FILE]
         # output: benchmarks/results/trunk.{json,log}
-    python benchmarks/trunk.py --latency [--latency-episodes 3]
+    python benchmarks/trunk.py --latency [--latency-episodes 3] [--prior] [--sensed-guard]
         # the control step on one core, with prediction; the configs take turns, one
         # episode each per round (printed; its lines go into the log)
     python benchmarks/trunk.py --series 195
@@ -11,6 +11,9 @@
         # the sensed futures again with wearer.sensing.hedge 2, for each hedge_stride
         # (added to --out's JSON; the table printed); with --latency or --series, a row
         # of the hedged planner for each
+    python benchmarks/trunk.py --sensed-guard
+        # the sensed futures again with planner.plan.sensed_guard, without and with the
+        # prior's postures (added to --out's JSON; the table printed)
     python benchmarks/trunk.py --shared-prefix 12
         # the N bends furthest from the oracle, each with two other bends from its start:
         # the best plans that cannot tell them apart before the bend is read (added to
@@ -86,6 +89,13 @@ def prior_config(base):
     import srl_jax
 
     return srl_jax.replace(base, {"wearer.sensing.hedge_postures": PRIOR_POSTURES})
+
+
+def guarded_config(base):
+    """``base`` with ``planner.plan.sensed_guard`` (the peak guard kept on a sensed trunk)."""
+    import srl_jax
+
+    return srl_jax.replace(base, {"planner.plan.sensed_guard": True})
 
 
 def hedge_label(hedge: float, stride: int) -> str:
@@ -519,11 +529,13 @@ def _episode_timer(
     hedge: float = 0.0,
     stride: int = DEFAULT_STRIDE,
     prior: bool = False,
+    guard: bool = False,
 ):
     """A config's control step, compiled: (label, run(e) -> (step times, filter time)).
 
     ``hedge``: the config with ``wearer.sensing.hedge`` set to it (0: as it is), and
-    ``hedge_stride`` to ``stride``; ``prior``: with :data:`PRIOR_POSTURES` (:func:`prior_config`).
+    ``hedge_stride`` to ``stride``; ``prior``: with :data:`PRIOR_POSTURES` (:func:`prior_config`);
+    ``guard``: with ``planner.plan.sensed_guard`` (:func:`guarded_config`).
     """
     import srl_jax
     from srl_jax.control.rollout import uncompensated_peak
@@ -540,12 +552,15 @@ def _episode_timer(
         config = hedged_config(config, hedge, stride)
     if prior:
         config = prior_config(config)
+    if guard:
+        config = guarded_config(config)
     static, params = srl_jax.build_planner(config)
     system = srl_jax.build_system(config)
     sensed = future not in (None, "known")
     # planners.py's step, with the nominal as seen at the step's time and the parameters
     # (the filter's trunk, once sensed) an argument.
-    control = control_step(static, system, seen_at=True)
+    guarded = sensed and static.peak_guard and static.sensed_guard
+    control = control_step(static, system, seen_at=True, sensed_guard=guarded)
     step, scanned = jax.jit(control), scanned_steps(control, static.n_steps)
     sense = jax.jit(lambda trunk: sense_trunk(trunk, static.n_steps, params.dt))
 
@@ -560,8 +575,10 @@ def _episode_timer(
         state = srl_jax.init_layer(jax.random.key(e), 3, jnp.float32, config=static, params=p)
         dev = v = jnp.zeros(3, jnp.float32)
         peak = uncompensated_peak(static, system, p, scenario) if static.peak_guard else None
-        if peak is not None and sensed:  # as the rollout: no bound on a sensed future
+        if peak is not None and sensed:  # as the rollout: no bound on a sensed future ...
             peak = jnp.asarray(jnp.inf, jnp.float32)
+        if guarded:  # ... or the step's own (the twin's largest |M| so far carried)
+            state = (state, jnp.zeros((), jnp.float32))
         args = (scenario, peak, p)
         times, scan_time = time_episode(step, scanned, state, dev, v, args, static.n_steps, True)
         return times, filter_time, scan_time
@@ -571,11 +588,17 @@ def _episode_timer(
     )
     if prior:
         label = label[:-1] + ", prior)"
+    if guard:
+        label = label[:-1] + ", sensed guard)"
     return label, run, static.n_steps, random_states
 
 
 def latency(
-    episodes_per_config: int, hedge: float = 0.0, strides=(DEFAULT_STRIDE,), prior: bool = False
+    episodes_per_config: int,
+    hedge: float = 0.0,
+    strides=(DEFAULT_STRIDE,),
+    prior: bool = False,
+    guard: bool = False,
 ) -> str:
     """The step's median and 99th percentile (ms) on one core, with the trunk predicted.
 
@@ -586,7 +609,8 @@ def latency(
     the same random start for every config in a round), so that a spell of contention on
     a shared machine falls on all of them alike. ``hedge``: also bending.yaml's predicted
     step with ``wearer.sensing.hedge`` set to it, at each of ``strides`` (``hedge_stride``);
-    ``prior``: and with :data:`PRIOR_POSTURES`.
+    ``prior``: and with :data:`PRIOR_POSTURES`; ``guard``: bending.yaml's predicted step
+    with ``planner.plan.sensed_guard``, without and with the prior.
     """
     runs = [("recommended", None, 0.0), ("bending", "predicted", 0.0), ("bending", "still", 0.0),
             ("bending", "known", 0.0)]  # fmt: skip
@@ -594,6 +618,9 @@ def latency(
         runs.extend(("bending", "predicted", hedge, stride) for stride in strides)
     if prior:
         runs.append(("bending", "predicted", 0.0, DEFAULT_STRIDE, True))
+    if guard:
+        runs.append(("bending", "predicted", 0.0, DEFAULT_STRIDE, False, True))
+        runs.append(("bending", "predicted", 0.0, DEFAULT_STRIDE, True, True))
     timers = [_episode_timer(*run) for run in runs]
     theta, omega = timers[0][3](episodes_per_config, 1)
     times = [[] for _ in timers]
@@ -620,6 +647,7 @@ def latency(
         + (f" --hedge {hedge:g}" if hedge else "")
         + _strides_flag(hedge, strides)
         + (" --prior" if prior else "")
+        + (" --sensed-guard" if guard else "")
         + "\n"
         f"the recommended planner's control step, one core, float32, jax {jax.__version__} on "
         f"{platform.node()}, {episodes_per_config} rounds of one episode per config in turn; "
@@ -729,6 +757,12 @@ def main() -> None:
         "hedge_postures (rows '..., prior', added to --out's JSON)",
     )
     parser.add_argument(
+        "--sensed-guard",
+        action="store_true",
+        help="only the sensed futures again with planner.plan.sensed_guard, without and with "
+        "PRIOR_POSTURES (rows '..., sensed guard', added to --out's JSON)",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -739,7 +773,11 @@ def main() -> None:
         print(write_motion())
         return
     if args.latency:
-        print(latency(args.latency_episodes, args.hedge, args.hedge_stride, args.prior))
+        print(
+            latency(
+                args.latency_episodes, args.hedge, args.hedge_stride, args.prior, args.sensed_guard
+            )
+        )
         return
     jax.config.update("jax_enable_x64", True)
     import srl_jax
@@ -801,6 +839,17 @@ def main() -> None:
         runs = [(f"{future}, prior", prior_config(base), future) for future in SENSED]
         saved = rerun_sensed(Path(args.out), args, rows, runs, "--prior")
         print(f"# python benchmarks/trunk.py --prior --episodes {args.episodes} --seed {args.seed}")
+        print("\n".join(table(saved).splitlines()[2:-1]))  # the futures' table
+        return
+    if args.sensed_guard:
+        runs = [
+            (f"{future}{prior}, sensed guard", guarded_config(config), future)
+            for prior, config in (("", base), (", prior", prior_config(base)))
+            for future in SENSED
+        ]
+        saved = rerun_sensed(Path(args.out), args, rows, runs, "--sensed-guard")
+        print(f"# python benchmarks/trunk.py --sensed-guard --episodes {args.episodes} "
+              f"--seed {args.seed}")  # fmt: skip
         print("\n".join(table(saved).splitlines()[2:-1]))  # the futures' table
         return
     if args.hedge:

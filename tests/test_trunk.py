@@ -1308,3 +1308,110 @@ def test_plans_shared_until_the_bend_is_read_cost_what_knowing_it_saves():
     tried = min(ratios_of([plan, plan]).mean() for plan, _, _ in own)
     bound = float(np.mean(ratios))
     assert 1.01 < bound <= tried + 1e-9, (bound, tried)
+
+
+def _window_at(static, params, scenario, k):
+    """Step k's nominal window, as the rollout's planner sees it at t_k."""
+    t_k = k * params.dt
+    rows = t_k + jnp.arange(static.horizon + 1) * params.dt
+    return paper_nominal(static, params, scenario, rows, seen_at=t_k)
+
+
+def _still_bend_config(n_steps: int = 60):
+    """configs/bending.yaml on a short episode (its window to the end) with a bend of 0 deg
+    and a noiseless IMU: the sensed trunk is the true one, still."""
+    return srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"planner.n_steps": n_steps, "planner.plan.horizon_s": n_steps * 0.01,
+         "disturbance.duration_s": n_steps * 0.01, "wearer.motion.flexion_deg": 0.0,
+         "wearer.sensing.noise_deg": 0.0, "wearer.sensing.noise_deg_s": 0.0},
+    )  # fmt: skip
+
+
+def test_the_sensed_guards_bound_is_the_uncompensated_peak_where_the_sensing_is_exact():
+    """``plan.sensed_guard``'s bound at step k (the largest |M| of the uncompensated twin at
+    every step so far, and over step k's window as predicted) is the uncompensated
+    episode's peak at every step when the sensed trunk is the true one; on a bend it is
+    what the planner at t_k can know: at or below the twin's peak to t_k over the window,
+    and above the twin's |M| so far."""
+    from srl_jax.control.rollout import sensed_peak, uncompensated_peak
+
+    for flexion in (0.0, 40.0):
+        config = srl_jax.replace(
+            _still_bend_config(), {"wearer.motion.flexion_deg": flexion,
+                                   "wearer.motion.start_s": 0.1, "wearer.motion.duration_s": 0.3}
+        )  # fmt: skip
+        static, params, system = srl_jax.build(config, dtype=jnp.float64)
+        params = params._replace(trunk=sense_trunk(params.trunk, static.n_steps, params.dt))
+        scenario = srl_jax.app.experiments.scenario_of(config, "2-1", dtype=jnp.float64)
+        peak_at = sensed_peak(static, system, params, scenario)
+        window = functools.partial(_window_at, static, params, scenario)
+        bound = jax.jit(jax.vmap(lambda k, f=peak_at, w=window: f(k, w(k))))
+        now, ahead = (np.asarray(x) for x in bound(jnp.arange(static.n_steps)))
+        bounds = np.maximum(np.maximum.accumulate(now), ahead)
+        peak = float(uncompensated_peak(static, system, params, scenario))
+        twin = srl_jax.app.experiments.uncompensated(static, system, params, scenario)
+        if flexion == 0.0:
+            np.testing.assert_allclose(bounds, peak, rtol=1e-12)
+            np.testing.assert_allclose(now, twin.moment_norm, rtol=1e-12)
+        else:  # the filter sees the bend late and predicts its rate decaying
+            assert float(np.max(np.abs(now - twin.moment_norm))) > 1e-3
+            assert np.all(np.diff(np.maximum.accumulate(now)) >= 0.0) and bounds[0] < peak
+
+
+def test_the_sensed_guard_keeps_the_known_futures_guard_where_the_sensing_is_exact():
+    """A predicted trunk with ``sensed_guard`` plans as the oracle with the peak guard where
+    the IMU sees the trunk exactly and the trunk stays still: the bound at every step is
+    the uncompensated episode's peak (above), the window's trunk the true one."""
+    config = _still_bend_config()
+    known = srl_jax.replace(config, {"wearer.sensing.future": "known"})
+    guarded = srl_jax.replace(config, {"planner.plan.sensed_guard": True})
+    a = srl_jax.simulate(known, "2-1", dtype=jnp.float64)
+    b = srl_jax.simulate(guarded, "2-1", dtype=jnp.float64)
+    np.testing.assert_allclose(b.moment_norm, a.moment_norm, rtol=0, atol=1e-9)
+    assert float(b.moment_norm.max()) <= float(b.moment_norm_off.max()) * (1 + 1e-9)
+
+
+def test_the_peak_guard_of_a_hedged_window_is_on_the_expected_future():
+    """With hedges, a plan is within the guard's bound if its |M| under the expected trunk
+    is (a hedge's uncompensated twin may be above a bound known of the expected future):
+    its ``top`` is still the largest over every future."""
+    from srl_jax.task.task import make_task
+    from srl_jax.task.window import hedged_window, window_task
+
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"planner.plan.horizon_s": 0.3,
+         "wearer.sensing.hedge_postures": [{"flexion_deg": 60.0, "duration_s": 0.3}]},
+    )  # fmt: skip
+    static, params, system = srl_jax.build(config, dtype=jnp.float64)
+    params = params._replace(trunk=sense_trunk(params.trunk, static.n_steps, params.dt))
+    scenario = srl_jax.app.experiments.scenario_of(config, "2-1", dtype=jnp.float64)
+    comp = jnp.asarray(static.compensating)
+    t_k, periods = 0.5, static.horizon
+    plans = jnp.asarray(np.random.default_rng(5).normal(0.0, 0.3, (4, periods, 3)))
+
+    @functools.partial(jax.jit, static_argnums=1)
+    def evaluate(peak, hedged):
+        times = t_k + jnp.arange(periods + 1) * params.dt
+        nominal = paper_nominal(static, params, scenario, times, seen_at=jnp.asarray(t_k))
+        theta, omega = nominal.theta[0, comp], nominal.omega[0, comp]
+
+        def window(task, futures=1, stride=1):
+            return window_task(task, theta, omega, 200, peak=peak, futures=futures, stride=stride)
+
+        def make(nom):
+            return make_task(static, system, params, nom)
+
+        if not hedged:
+            return jax.vmap(window(make(nominal)).evaluate)(plans)
+        return jax.vmap(hedged_window(make, window, nominal, params).evaluate)(plans)
+
+    huge = jnp.asarray(1e9)
+    expected, every = evaluate(huge, False).top, evaluate(huge, True).top
+    assert np.all(every > 1.05 * expected)  # the posture's future loads the trunk more
+    between = jnp.asarray(1.01 * float(np.max(expected)))
+    assert bool(np.all(evaluate(between, True).ok))
+    np.testing.assert_array_equal(evaluate(between, True).top, every)
+    below = jnp.asarray(0.99 * float(np.min(expected)))
+    assert not bool(np.any(evaluate(below, True).ok))

@@ -143,7 +143,9 @@ def layer_step(
             plan by inverse dynamics.
         peak: () the uncompensated episode's max |M| (N m), for a receding planner with
             ``peak_guard``: every plan it applies keeps its predicted |M| at or below it
-            (default None: no guard; :func:`srl_jax.rollout` passes it).
+            (default None: no guard; :func:`srl_jax.rollout` passes it). On a future the
+            planner does not know, inf (no bound), or with ``sensed_guard`` the step's own
+            bound (:func:`srl_jax.control.rollout.sensed_peak`).
 
     Returns:
         alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.

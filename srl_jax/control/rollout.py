@@ -49,6 +49,7 @@ __all__ = [
     "layer_scan",
     "paper_nominal",
     "rollout",
+    "sensed_peak",
     "start_deviation",
     "summarize",
     "uncompensated",
@@ -139,6 +140,7 @@ def layer_scan(
     compensate: Array = True,
     model=None,
     peak: Array | None = None,
+    peak_at: Callable[[Array, Nominal], tuple[Array, Array]] | None = None,
 ):
     """The layer over ``n_steps`` control periods: the one episode scan (``lax.scan``).
 
@@ -167,16 +169,28 @@ def layer_scan(
         model: a :class:`~srl_jax.physics.mjx_scoring.WindowModel` of every window's rows
             (MJX receding planners), or None.
         peak: () the uncompensated episode's max |M|, for ``peak_guard`` (or None).
+        peak_at: instead of ``peak``, (k, window) -> (the uncompensated twin's |M| now,
+            its largest over the window) as a planner at step k sees them
+            (:func:`sensed_peak`): step k's bound is the larger of the window's and the
+            largest |M| now of every step so far (carried by the scan).
 
     Returns:
         ``outputs``' series, stacked over the steps.
     """
     comp = jnp.asarray(config.compensating)
 
+    def bound_at(k, nominal, seen):  # the step's peak bound, and the largest |M| now so far
+        if peak_at is None:
+            return peak, seen
+        now, ahead = peak_at(k, nominal)
+        seen = jnp.maximum(seen, now)
+        return jnp.maximum(seen, ahead), seen
+
     def step(carry, k):
-        state, layer = carry
+        state, layer, *seen = carry
         nominal = window_at(k)
         theta_c, omega_c = measure(state, nominal)
+        bound, seen = bound_at(k, nominal, *seen) if seen else (peak, None)
         alpha_c, layer, info = layer_step(
             config,
             system,
@@ -188,13 +202,14 @@ def layer_scan(
             compensate,
             n_steps - k,
             None if model is None else model.rows(k, config.horizon + 1),
-            peak,
+            bound,
         )
         theta = nominal.theta[0].at[comp].set(theta_c)
         omega = nominal.omega[0].at[comp].set(omega_c)
         alpha = nominal.alpha[0].at[comp].set(alpha_c)
         out = outputs(k, nominal, theta, omega, alpha, info)
-        return (advance(state, nominal, alpha_c), layer), out
+        carry = (advance(state, nominal, alpha_c), layer)
+        return (carry if seen is None else (*carry, seen)), out
 
     check_limits_kept(config, system, n_steps)
     dtype = jnp.result_type(*jax.tree.leaves(start))
@@ -202,8 +217,10 @@ def layer_scan(
         key, len(config.compensating), dtype, config=config, params=params
     )
     planner = make_planner(config)
+    seen0 = () if peak_at is None else (jnp.asarray(0.0, dtype),)
     if planner.start is not None:  # the first plan, solved before the first step
         nominal = window_at(jnp.asarray(0))
+        bound = peak if peak_at is None else bound_at(jnp.asarray(0), nominal, *seen0)[0]
         theta_c, omega_c = measure(start, nominal)
         first = StepInputs(
             config,
@@ -217,10 +234,10 @@ def layer_scan(
             nominal,
             jnp.asarray(n_steps),
             None if model is None else model.rows(jnp.asarray(0), config.horizon + 1),
-            peak,
+            bound,
         )
         layer0 = layer0._replace(plan=planner.start(first))
-    _, series = jax.lax.scan(step, (start, layer0), jnp.arange(n_steps))
+    _, series = jax.lax.scan(step, (start, layer0, *seen0), jnp.arange(n_steps))
     return series
 
 
@@ -242,6 +259,36 @@ def uncompensated_peak(
     omega_off = nominal.omega.at[:, comp].add(rate0)
     m_off = system_moment(system, theta_off, omega_off, nominal.alpha, nominal.load)
     return jnp.max(jnp.linalg.norm(m_off, axis=-1))
+
+
+def sensed_peak(
+    config: PlannerConfig, system: System, params: PlannerParams, scenario: Scenario
+) -> Callable[[Array, Nominal], tuple[Array, Array]]:
+    """``plan.sensed_guard``'s bound as a planner that does not know the future sees it.
+
+    Returns (k, window) -> (the uncompensated twin's |M| at t_k, its largest |M| over the
+    window's rows inside the episode), both at the loads and trunk of ``window`` (step k's
+    nominal window: the trunk as sensed at t_k and predicted from there). The twin is the
+    uncompensated episode, the compensating limbs on their nominal from the start's
+    deviation (:func:`uncompensated_peak`'s). :func:`layer_scan` bounds step k's plans by the
+    larger of the window's largest and the largest |M| at t_j of every step j <= k: what
+    is known at t_k of the uncompensated episode's peak. Where the future is known it is
+    that peak from the first step (with the window at the episode's end).
+    """
+    comp = jnp.asarray(config.compensating)
+    dev0, rate0 = start_deviation(config, scenario)
+    dtype = scenario.theta0.dtype
+    j = jnp.arange(config.horizon + 1)
+
+    def peak_at(k: Array, window: Nominal) -> tuple[Array, Array]:
+        t = (k + j).astype(dtype) * params.dt
+        theta = window.theta.at[:, comp].add(dev0 + rate0 * t[:, None])
+        omega = window.omega.at[:, comp].add(rate0)
+        m = jnp.linalg.norm(system_moment(system, theta, omega, window.alpha, window.load), axis=-1)
+        inside = (j < config.horizon) & (j < config.n_steps - k)  # the period starts
+        return m[0], jnp.max(jnp.where(inside, m, 0.0))
+
+    return peak_at
 
 
 def rollout(
@@ -275,10 +322,13 @@ def rollout(
         t_k = k.astype(dtype) * params.dt
         return paper_nominal(config, params, scenario, t_k + j * params.dt, seen_at=t_k)
 
-    peak = None
+    peak = peak_at = None
     if config.peak_guard:  # a bound known at the first step only if the future is known
-        peak = uncompensated_peak(config, system, params, scenario)
-        if not future_known(config, params):
+        if future_known(config, params):
+            peak = uncompensated_peak(config, system, params, scenario)
+        elif config.sensed_guard:  # else the bound as the planner can know it
+            peak_at = sensed_peak(config, system, params, scenario)
+        else:
             peak = jnp.asarray(jnp.inf, dtype)
 
     def measure(state, nominal):
@@ -320,6 +370,7 @@ def rollout(
         scenario.compensate,
         model,
         peak,
+        peak_at,
     )
     trunk = series[12] if len(series) > 12 else None
     result = Result(*series[:12], compensating=compensating_mask(config), trunk=trunk)

@@ -138,6 +138,9 @@ class PlannerConfig:
             uncompensated episode's peak (:mod:`srl_jax.task.window`).
         peak_ratchet: with ``peak_guard``, also at or below the previous step's plan's
             predicted peak (:mod:`srl_jax.planners.receding`).
+        sensed_guard: with ``peak_guard``, a future the planner does not know keeps the
+            guard, on the uncompensated twin's peak as sensed
+            (:func:`srl_jax.control.rollout.sensed_peak`); False: off there.
         first_steps: a receding planner's first plan, descended this many steps from
             every start before the first step (:mod:`srl_jax.planners.receding`; 0: off).
         first_solver: the first plan's descent, ``adam`` or ``lbfgs``.
@@ -175,6 +178,7 @@ class PlannerConfig:
     probe_fraction: float = 0.0
     peak_guard: bool = False
     peak_ratchet: bool = False
+    sensed_guard: bool = False
     first_steps: int = 0
     first_solver: Literal["adam", "lbfgs"] = "adam"
     first_polish: int = 0

@@ -23,6 +23,13 @@ max |M| is never above the uncompensated episode's (up to round-off, 1000 machin
 relative). With a shorter window only the periods inside it are guarded, and a step with no
 plan within the bound applies the one that exceeds it least.
 
+On a future the planner does not know (``wearer.sensing``) the guard is off, or with
+``plan.sensed_guard`` its bound is the uncompensated twin's peak as sensed at each step
+(:func:`srl_jax.control.rollout.sensed_peak`), on the expected future's rows: the shifted
+previous plan kept the previous step's bound under the previous prediction, not
+necessarily this one's, so a step may find no plan within it and apply the one that
+exceeds it least (docs/trunk.md, "A guard on the sensed peak").
+
 ``plan.peak_ratchet`` tightens the bound as the plans improve: after each step the bound is
 also the applied plan's own predicted peak (:attr:`RecedingState.cap`), which its shift
 keeps, so the predicted peak never rises and the episode's max stays at or below every

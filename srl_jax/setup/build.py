@@ -327,6 +327,7 @@ def _planner_of(config: Config, dtype, body: Body | None) -> tuple[PlannerConfig
         probe_fraction=p.plan.probe_fraction,
         peak_guard=p.plan.peak_guard,
         peak_ratchet=p.plan.peak_ratchet,
+        sensed_guard=p.plan.sensed_guard,
         first_steps=p.plan.first_steps,
         first_solver=p.plan.first_solver,
         first_polish=p.plan.first_polish,

@@ -176,6 +176,11 @@ class Config(StrictModel):
                 "planner.plan.peak_ratchet: value True is not allowed without the peak guard; "
                 "allowed: false, or true with planner.plan.peak_guard: true"
             )
+        if self.planner.plan.sensed_guard and not self.planner.plan.peak_guard:
+            raise ValueError(
+                "planner.plan.sensed_guard: value True is not allowed without the peak guard; "
+                "allowed: false, or true with planner.plan.peak_guard: true"
+            )
         if self.planner.plan.first_steps and self.planner.kind == "held":
             raise ValueError(
                 f"planner.plan.first_steps: value {self.planner.plan.first_steps} is not "

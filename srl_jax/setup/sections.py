@@ -199,6 +199,14 @@ class PlanConfig(StrictModel):
             predicted peak only falls; this makes the episode's max far less sensitive to
             round-off (issue 27; ``benchmarks/precision_trials.py``), at a small cost in
             mean |M|.
+        sensed_guard: with the peak guard, keep it also where the planner does not know
+            the trunk's or the disturbance's future (``wearer.sensing``), on the bound it
+            can know: the uncompensated twin's largest |M| so far and over the window, as
+            the planner sees them (the sensed trunk and its prediction). It holds the plans'
+            predicted |M| under the expected future, not the episode's: the trunk's motion
+            over the period applied, and a peak the prediction did not see, may still take
+            max |M| above the uncompensated episode's (docs/trunk.md). False: the guard is
+            off on a future the planner does not know.
         first_steps: before the first step (the nominal is known to the end), descend
             from every start the first step scores (the nominal continuation, the probes)
             by this many Adam steps on the filtered plan's cost and start from the best
@@ -220,6 +228,7 @@ class PlanConfig(StrictModel):
     probe_fraction: Annotated[float, Field(strict=True, ge=0, le=1, allow_inf_nan=False)] = 0.0
     peak_guard: bool = False
     peak_ratchet: bool = False
+    sensed_guard: bool = False
     first_steps: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
     first_solver: Literal["adam", "lbfgs"] = "adam"
     first_polish: Annotated[int, Field(strict=True, ge=0, le=10000)] = 0
