@@ -780,6 +780,34 @@ def test_mjx_backend_episode_on_a_moving_trunk_matches_the_closed_form(paper_con
 
 
 @pytest.mark.slow
+def test_mjx_hedged_receding_episode_on_a_sensed_trunk_matches_the_closed_form():
+    """configs/bending.yaml's receding planner on a predicted trunk with a posture hedge,
+    the hedge scored at every period start (``hedge_stride`` 1, as the MJX path scores it)
+    and ``sensed_guard`` on: the MJX model (exact scoring, each future's window mapped
+    over) and the closed form (the futures' blocks of rows) give the same episode."""
+    case = {"theta0_deg": [40, -70, -20], "omega0_deg_s": [10, -10, 20], "compensate": True}
+    motion = {"kind": "bend", "flexion_deg": 30, "lateral_deg": 10, "start_s": 0.02,
+              "duration_s": 0.2}  # fmt: skip
+    config = srl_jax.replace(
+        load_config(CONFIGS / "bending.yaml"),
+        {"cases": {"2-1": case}, "planner.n_steps": 30, "planner.plan.horizon_s": 0.2,
+         "planner.refine.steps": 1, "disturbance.duration_s": 0.4,
+         "planner.plan.sensed_guard": True, "wearer.motion": motion,
+         "wearer.sensing.hedge_postures": [{"flexion_deg": 35.0, "duration_s": 0.3}],
+         "wearer.sensing.hedge_stride": 1},
+    )  # fmt: skip
+    closed = srl_jax.simulate(config, "2-1", dtype=jnp.float64)
+    mjx = srl_jax.simulate(
+        srl_jax.replace(config, {"backend": "mjx", "planner.mjx_scoring": "exact"}),
+        "2-1",
+        dtype=jnp.float64,
+    )
+    np.testing.assert_allclose(mjx.moment, closed.moment, atol=1e-8)
+    np.testing.assert_allclose(mjx.theta, closed.theta, atol=1e-8)
+    assert float(np.max(np.abs(np.asarray(closed.theta - closed.theta_nominal)))) > 1e-3
+
+
+@pytest.mark.slow
 def test_paper_study_runs_each_cases_own_wearer():
     """configs/bending.yaml's cases with their own motion run as their own batch: each
     equals simulate() of that case."""
@@ -1372,18 +1400,21 @@ def test_the_sensed_guard_keeps_the_known_futures_guard_where_the_sensing_is_exa
     assert float(b.moment_norm.max()) <= float(b.moment_norm_off.max()) * (1 + 1e-9)
 
 
-def test_the_peak_guard_of_a_hedged_window_is_on_the_expected_future():
+@pytest.mark.parametrize("backend", ["analytic", pytest.param("mjx", marks=pytest.mark.slow)])
+def test_the_peak_guard_of_a_hedged_window_is_on_the_expected_future(backend):
     """With hedges, a plan is within the guard's bound if its |M| under the expected trunk
     is (a hedge's uncompensated twin may be above a bound known of the expected future):
-    its ``top`` is still the largest over every future."""
+    its ``top`` is still the largest over every future. On both backends: the MJX hedges,
+    mapped over, are each a window the receding planner's ``window`` makes with
+    ``guarded`` False."""
     from srl_jax.task.task import make_task
     from srl_jax.task.window import hedged_window, window_task
 
-    config = srl_jax.replace(
-        load_config(CONFIGS / "bending.yaml"),
-        {"planner.plan.horizon_s": 0.3,
-         "wearer.sensing.hedge_postures": [{"flexion_deg": 60.0, "duration_s": 0.3}]},
-    )  # fmt: skip
+    posture = {"flexion_deg": 60.0, "duration_s": 0.3}
+    update = {"planner.plan.horizon_s": 0.3, "wearer.sensing.hedge_postures": [posture]}
+    if backend == "mjx":
+        update.update({"backend": "mjx", "planner.mjx_scoring": "exact"})
+    config = srl_jax.replace(load_config(CONFIGS / "bending.yaml"), update)
     static, params, system = srl_jax.build(config, dtype=jnp.float64)
     params = params._replace(trunk=sense_trunk(params.trunk, static.n_steps, params.dt))
     scenario = srl_jax.app.experiments.scenario_of(config, "2-1", dtype=jnp.float64)
@@ -1397,8 +1428,9 @@ def test_the_peak_guard_of_a_hedged_window_is_on_the_expected_future():
         nominal = paper_nominal(static, params, scenario, times, seen_at=jnp.asarray(t_k))
         theta, omega = nominal.theta[0, comp], nominal.omega[0, comp]
 
-        def window(task, futures=1, stride=1):
-            return window_task(task, theta, omega, 200, peak=peak, futures=futures, stride=stride)
+        def window(task, futures=1, stride=1, guarded=True):  # as the receding planner's
+            bound = peak if guarded is True else jnp.where(guarded, peak, jnp.inf)
+            return window_task(task, theta, omega, 200, peak=bound, futures=futures, stride=stride)
 
         def make(nom):
             return make_task(static, system, params, nom)

@@ -228,7 +228,9 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
         if config.peak_ratchet:  # and the applied plan's own predicted peak
             peak = jnp.minimum(peak, inputs.plan.cap)
 
-        def window(task, futures=1, stride=1):
+        def window(task, futures=1, stride=1, guarded=True):
+            # guarded (traced, an MJX hedge's): False holds no plan to the peak bound.
+            bound = peak if peak is None or guarded is True else jnp.where(guarded, peak, jnp.inf)
             return window_task(
                 task,
                 inputs.theta,
@@ -236,7 +238,7 @@ def receding_planner(config, search: str, gradient: bool) -> Planner:
                 inputs.remaining,
                 inputs.previous,
                 inputs.window_model,
-                peak,
+                bound,
                 futures,
                 stride,
             )

@@ -445,6 +445,10 @@ def hedged_window(
     (the limbs' cos, sin and rates) is computed once. On an MJX model the seven Tasks
     share what the trunk does not change (:meth:`~srl_jax.task.task.Task.trunk_parts`)
     and are mapped over (``vmap``), each at every period start.
+
+    ``window`` takes ``guarded`` too, a traced bool: False holds no plan of that future to
+    the step's peak bound, if any (``plan.sensed_guard``: on either backend the bound is on
+    the expected future's rows alone).
     """
     trunk = params.trunk
     if trunk is None or trunk.future == "known" or not trunk.hedges:
@@ -487,11 +491,14 @@ def hedged_window(
     expected = task_on(jax.tree.map(lambda x: x[0], futures))
     parts = jax.vmap(lambda moving: task_on(moving).trunk_parts())(futures)
 
-    def over(method: str) -> Callable[[Array], Any]:
-        def each(part):
-            return getattr(window(expected.with_trunk_parts(part)), method)
+    # A peak bound (plan.sensed_guard) holds the expected future's rows only, as in closed form.
+    guarded = jnp.arange(n_futures) == 0
 
-        return lambda r: jax.vmap(lambda part: each(part)(r))(parts)
+    def over(method: str) -> Callable[[Array], Any]:
+        def each(part, on):
+            return getattr(window(expected.with_trunk_parts(part), guarded=on), method)
+
+        return lambda r: jax.vmap(lambda part, on: each(part, on)(r))(parts, guarded)
 
     def mean_evaluation(method: str) -> Callable[[Array], PlanEvaluation]:
         def evaluate(r: Array) -> PlanEvaluation:
