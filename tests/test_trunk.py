@@ -1359,9 +1359,10 @@ def _still_bend_config(n_steps: int = 60):
 def test_the_sensed_guards_bound_is_the_uncompensated_peak_where_the_sensing_is_exact():
     """``plan.sensed_guard``'s bound at step k (the largest |M| of the uncompensated twin at
     every step so far, and over step k's window as predicted) is the uncompensated
-    episode's peak at every step when the sensed trunk is the true one; on a bend it is
-    what the planner at t_k can know: at or below the twin's peak to t_k over the window,
-    and above the twin's |M| so far."""
+    episode's peak at every step when the sensed trunk is the true one. On a fast bend it
+    is what the planner can know: at step 0 the twin's peak as predicted then (the trunk
+    still), and at no step the twin's true peak, which the filter's prediction (no
+    acceleration of the trunk's own) does not see."""
     from srl_jax.control.rollout import sensed_peak, uncompensated_peak
 
     for flexion in (0.0, 40.0):
@@ -1384,7 +1385,8 @@ def test_the_sensed_guards_bound_is_the_uncompensated_peak_where_the_sensing_is_
             np.testing.assert_allclose(now, twin.moment_norm, rtol=1e-12)
         else:  # the filter sees the bend late and predicts its rate decaying
             assert float(np.max(np.abs(now - twin.moment_norm))) > 1e-3
-            assert np.all(np.diff(np.maximum.accumulate(now)) >= 0.0) and bounds[0] < peak
+            np.testing.assert_allclose(bounds[0], peak, rtol=1e-12)  # as seen at step 0
+            assert float(np.max(bounds)) < float(np.max(twin.moment_norm))
 
 
 def test_the_sensed_guard_keeps_the_known_futures_guard_where_the_sensing_is_exact():
