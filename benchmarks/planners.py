@@ -59,6 +59,7 @@ from srl_jax.app.experiments import scenario_of  # noqa: E402
 from srl_jax.control.rollout import (  # noqa: E402
     paper_nominal,
     rollout,
+    sensed_bound,
     sensed_peak,
     uncompensated,
     uncompensated_peak,
@@ -214,7 +215,7 @@ def control_step(static, system, seen_at: bool = False, sensed_guard: bool = Fal
     up to now: ``wearer.sensing``); else the whole nominal, as known in advance.
     ``benchmarks/trunk.py`` times the same step. ``sensed_guard``: the step's peak bound
     computed in it, as the rollout's with ``plan.sensed_guard``
-    (:func:`srl_jax.control.rollout.sensed_peak`; ``peak`` unused), the largest |M| now of
+    (:func:`srl_jax.control.rollout.sensed_bound`; ``peak`` unused), the largest |M| now of
     the uncompensated twin so far carried beside the layer's state (``state``: the pair).
     """
     comp = jnp.asarray(static.compensating)
@@ -227,9 +228,8 @@ def control_step(static, system, seen_at: bool = False, sensed_guard: bool = Fal
         th, om = nominal.theta[0, comp] + dev, nominal.omega[0, comp] + v
         if sensed_guard:
             state, so_far = state
-            now, ahead = sensed_peak(static, system, params, scenario)(k, nominal)
-            so_far = jnp.maximum(so_far, now)
-            peak = jnp.maximum(so_far, ahead)
+            peak_at = sensed_peak(static, system, params, scenario)
+            peak, so_far = sensed_bound(peak_at, k, nominal, so_far)
         alpha, state, _ = srl_jax.layer_step(
             static, system, params, state, th, om, nominal, True, static.n_steps - k, peak=peak
         )

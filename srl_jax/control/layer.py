@@ -145,7 +145,7 @@ def layer_step(
             ``peak_guard``: every plan it applies keeps its predicted |M| at or below it
             (default None: no guard; :func:`srl_jax.rollout` passes it). On a future the
             planner does not know, inf (no bound), or with ``sensed_guard`` the step's own
-            bound (:func:`srl_jax.control.rollout.sensed_peak`).
+            bound (:func:`srl_jax.control.rollout.sensed_bound`).
 
     Returns:
         alpha (c,) to apply over [t_k, t_k + dt), the new state, and :class:`StepInfo`.

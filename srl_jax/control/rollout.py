@@ -49,6 +49,7 @@ __all__ = [
     "layer_scan",
     "paper_nominal",
     "rollout",
+    "sensed_bound",
     "sensed_peak",
     "start_deviation",
     "summarize",
@@ -171,26 +172,21 @@ def layer_scan(
         peak: () the uncompensated episode's max |M|, for ``peak_guard`` (or None).
         peak_at: instead of ``peak``, (k, window) -> (the uncompensated twin's |M| now,
             its largest over the window) as a planner at step k sees them
-            (:func:`sensed_peak`): step k's bound is the larger of the window's and the
-            largest |M| now of every step so far (carried by the scan).
+            (:func:`sensed_peak`): step k's bound is :func:`sensed_bound`'s, the largest
+            |M| now so far carried by the scan.
 
     Returns:
         ``outputs``' series, stacked over the steps.
     """
     comp = jnp.asarray(config.compensating)
 
-    def bound_at(k, nominal, seen):  # the step's peak bound, and the largest |M| now so far
-        if peak_at is None:
-            return peak, seen
-        now, ahead = peak_at(k, nominal)
-        seen = jnp.maximum(seen, now)
-        return jnp.maximum(seen, ahead), seen
-
     def step(carry, k):
         state, layer, *seen = carry
         nominal = window_at(k)
         theta_c, omega_c = measure(state, nominal)
-        bound, seen = bound_at(k, nominal, *seen) if seen else (peak, None)
+        bound = peak
+        if peak_at is not None:
+            bound, seen = sensed_bound(peak_at, k, nominal, *seen)
         alpha_c, layer, info = layer_step(
             config,
             system,
@@ -209,7 +205,7 @@ def layer_scan(
         alpha = nominal.alpha[0].at[comp].set(alpha_c)
         out = outputs(k, nominal, theta, omega, alpha, info)
         carry = (advance(state, nominal, alpha_c), layer)
-        return (carry if seen is None else (*carry, seen)), out
+        return (carry if peak_at is None else (*carry, seen)), out
 
     check_limits_kept(config, system, n_steps)
     dtype = jnp.result_type(*jax.tree.leaves(start))
@@ -220,7 +216,7 @@ def layer_scan(
     seen0 = () if peak_at is None else (jnp.asarray(0.0, dtype),)
     if planner.start is not None:  # the first plan, solved before the first step
         nominal = window_at(jnp.asarray(0))
-        bound = peak if peak_at is None else bound_at(jnp.asarray(0), nominal, *seen0)[0]
+        bound = peak if peak_at is None else sensed_bound(peak_at, 0, nominal, *seen0)[0]
         theta_c, omega_c = measure(start, nominal)
         first = StepInputs(
             config,
@@ -289,6 +285,20 @@ def sensed_peak(
         return m[0], jnp.max(jnp.where(inside, m, 0.0))
 
     return peak_at
+
+
+def sensed_bound(
+    peak_at: Callable[[Array, Nominal], tuple[Array, Array]], k, window: Nominal, seen: Array
+) -> tuple[Array, Array]:
+    """Step k's ``plan.sensed_guard`` bound, and the twin's largest |M| now so far.
+
+    ``peak_at``: :func:`sensed_peak`'s; ``seen``: the twin's largest |M| now at the steps
+    before k (0 at the first). The bound is the larger of that, the twin's |M| now and its
+    largest over ``window`` (step k's nominal window).
+    """
+    now, ahead = peak_at(k, window)
+    seen = jnp.maximum(seen, now)
+    return jnp.maximum(seen, ahead), seen
 
 
 def rollout(

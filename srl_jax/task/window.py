@@ -342,7 +342,7 @@ def window_task(
                 top = largest(blocks, lambda n, w: jnp.where(w > 0, n, 0.0))
                 # The bound is on the expected future (the window's own rows): a hedge's
                 # uncompensated twin may itself be above it.
-                over = jnp.max(jnp.where(weight > 0, blocks[0][0] / peak - 1.0, -1.0))
+                over = largest(blocks[:1], lambda n, w: jnp.where(w > 0, n / peak - 1.0, -1.0))
                 over = over - peak_tolerance
                 excess = over if limit is None else jnp.maximum(excess, over)
                 ok &= over <= 0.0
