@@ -575,7 +575,16 @@ FIGURES: dict[str, Callable[[], str]] = {
     ),
     "trunk.shared.bends": lambda: str(len(_json("trunk.json")["shared_prefix"])),
     "trunk.shared.kept": lambda: str(
+        sum(r["least_max"] <= 1.05 for r in _json("trunk.json")["shared_prefix"])
+    ),
+    "trunk.shared.kept_by_mean": lambda: str(
         sum(max(r["ratio"]) <= 1.05 for r in _json("trunk.json")["shared_prefix"])
+    ),
+    "trunk.shared.least_highest": lambda: (
+        f"{max(r['least_max'] for r in _json('trunk.json')['shared_prefix']):.4f}"
+    ),
+    "trunk.shared.least_below_mean": lambda: str(
+        sum(r["least_max"] < r["bound"] for r in _json("trunk.json")["shared_prefix"])
     ),
     "trunk.shared.lowest": lambda: (
         f"{min(r['bound'] for r in _json('trunk.json')['shared_prefix']):.3f}"

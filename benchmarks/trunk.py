@@ -311,7 +311,10 @@ def shared_prefix(base, row: dict, i: int) -> dict:
     oracle's mean |M| (the planner knowing that future). The shared plans minimise the mean
     of the three ratios: every planner that cannot tell the bends apart sooner has one of
     them at least that far above its oracle. Solved from four starts (each oracle's plan,
-    and no compensation); the lowest feasible one is kept.
+    and no compensation); the lowest feasible one is kept. Then the least largest ratio
+    (``worst=True``: the epigraph form), from each of those feasible ends: no planner that
+    cannot tell the bends apart sooner keeps all three nearer their oracles than that, and
+    these plans reach it (both as far as the local minima found are the global ones).
     """
     import srl_jax
     from srl_jax.app.experiments import scenario_of
@@ -354,6 +357,21 @@ def shared_prefix(base, row: dict, i: int) -> dict:
     if not found:
         raise RuntimeError(f"bend {i}: no start reached a feasible shared plan")
     bound, best = min(found, key=lambda x: x[0])
+    worst = []
+    for _, plan in found:
+        out, ratios, violation = solve_shared_prefix(
+            static, OptimumSettings(), system, stacked, scenario, refs,
+            jnp.asarray(plan[0, :shared]), jnp.asarray(plan[:, shared:]), worst=True,
+        )  # fmt: skip
+        if float(violation) <= VIOLATION_TOLERANCE:
+            worst.append((float(jnp.max(ratios)), np.asarray(out)))
+    if not worst:
+        raise RuntimeError(f"bend {i}: no start reached a feasible shared plan of least max")
+    least, least_plans = min(worst, key=lambda x: x[0])
+    least_ratio = [
+        float(np.mean(evaluate_plan(static, system, f, scenario, jnp.asarray(a)).moment_norm)) / o
+        for f, a, o in zip(futures, least_plans, oracles, strict=True)
+    ]
     means = [
         float(np.mean(evaluate_plan(static, system, f, scenario, jnp.asarray(a)).moment_norm))
         for f, a in zip(futures, best, strict=True)
@@ -367,17 +385,21 @@ def shared_prefix(base, row: dict, i: int) -> dict:
         ratio=[m / o for m, o in zip(means, oracles, strict=True)],
         bound=float(np.mean([m / o for m, o in zip(means, oracles, strict=True)])),
         starts_bounds=sorted(b for b, _ in found),
+        least_max=max(least_ratio),
+        least_max_ratio=least_ratio,
+        starts_least_max=sorted(b for b, _ in worst),
     )
 
 
 def shared_prefix_table(found: list[dict], saved: dict, dt: float) -> str:
     """One line per bend: its three futures' ratios with the shared plans, their mean (no
     planner that cannot tell them apart sooner does better on all three) and their max
-    (these plans do that well on all three), beside the sensing planners' ratio on the bend
-    itself. ``dt``: the control period (s)."""
+    (these plans do that well on all three), the least largest ratio (no such planner keeps
+    all three nearer their oracles; these plans' own), beside the sensing planners' ratio on
+    the bend itself. ``dt``: the control period (s)."""
     labels = [n for n in ("predicted", "predicted, hedge 2") if n in saved["rows"][0]]
     head = (f"{'bend':>5} {'shared to':>9} {'bend':>7} {'partner 1':>10} {'partner 2':>10} "
-            f"{'mean':>7} {'max':>7} {'starts (mean)':>15}")  # fmt: skip
+            f"{'mean':>7} {'max':>7} {'starts (mean)':>15} {'least max':>10}")  # fmt: skip
     head += "".join(f" {n:>19}" for n in labels)
     lines = [head]
     for r in found:
@@ -385,14 +407,15 @@ def shared_prefix_table(found: list[dict], saved: dict, dt: float) -> str:
         spread = f"{r['starts_bounds'][0]:.4f}-{r['starts_bounds'][-1]:.4f}"
         line = (f"{r['bend']:>5d} {r['shared_steps'] * dt:>8.2f}s "
                 + " ".join(f"{x:>{w}.4f}" for x, w in zip(r["ratio"], (7, 10, 10), strict=True))
-                + f" {r['bound']:>7.4f} {max(r['ratio']):>7.4f} {spread:>15}")  # fmt: skip
+                + f" {r['bound']:>7.4f} {max(r['ratio']):>7.4f} {spread:>15}"
+                + f" {r['least_max']:>10.4f}")  # fmt: skip
         line += "".join(f" {row[n]['mean'] / row['known']['mean']:>19.4f}" for n in labels)
         lines.append(line)
-    kept = sum(max(r["ratio"]) <= 1.05 for r in found)
-    above = sum(r["bound"] > 1.05 for r in found)
+    kept = sum(r["least_max"] <= 1.05 for r in found)
     lines.append(
         f"on {kept} of {len(found)} bends' starts one plan shared until the bend is read keeps "
-        f"all three within 5 % of their oracles (max <= 1.05); on {above}, none can (mean > 1.05)"
+        f"all three within 5 % of their oracles (least max <= 1.05); on {len(found) - kept}, "
+        "none found does (least max > 1.05)"
     )
     return "\n".join(lines)
 

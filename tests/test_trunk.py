@@ -1287,10 +1287,13 @@ def test_the_episode_figure_shows_the_trunk_and_the_balance():
 
 def test_plans_shared_until_the_bend_is_read_cost_what_knowing_it_saves():
     """``solve_shared_prefix`` (docs/trunk.md's "What no planner can know"): two futures,
-    the trunk bending to the left or to the right, one plan until halfway. The result
-    keeps every constraint, is scored as the episode scores it, is no better than each
-    future's own optimum, and no worse than the best shared plan tried (either future's
-    own optimum applied to both); and not knowing costs (its mean ratio above 1)."""
+    the trunk bending far to the left or a little to the right, one plan until halfway.
+    The result keeps every constraint, is scored as the episode scores it, is no better
+    than each future's own optimum, and no worse than the best shared plan tried (either
+    future's own optimum applied to both); and not knowing costs (its mean ratio above 1).
+    With ``worst=True`` (from the mean's plans) the largest ratio is the least: below the
+    mean's plans' largest, at least the mean's bound, the two futures' ratios equal (both
+    bind), every constraint kept, scored as the episode scores it."""
     from srl_jax.app.experiments import scenario_of
     from srl_jax.control.offline import (
         VIOLATION_TOLERANCE,
@@ -1311,7 +1314,7 @@ def test_plans_shared_until_the_bend_is_read_cost_what_knowing_it_saves():
                 "wearer": {"motion": dict(bend, lateral_deg=side), "sensing": {"future": "known"}},
             },
         )  # fmt: skip
-        for side in (20.0, -20.0)
+        for side in (20.0, -5.0)
     ]
     static, params, system = srl_jax.build(configs[0], dtype=jnp.float64)
     futures = [params._replace(trunk=build_trunk(c, dtype=jnp.float64)) for c in configs]
@@ -1336,6 +1339,16 @@ def test_plans_shared_until_the_bend_is_read_cost_what_knowing_it_saves():
     tried = min(ratios_of([plan, plan]).mean() for plan, _, _ in own)
     bound = float(np.mean(ratios))
     assert 1.01 < bound <= tried + 1e-9, (bound, tried)
+
+    least, worst, violation = solve_shared_prefix(
+        static, settings, system, stacked, scenario, refs, plans[0, :15], plans[:, 15:],
+        worst=True,
+    )  # fmt: skip
+    assert float(violation) <= VIOLATION_TOLERANCE
+    np.testing.assert_array_equal(least[0, :15], least[1, :15])
+    np.testing.assert_allclose(ratios_of(least), worst, rtol=1e-9)
+    assert bound - 1e-9 <= float(np.max(worst)) < float(np.max(ratios)) - 1e-3, (worst, ratios)
+    np.testing.assert_allclose(worst[0], worst[1], rtol=1e-6)
 
 
 def _window_at(static, params, scenario, k):

@@ -301,6 +301,7 @@ def shared_prefix_problem(
     futures: PlannerParams,
     scenario: Scenario,
     references: Array,
+    worst: bool = False,
 ) -> EpisodeProblem:
     r"""The best plans that cannot tell F futures apart for their first k steps.
 
@@ -314,21 +315,37 @@ def shared_prefix_problem(
 
     bounds any planner that sees nothing of which future it is in before step k: for every
     such plan the largest ratio is at least the mean ratio, so at least this problem's
-    minimum. Like the optimum it is solved locally (the problem is not convex): the bound
-    holds as far as the local minimum is the global one. The objective is kept in the
-    references' units (times their mean), as the optimum's is.
+    minimum. ``worst``: minimise the largest ratio instead, in epigraph form over
+    (:class:`SharedPlans`, s),
+
+        minimise  s   subject to   J_f(alpha_f) / references_f <= s  for every f
+
+    and every future's constraints: its minimum is the least largest ratio any such plan
+    reaches, at least the mean's bound, and reached by the plans it returns. Like the
+    optimum both are solved locally (the problem is not convex): a bound holds as far as
+    the local minimum is the global one. The objective is kept in the references' units
+    (times their mean), as the optimum's is.
     """
     scale = jnp.mean(references)
 
-    def objective(x: SharedPlans):
-        values = _per_future("objective", config, settings, system, futures, scenario, x.plans())
-        return jnp.mean(values / references) * scale
+    def ratios(plans: SharedPlans) -> Array:
+        values = _per_future(
+            "objective", config, settings, system, futures, scenario, plans.plans()
+        )
+        return values / references
 
-    def constraints(x: SharedPlans):
-        g = _per_future("constraints", config, settings, system, futures, scenario, x.plans())
+    def constraints_of(plans: SharedPlans) -> Array:
+        g = _per_future("constraints", config, settings, system, futures, scenario, plans.plans())
         return g.ravel()
 
-    return EpisodeProblem(objective, constraints)
+    if not worst:
+        return EpisodeProblem(lambda x: jnp.mean(ratios(x)) * scale, constraints_of)
+
+    def constraints(x: tuple[SharedPlans, Array]) -> Array:
+        plans, s = x
+        return jnp.concatenate([constraints_of(plans), ratios(plans) - s])
+
+    return EpisodeProblem(lambda x: x[1] * scale, constraints)
 
 
 def _per_future(name: str, config, settings, system, futures, scenario, plans: Array) -> Array:
@@ -340,7 +357,7 @@ def _per_future(name: str, config, settings, system, futures, scenario, plans: A
     return jax.vmap(one)(futures, plans)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
+@functools.partial(jax.jit, static_argnums=(0, 1), static_argnames=("worst",))
 def solve_shared_prefix(
     config: PlannerConfig,
     settings: OptimumSettings,
@@ -350,20 +367,27 @@ def solve_shared_prefix(
     references: Array,
     prefix: Array,
     suffix: Array,
+    worst: bool = False,
 ) -> tuple[Array, Array, Array]:
     """Solve :func:`shared_prefix_problem` by the augmented Lagrangian.
 
-    It starts from ``prefix`` (k, c) and ``suffix`` (F, T - k, c).
+    It starts from ``prefix`` (k, c) and ``suffix`` (F, T - k, c) (with ``worst``, and
+    the start's largest ratio as s).
 
     Returns:
         The plans (F, T, c), each future's objective over its reference (F,; their mean is
-        the bound), and the largest constraint violation (>= 0, as :func:`solve_optimum`'s).
+        the bound, or with ``worst`` their max), and the largest constraint violation
+        (>= 0, as :func:`solve_optimum`'s).
     """
-    problem = shared_prefix_problem(config, settings, system, futures, scenario, references)
-    x, _, violation = augmented_lagrangian(
-        problem.objective, problem.constraints, SharedPlans(prefix, suffix), settings
+    problem = shared_prefix_problem(
+        config, settings, system, futures, scenario, references, worst=worst
     )
-    plans = x.plans()
+    x = SharedPlans(prefix, suffix)
+    if worst:
+        values = _per_future("objective", config, settings, system, futures, scenario, x.plans())
+        x = (x, jnp.max(values / references))
+    x, _, violation = augmented_lagrangian(problem.objective, problem.constraints, x, settings)
+    plans = (x[0] if worst else x).plans()
     values = _per_future("objective", config, settings, system, futures, scenario, plans)
     return plans, values / references, violation
 
