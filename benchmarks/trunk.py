@@ -346,36 +346,35 @@ def shared_prefix(base, row: dict, i: int) -> dict:
     plans = np.stack(plans)
     starts = [plans[f, :shared] for f in range(len(motions))] + [np.zeros_like(plans[0, :shared])]
     refs = jnp.asarray(oracles)
-    found = []
-    for prefix in starts:
-        out, ratios, violation = solve_shared_prefix(
-            static, OptimumSettings(), system, stacked, scenario, refs,
-            jnp.asarray(prefix), jnp.asarray(plans[:, shared:]),
-        )  # fmt: skip
-        if float(violation) <= VIOLATION_TOLERANCE:
-            found.append((float(jnp.mean(ratios)), np.asarray(out)))
-    if not found:
-        raise RuntimeError(f"bend {i}: no start reached a feasible shared plan")
-    bound, best = min(found, key=lambda x: x[0])
-    worst = []
-    for _, plan in found:
-        out, ratios, violation = solve_shared_prefix(
-            static, OptimumSettings(), system, stacked, scenario, refs,
-            jnp.asarray(plan[0, :shared]), jnp.asarray(plan[:, shared:]), worst=True,
-        )  # fmt: skip
-        if float(violation) <= VIOLATION_TOLERANCE:
-            worst.append((float(jnp.max(ratios)), np.asarray(out)))
-    if not worst:
-        raise RuntimeError(f"bend {i}: no start reached a feasible shared plan of least max")
-    least, least_plans = min(worst, key=lambda x: x[0])
-    least_ratio = [
-        float(np.mean(evaluate_plan(static, system, f, scenario, jnp.asarray(a)).moment_norm)) / o
-        for f, a, o in zip(futures, least_plans, oracles, strict=True)
-    ]
-    means = [
-        float(np.mean(evaluate_plan(static, system, f, scenario, jnp.asarray(a)).moment_norm))
-        for f, a in zip(futures, best, strict=True)
-    ]
+
+    def feasible(starts, figure, worst=False):
+        """(figure of the ratios, plans) of each start (prefix, suffix) that ends feasible."""
+        ends = []
+        for prefix, suffix in starts:
+            out, ratios, violation = solve_shared_prefix(
+                static, OptimumSettings(), system, stacked, scenario, refs,
+                jnp.asarray(prefix), jnp.asarray(suffix), worst=worst,
+            )  # fmt: skip
+            if float(violation) <= VIOLATION_TOLERANCE:
+                ends.append((float(figure(ratios)), np.asarray(out)))
+        if not ends:
+            least = " of least max" if worst else ""
+            raise RuntimeError(f"bend {i}: no start reached a feasible shared plan{least}")
+        return ends
+
+    def means_of(plans):
+        """Each future's mean |M| with its plan, scored as an episode scores it."""
+        return [
+            float(np.mean(evaluate_plan(static, system, f, scenario, jnp.asarray(a)).moment_norm))
+            for f, a in zip(futures, plans, strict=True)
+        ]
+
+    found = feasible([(prefix, plans[:, shared:]) for prefix in starts], jnp.mean)
+    _, best = min(found, key=lambda x: x[0])
+    worst = feasible([(p[0, :shared], p[:, shared:]) for _, p in found], jnp.max, worst=True)
+    _, least_plans = min(worst, key=lambda x: x[0])
+    least_ratio = [m / o for m, o in zip(means_of(least_plans), oracles, strict=True)]
+    means = means_of(best)
     return dict(
         bend=i,
         shared_steps=shared,
