@@ -19,7 +19,7 @@ import srl_jax
 from srl_jax.app.experiments import BAND_TOLERANCE, scenario_of
 from srl_jax.control.offline import OptimumSettings, deviation_of, evaluate_plan, solve_optimum
 from srl_jax.physics.feasibility import feasible_interval, predict
-from srl_jax.planners.refine import make_optimizer, refine
+from srl_jax.planners.refine import bounded_zoom_linesearch, lbfgs, make_optimizer, refine
 
 DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)
@@ -379,3 +379,59 @@ def test_a_refined_step_is_never_worse_than_the_same_step_unrefined(paper64, nam
         assert float(b.cost) <= float(a.cost) + 1e-12, k
         improved += float(b.cost) < float(a.cost) - 1e-9
     assert improved > 0  # refinement did something
+
+
+def _lbfgs_run(optimizer, f, x0, iterations):
+    """``iterations`` L-BFGS steps on f from each row of x0 (vmapped, as the first plan's
+    starts are): the iterates and each step's line-search steps."""
+    value_and_grad = optax.value_and_grad_from_state(f)
+
+    def run(x):
+        def body(carry, _):
+            x, state = carry
+            value, grad = value_and_grad(x, state=state)
+            updates, state = optimizer.update(grad, state, x, value=value, grad=grad, value_fn=f)
+            x = optax.apply_updates(x, updates)
+            return (x, state), (x, optax.tree.get(state, "num_linesearch_steps"))
+
+        return jax.lax.scan(body, (x, optimizer.init(x)), None, length=iterations)[1]
+
+    return jax.jit(jax.vmap(run))(x0)
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_the_bounded_zoom_search_is_optaxs_own_where_its_loop_ends(dtype):
+    # srl_jax.planners.refine.lbfgs (the offline optimum's and the first plan's L-BFGS) is
+    # optax.lbfgs with the zoom search's loop also stopped by its count: on an
+    # ill-conditioned Rosenbrock from 8 starts, vmapped, every iterate is optax's to the
+    # bit, and some searches use many of their 20 steps.
+    def f(x):
+        return jnp.sum(100.0 * (x[1:] - x[:-1] ** 2) ** 2 + (1.0 - x[:-1]) ** 2)
+
+    x0 = jax.random.uniform(jax.random.key(3), (8, 6), dtype, -2.0, 2.0)
+    ours, our_steps = _lbfgs_run(lbfgs(), f, x0, 40)
+    theirs, their_steps = _lbfgs_run(optax.lbfgs(), f, x0, 40)
+    np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
+    np.testing.assert_array_equal(np.asarray(our_steps), np.asarray(their_steps))
+    assert int(jnp.max(our_steps)) >= 10
+
+
+def test_a_zoom_search_whose_own_loop_never_ends_stops_at_its_count():
+    # The float32 defect the bound guards against (docs/planners.md, "By L-BFGS"): optax's
+    # loop condition never false after the last step. Here a condition that ignores
+    # `failed`, on a quadratic so steep that 5 trial points from a unit step find no point
+    # that meets both conditions: the search stops at 5, and the value and gradient it hands
+    # on are f's at the step it takes.
+    def f(x):
+        return 0.5 * jnp.sum(jnp.asarray([1e6, 1.0, 1e3]) * x**2)
+
+    search = bounded_zoom_linesearch(5, _condition=lambda s: ~s.done)
+    x = jnp.asarray([1.0, -1.0, 0.5], jnp.float64)
+    value, grad = jax.value_and_grad(f)(x)
+    updates, state = jax.jit(
+        lambda: search.update(-grad, search.init(x), x, value=value, grad=grad, value_fn=f)
+    )()
+    assert int(state.info.num_linesearch_steps) == 5
+    np.testing.assert_allclose(float(state.value), float(f(x + updates)), rtol=1e-12)
+    np.testing.assert_allclose(state.grad, jax.grad(f)(x + updates), rtol=1e-12)
+    assert bool(jnp.all(jnp.isfinite(updates)))

@@ -58,6 +58,7 @@ from srl_jax.control.rollout import (
 )
 from srl_jax.core.types import PlannerConfig, PlannerParams, Result, Scenario, System
 from srl_jax.physics.feasibility import stopping_point
+from srl_jax.planners.refine import lbfgs
 from srl_jax.task.task import make_task
 
 __all__ = [
@@ -207,10 +208,10 @@ def solve_optimum(
     """Augmented-Lagrangian solution from ``alpha_init`` (T, c).
 
     Every constraint of :func:`episode_problem` (box, band, terminal braking; an MJX model's
-    ranges and actuator limits) is an inequality g(alpha) <= 0 in the
-    augmented Lagrangian; each subproblem is minimised by ``optax.lbfgs`` (zoom line
-    search), which copes with the poor scaling of accelerations that act through double
-    integration.
+    ranges and actuator limits) is an inequality g(alpha) <= 0 in the augmented Lagrangian;
+    each subproblem is minimised by ``optax.lbfgs`` (zoom line search, its loop bounded:
+    :func:`srl_jax.planners.refine.lbfgs`), which copes with the poor scaling of
+    accelerations that act through double integration.
 
     Returns:
         The plan (T, c), its objective, and its largest constraint violation (>= 0; rad for
@@ -237,7 +238,7 @@ def augmented_lagrangian(
         shifted = jnp.maximum(0.0, g + lam / rho)
         return objective(x) + 0.5 * rho * jnp.sum(shifted**2) - 0.5 * jnp.sum(lam**2) / rho
 
-    optimizer = optax.lbfgs()
+    optimizer = lbfgs()
 
     def minimise(x, lam, rho):
         f = lambda y: lagrangian(y, lam, rho)  # noqa: E731

@@ -108,7 +108,7 @@ from jax import Array
 from srl_jax.core.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
 from srl_jax.planners.plans import interpolation_tables, n_knots, shift
-from srl_jax.planners.refine import make_optimizer
+from srl_jax.planners.refine import lbfgs, make_optimizer
 from srl_jax.planners.samplers import elite_fit, mppi_mean, standard_normal
 from srl_jax.task.task import make_task
 from srl_jax.task.window import hedged_window, window_task
@@ -134,6 +134,8 @@ BACKTRACKING_STEPS = 15
 def _lbfgs(linesearch: str) -> optax.GradientTransformationExtraArgs:
     """L-BFGS (optax's) with the first plan's line search (``zoom``: optax's default).
 
+    The zoom search's loop is bounded (:func:`srl_jax.planners.refine.bounded_zoom_linesearch`).
+
     The backtracking search stores the gradient of the point it accepts, so that
     :func:`optax.value_and_grad_from_state` reuses it, as it does the zoom search's.
     """
@@ -141,8 +143,8 @@ def _lbfgs(linesearch: str) -> optax.GradientTransformationExtraArgs:
         search = optax.scale_by_backtracking_linesearch(
             max_backtracking_steps=BACKTRACKING_STEPS, store_grad=True
         )
-        return optax.lbfgs(linesearch=search)
-    return optax.lbfgs()
+        return lbfgs(search)
+    return lbfgs()
 
 
 def _probes(z: Array, a_max: Array, fraction: float) -> Array:

@@ -13,10 +13,15 @@ refinement never returns a worse cost than it was given and never leaves the ban
 For H > 1 the set is still a box: every predicted deviation dev_j = c_j + alpha tau_j^2/2 is
 affine in the (held) acceleration, so each band condition is an interval, and the braking
 condition at the horizon's end is monotone in alpha, hence another interval.
+
+The module also builds the L-BFGS of the offline optimum and of the first plan
+(:func:`lbfgs`): optax's, with its zoom line search's loop bounded by its step count
+(:func:`bounded_zoom_linesearch`).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import jax
@@ -24,9 +29,24 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
+# optax's zoom line search as its three loop functions (init, step, condition): private, so
+# pyproject.toml bounds optax's version, and tests/test_planners.py checks that the search
+# built from them is optax's own to the bit.
+from optax._src.linesearch import zoom_linesearch as _zoom_loop
+
 from srl_jax.core.checks import InputError
 
-__all__ = ["OPTIMIZERS", "make_optimizer", "refine"]
+__all__ = [
+    "OPTIMIZERS",
+    "ZOOM_STEPS",
+    "bounded_zoom_linesearch",
+    "lbfgs",
+    "make_optimizer",
+    "refine",
+]
+
+ZOOM_STEPS = 20
+"""The most trial points of one zoom line search (``optax.lbfgs``'s own default)."""
 
 OPTIMIZERS = {
     "sgd": optax.sgd,
@@ -42,6 +62,77 @@ def make_optimizer(name: str, learning_rate) -> optax.GradientTransformation:
             f"refine.optimizer: value {name!r} is not allowed; allowed: {', '.join(OPTIMIZERS)}"
         )
     return OPTIMIZERS[name](learning_rate)
+
+
+def bounded_zoom_linesearch(
+    max_steps: int = ZOOM_STEPS, *, _condition: Callable | None = None
+) -> optax.GradientTransformationExtraArgs:
+    """``optax.scale_by_zoom_linesearch`` as ``optax.lbfgs`` builds it, its loop bounded.
+
+    optax's loop runs while the search's state is neither ``done`` nor ``failed``, and a
+    step sets ``failed`` once it is the ``max_steps``-th, unless it is ``done``. In float32,
+    vmapped, at a trial point whose sufficient-decrease error is within a rounding of zero,
+    the compiled search set ``failed`` false with ``done`` false at that step, and the loop
+    never ended (docs/planners.md, "By L-BFGS": likely the error computed in two fused
+    kernels that round it otherwise). Here the loop also stops after ``max_steps`` steps,
+    which an integer count decides exactly. A search stopped so takes optax's step for a
+    failed search: the best trial point with sufficient decrease if there is one, else the
+    last.
+
+    Where optax's loop ends by itself (every search it finishes), the steps, values and
+    gradients are optax's to the bit. ``_condition`` replaces optax's loop condition
+    (tests: one that never ends the loop).
+    """
+    public = optax.scale_by_zoom_linesearch(
+        max_linesearch_steps=max_steps, initial_guess_strategy="one"
+    )
+    init_loop, step_loop, condition = _zoom_loop(max_linesearch_steps=max_steps)
+    condition = condition if _condition is None else _condition
+
+    def update(updates, state, params, *, value, grad, value_fn, **extra):
+        if extra:
+            raise TypeError(f"bounded_zoom_linesearch: unexpected arguments {sorted(extra)}")
+        start = init_loop(
+            updates, params, value=value, grad=grad, prev_stepsize=state.learning_rate,
+            initial_guess_strategy="one",
+        )  # fmt: skip
+        search = jax.lax.while_loop(
+            lambda s: condition(s) & (s.count < max_steps),
+            functools.partial(
+                step_loop, value_and_grad_fn=jax.value_and_grad(value_fn), fn_kwargs={}
+            ),
+            start,
+        )
+        # Stopped by the count alone: optax's step for a failed search.
+        unfinished = ~(search.done | search.failed)
+        safe = unfinished & ((search.safe_stepsize > 0.0) | jnp.isinf(search.decrease_error))
+        stepsize, value, grad = optax.tree.where(
+            safe,
+            [search.safe_stepsize, search.safe_value, search.safe_grad],
+            [search.stepsize, search.value, search.grad],
+        )
+        new_state = optax.ScaleByZoomLinesearchState(
+            learning_rate=stepsize,
+            value=value,
+            grad=grad,
+            info=optax.ZoomLinesearchInfo(
+                num_linesearch_steps=search.count,
+                decrease_error=search.decrease_error,
+                curvature_error=search.curvature_error,
+            ),
+        )
+        return optax.tree.scale(stepsize, updates), optax.tree.cast_like(new_state, state)
+
+    return optax.GradientTransformationExtraArgs(public.init, update)
+
+
+def lbfgs(linesearch: optax.GradientTransformationExtraArgs | None = None):
+    """``optax.lbfgs`` with :func:`bounded_zoom_linesearch` unless given another search.
+
+    The L-BFGS of the offline optimum and of the first plan (``plan.first_solver: lbfgs``,
+    ``plan.first_polish``).
+    """
+    return optax.lbfgs(linesearch=bounded_zoom_linesearch() if linesearch is None else linesearch)
 
 
 def refine(
