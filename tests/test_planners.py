@@ -416,22 +416,36 @@ def test_the_bounded_zoom_search_is_optaxs_own_where_its_loop_ends(dtype):
     assert int(jnp.max(our_steps)) >= 10
 
 
-def test_a_zoom_search_whose_own_loop_never_ends_stops_at_its_count():
+def test_a_zoom_search_whose_own_loop_goes_on_stops_at_its_count():
     # The float32 defect the bound guards against (docs/planners.md, "By L-BFGS"): optax's
-    # loop condition never false after the last step. Here a condition that ignores
-    # `failed`, on a quadratic so steep that 5 trial points from a unit step find no point
-    # that meets both conditions: the search stops at 5, and the value and gradient it hands
-    # on are f's at the step it takes.
+    # loop not failed at its last step. Emulated by a cap of optax's own far beyond the
+    # bound, on a quadratic so steep that 5 trial points from a unit step find no point that
+    # meets both conditions (optax's loop ends at 19): the search stops at 5, and the value
+    # and gradient it hands on are f's at the step it takes.
     def f(x):
         return 0.5 * jnp.sum(jnp.asarray([1e6, 1.0, 1e3]) * x**2)
 
-    search = bounded_zoom_linesearch(5, _condition=lambda s: ~s.done)
+    def search(f, x, steps, own_cap=10**6):
+        value, grad = jax.value_and_grad(f)(x)
+        ls = bounded_zoom_linesearch(steps, _own_cap=own_cap)
+        return ls.update(-grad, ls.init(x), x, value=value, grad=grad, value_fn=f)
+
     x = jnp.asarray([1.0, -1.0, 0.5], jnp.float64)
-    value, grad = jax.value_and_grad(f)(x)
-    updates, state = jax.jit(
-        lambda: search.update(-grad, search.init(x), x, value=value, grad=grad, value_fn=f)
-    )()
+    assert int(search(f, x, 100)[1].info.num_linesearch_steps) == 19
+    updates, state = search(f, x, 5)
     assert int(state.info.num_linesearch_steps) == 5
     np.testing.assert_allclose(float(state.value), float(f(x + updates)), rtol=1e-12)
     np.testing.assert_allclose(state.grad, jax.grad(f)(x + updates), rtol=1e-12)
-    assert bool(jnp.all(jnp.isfinite(updates)))
+
+    # Where a trial point had sufficient decrease, a search stopped by the count takes the
+    # best such point, as optax's failed search does, not its last trial point: on |x|
+    # (smoothed) from 0.3, stopped after 3 steps, optax's own failed search and the bound's
+    # take the same step (the 3rd trial point is another).
+    def g(x):
+        return jnp.sum(jnp.sqrt(x**2 + 1e-10))
+
+    x = jnp.asarray([0.3], jnp.float64)
+    bounded, at_bound = search(g, x, 3)
+    failed, at_failed = search(g, x, 3, own_cap=3)
+    np.testing.assert_array_equal(bounded, failed)
+    assert float(at_bound.value) < 0.5 * float(g(x))

@@ -65,7 +65,7 @@ def make_optimizer(name: str, learning_rate) -> optax.GradientTransformation:
 
 
 def bounded_zoom_linesearch(
-    max_steps: int = ZOOM_STEPS, *, _condition: Callable | None = None
+    max_steps: int = ZOOM_STEPS, *, _own_cap: int | None = None
 ) -> optax.GradientTransformationExtraArgs:
     """``optax.scale_by_zoom_linesearch`` as ``optax.lbfgs`` builds it, its loop bounded.
 
@@ -80,14 +80,14 @@ def bounded_zoom_linesearch(
     last.
 
     Where optax's loop ends by itself (every search it finishes), the steps, values and
-    gradients are optax's to the bit. ``_condition`` replaces optax's loop condition
-    (tests: one that never ends the loop).
+    gradients are optax's to the bit. ``_own_cap`` (tests) gives optax's loop a later cap
+    of its own than ``max_steps``, as if it did not set ``failed`` at ``max_steps``.
     """
     public = optax.scale_by_zoom_linesearch(
         max_linesearch_steps=max_steps, initial_guess_strategy="one"
     )
-    init_loop, step_loop, condition = _zoom_loop(max_linesearch_steps=max_steps)
-    condition = condition if _condition is None else _condition
+    own_cap = max_steps if _own_cap is None else _own_cap
+    init_loop, step_loop, condition = _zoom_loop(max_linesearch_steps=own_cap)
 
     def update(updates, state, params, *, value, grad, value_fn, **extra):
         if extra:
