@@ -31,7 +31,7 @@ from jax import Array
 
 # optax's zoom line search as its three loop functions (init, step, condition): private, so
 # pyproject.toml bounds optax's version, and tests/test_planners.py checks that the search
-# built from them is optax's own to the bit.
+# built from them is optax's own (the same steps, the iterates to rounding).
 from optax._src.linesearch import zoom_linesearch as _zoom_loop
 
 from srl_jax.core.checks import InputError
@@ -79,9 +79,11 @@ def bounded_zoom_linesearch(
     failed search: the best trial point with sufficient decrease if there is one, else the
     last.
 
-    Where optax's loop ends by itself (every search it finishes), the steps, values and
-    gradients are optax's to the bit. ``_own_cap`` (tests) gives optax's loop a later cap
-    of its own than ``max_steps``, as if it did not set ``failed`` at ``max_steps``.
+    Where optax's loop ends by itself (every search it finishes), it takes optax's steps:
+    the same computation, compiled as another program, so equal to rounding (to the bit on
+    this project's AVX2 machine; not under SSE4.2 in float32). ``_own_cap`` (tests) gives
+    optax's loop a later cap of its own than ``max_steps``, as if it did not set ``failed``
+    at ``max_steps``.
     """
     public = optax.scale_by_zoom_linesearch(
         max_linesearch_steps=max_steps, initial_guess_strategy="one"
