@@ -6,7 +6,8 @@ Runs ``pytest -m slow`` (the tests marked ``@pytest.mark.slow``: whole MJX episo
 14-joint backpack with a tool and of the two-joint model compiled and run, the MJX planner
 in float32 from random starts, sweeps killed and resumed (one process and several), the
 loads' prediction on the MJX backend, the bend's and the population's sweep axes, the
-objectives' optima, the first plans, a user's MJCF on a moving trunk; docs/reliability.md,
+objectives' optima, the first plans, a user's MJCF on a moving trunk, a hedged window's
+cost and the shared-prefix bound; docs/reliability.md,
 "The suite's time", lists them) with two workers,
 as the default run does, and writes its summary and every test's duration to the log.
 The default run (the README's test command, ``.ci/run``) leaves them out: together they

@@ -456,6 +456,7 @@ def test_a_posture_hedge_moves_from_the_expected_trunk_to_the_posture():
             np.testing.assert_allclose(fd[inner], getattr(f, derivative)[inner], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_a_hedged_window_scores_a_plan_by_its_mean_cost_over_the_futures():
     """configs/bending.yaml's window at 0.5 s with ``sensing.hedge`` 1 and two
     ``hedge_postures``: a plan's cost is the mean of its costs on the nine futures (the
@@ -1285,6 +1286,7 @@ def test_the_episode_figure_shows_the_trunk_and_the_balance():
     )
 
 
+@pytest.mark.slow
 def test_plans_shared_until_the_bend_is_read_cost_what_knowing_it_saves():
     """``solve_shared_prefix`` (docs/trunk.md's "What no planner can know"): two futures,
     the trunk bending far to the left or a little to the right, one plan until halfway.
@@ -1402,6 +1404,7 @@ def test_the_sensed_guards_bound_is_the_uncompensated_peak_where_the_sensing_is_
             assert float(np.max(bounds)) < float(np.max(twin.moment_norm))
 
 
+@pytest.mark.slow
 def test_the_sensed_guard_keeps_the_known_futures_guard_where_the_sensing_is_exact():
     """A predicted trunk with ``sensed_guard`` plans as the oracle with the peak guard where
     the IMU sees the trunk exactly and the trunk stays still: the bound at every step is
