@@ -19,7 +19,13 @@ import srl_jax
 from srl_jax.app.experiments import BAND_TOLERANCE, scenario_of
 from srl_jax.control.offline import OptimumSettings, deviation_of, evaluate_plan, solve_optimum
 from srl_jax.physics.feasibility import feasible_interval, predict
-from srl_jax.planners.refine import bounded_zoom_linesearch, lbfgs, make_optimizer, refine
+from srl_jax.planners.refine import (
+    backtracking_linesearch,
+    bounded_zoom_linesearch,
+    lbfgs,
+    make_optimizer,
+    refine,
+)
 
 DELTA = math.radians(20.0)
 A_MAX = math.radians(20.0)
@@ -412,13 +418,39 @@ def test_the_bounded_zoom_search_is_optaxs_own_where_its_loop_ends(dtype):
     def f(x):
         return jnp.sum(w * x**2) + 0.25 * jnp.sum(x**4) + jnp.sum((x[1:] - x[:-1]) ** 2)
 
-    x0 = jax.random.uniform(jax.random.key(3), (8, 6), dtype, -2.0, 2.0)
-    ours, our_steps = _lbfgs_run(lbfgs(), f, x0, 25)
-    theirs, their_steps = _lbfgs_run(optax.lbfgs(), f, x0, 25)
+    # float32 with jax_enable_x64 off: on, optax's own search takes float64 trial points
+    # (the test below), so it would not be a float32 reference.
+    with jax.enable_x64(dtype == jnp.float64):
+        x0 = jax.random.uniform(jax.random.key(3), (8, 6), dtype, -2.0, 2.0)
+        ours, our_steps = _lbfgs_run(lbfgs(), f, x0, 25)
+        theirs, their_steps = _lbfgs_run(optax.lbfgs(), f, x0, 25)
     np.testing.assert_array_equal(np.asarray(our_steps), np.asarray(their_steps))
     tol = 1e-4 if dtype == jnp.float32 else 1e-12
     np.testing.assert_allclose(np.asarray(ours), np.asarray(theirs), rtol=0, atol=tol)
     assert int(jnp.max(our_steps)) >= 3
+
+
+@pytest.mark.parametrize("search", ["zoom", "backtracking"])
+def test_a_float32_lbfgs_stays_in_float32_with_x64_on(search):
+    # With jax_enable_x64 on (this suite's setting), optax's own searches leave a float32
+    # iterate's precision: the zoom search's trial points are float64 (its initial step
+    # size is a float64 scalar), and the backtracking search's gradient of the accepted
+    # point is refused (a float64 cotangent for a float32 cost). A float32 first plan
+    # by L-BFGS failed so in a float32 window's filter. srl_jax's searches keep it.
+    seen = set()
+    w = jnp.asarray([1.0, 10.0, 100.0], jnp.float32)
+
+    def f(x):
+        seen.add(x.dtype)
+        return jnp.sum(w * x**2) + 0.25 * jnp.sum(x**4)
+
+    x0 = jnp.asarray([[1.0, -0.5, 0.2], [-1.5, 0.3, 0.7]], jnp.float32)
+    optimizer = lbfgs() if search == "zoom" else lbfgs(backtracking_linesearch(15))
+    x, steps = _lbfgs_run(optimizer, f, x0, 10)
+    assert seen == {jnp.dtype(jnp.float32)}
+    assert x.dtype == jnp.float32
+    assert bool(jnp.all(jax.vmap(f)(x[:, -1]) < 1e-2 * jax.vmap(f)(x0)))
+    assert int(jnp.max(steps)) >= 1
 
 
 def test_a_zoom_search_whose_own_loop_goes_on_stops_at_its_count():

@@ -108,7 +108,7 @@ from jax import Array
 from srl_jax.core.checks import InputError
 from srl_jax.planners.base import Choice, Planner, StepInputs
 from srl_jax.planners.plans import interpolation_tables, n_knots, shift
-from srl_jax.planners.refine import lbfgs, make_optimizer
+from srl_jax.planners.refine import backtracking_linesearch, lbfgs, make_optimizer
 from srl_jax.planners.samplers import elite_fit, mppi_mean, standard_normal
 from srl_jax.task.task import make_task
 from srl_jax.task.window import hedged_window, window_task
@@ -140,10 +140,7 @@ def _lbfgs(linesearch: str) -> optax.GradientTransformationExtraArgs:
     :func:`optax.value_and_grad_from_state` reuses it, as it does the zoom search's.
     """
     if linesearch == "backtracking":
-        search = optax.scale_by_backtracking_linesearch(
-            max_backtracking_steps=BACKTRACKING_STEPS, store_grad=True
-        )
-        return lbfgs(search)
+        return lbfgs(backtracking_linesearch(BACKTRACKING_STEPS))
     return lbfgs()
 
 

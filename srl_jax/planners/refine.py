@@ -16,7 +16,9 @@ condition at the horizon's end is monotone in alpha, hence another interval.
 
 The module also builds the L-BFGS of the offline optimum and of the first plan
 (:func:`lbfgs`): optax's, with its zoom line search's loop bounded by its step count
-(:func:`bounded_zoom_linesearch`).
+(:func:`bounded_zoom_linesearch`), and the first plan's backtracking option
+(:func:`backtracking_linesearch`). Both run in the iterate's precision with
+``jax_enable_x64`` on (optax's own searches do not: a float32 first plan failed there).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from srl_jax.core.checks import InputError
 __all__ = [
     "OPTIMIZERS",
     "ZOOM_STEPS",
+    "backtracking_linesearch",
     "bounded_zoom_linesearch",
     "lbfgs",
     "make_optimizer",
@@ -98,6 +101,14 @@ def bounded_zoom_linesearch(
             updates, params, value=value, grad=grad, prev_stepsize=state.learning_rate,
             initial_guess_strategy="one",
         )  # fmt: skip
+        # In the iterate's precision: with jax_enable_x64 on, optax's state holds float64
+        # scalars (its initial step size), so a float32 iterate's trial points would be
+        # float64 (a float32 window's filter then refuses them; a plain function silently
+        # computes in float64). Casting changes nothing where the dtypes already agree.
+        dtype = jnp.result_type(*jax.tree.leaves(params))
+        start = jax.tree.map(
+            lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, start
+        )
         search = jax.lax.while_loop(
             lambda s: condition(s) & (s.count < max_steps),
             functools.partial(
@@ -126,6 +137,26 @@ def bounded_zoom_linesearch(
         return optax.tree.scale(stepsize, updates), optax.tree.cast_like(new_state, state)
 
     return optax.GradientTransformationExtraArgs(public.init, update)
+
+
+def backtracking_linesearch(max_steps: int) -> optax.GradientTransformationExtraArgs:
+    """``optax.scale_by_backtracking_linesearch`` storing the accepted point's gradient.
+
+    optax takes that gradient by transposing the value's linearisation with the cotangent
+    ``1.0``, a float of JAX's default precision: with ``jax_enable_x64`` on, a float32
+    cost's transpose refuses it. So the cost is handed to the search in the default float
+    (exactly: float32 to float64 loses nothing; where the two agree it is the same cost).
+    """
+    search = optax.scale_by_backtracking_linesearch(
+        max_backtracking_steps=max_steps, store_grad=True
+    )
+
+    def update(updates, state, params, *, value_fn, **extra):
+        default = jnp.asarray(1.0).dtype
+        in_default = lambda x: value_fn(x).astype(default)  # noqa: E731
+        return search.update(updates, state, params, value_fn=in_default, **extra)
+
+    return optax.GradientTransformationExtraArgs(search.init, update)
 
 
 def lbfgs(linesearch: optax.GradientTransformationExtraArgs | None = None):
