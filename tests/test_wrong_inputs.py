@@ -55,6 +55,31 @@ def test_legal_but_suspicious_values_warn_once(paper_config):
     ]
 
 
+def test_a_receding_plan_given_to_the_held_planner_warns_field_by_field(paper_config):
+    # planner.plan is the receding planners' (rh_*): the held planner ignores it, so each
+    # field set away from its default says so (the fields it would refuse, such as
+    # first_steps and peak_guard, are refused as before); a receding planner's do not warn.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        srl_jax.replace(
+            paper_config,
+            {"planner.plan.probe_fraction": 0.5, "planner.plan.interpolation": "cubic"},
+        )
+        srl_jax.replace(
+            paper_config,
+            {"planner.kind": "rh_hybrid", "planner.n_candidates": 8,
+             "planner.plan.probe_fraction": 0.5},
+        )  # fmt: skip
+    messages = [str(w.message) for w in caught if w.category is SuspiciousValueWarning]
+    ignored = "is ignored by planner.kind 'held' (it holds one acceleration over "
+    assert messages == [
+        f"planner.plan.interpolation: value 'cubic' {ignored}planner.horizon periods); the "
+        "receding planners (rh_*) use it",
+        f"planner.plan.probe_fraction: value 0.5 {ignored}planner.horizon periods); the "
+        "receding planners (rh_*) use it",
+    ]
+
+
 # --- one validated way to change a config ---------------------------------------------------
 
 

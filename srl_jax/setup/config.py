@@ -325,6 +325,18 @@ class Config(StrictModel):
                 )
         for field in ("alpha_max_deg_s2", "delta_max_deg"):
             warn_if_suspicious(field, f"planner.{field}", getattr(self.planner, field))
+        if self.planner.kind == "held":  # the receding plan's fields mean nothing to it
+            default = PlanConfig()
+            for field in PlanConfig.model_fields:
+                value = getattr(self.planner.plan, field)
+                if value != getattr(default, field):
+                    warnings.warn(
+                        f"planner.plan.{field}: value {value!r} is ignored by planner.kind "
+                        "'held' (it holds one acceleration over planner.horizon periods); "
+                        "the receding planners (rh_*) use it",
+                        SuspiciousValueWarning,
+                        stacklevel=2,
+                    )
         episode_s = self.planner.n_steps * self.planner.control_period_s
         if episode_s < self.disturbance.duration_s:
             warnings.warn(
