@@ -18,6 +18,9 @@
         # the N bends furthest from the oracle, each with two other bends from its start:
         # the best plans that cannot tell them apart before the bend is read (added to
         # --out's JSON; the table printed)
+    python benchmarks/trunk.py --imu-ablation predicted
+        # the bends where that row of --out's JSON ends above no compensation, rerun
+        # without the IMU's noise, its latency, or both (printed; into the log)
     python benchmarks/trunk.py --write-motion
         # regenerates configs/motions/bend_and_turn.csv (synthetic, seeded)
 
@@ -217,19 +220,25 @@ def draw_episode(static, params, system, config, row: dict, i: int):
 
 
 def episodes(
-    base, rows: list[dict], future: str, objective: dict | None = None, guard: bool = True
+    base,
+    rows: list[dict],
+    future: str,
+    objective: dict | None = None,
+    guard: bool = True,
+    at: list[int] | None = None,
 ) -> list[dict]:
     """Max and mean |M| of each draw, the layer on and its uncompensated twin.
 
     One compiled episode for all draws: they change only traced numbers (the start, the
-    bend's angles and times, the IMU noise's key).
+    bend's angles and times, the IMU noise's key). ``at``: the draws' indices in the
+    benchmark (their IMU noise's seed and key; default 0, 1, ...).
     """
     import srl_jax
 
     config = bend_config(base, rows[0], 0, future, objective, guard)
     static, params, system = srl_jax.build(config, dtype=jnp.float64)
     out = []
-    for i, row in enumerate(rows):
+    for i, row in zip(range(len(rows)) if at is None else at, rows, strict=True):
         draw = bend_config(base, row, i, future, objective, guard)
         result, twin = draw_episode(static, params, system, draw, row, i)
         on, off = np.asarray(result.moment_norm), np.asarray(result.moment_norm_off)
@@ -709,6 +718,62 @@ def write_motion() -> Path:
     return path
 
 
+SENSED_ROWS = {
+    "predicted": lambda base: base,
+    "predicted, prior": prior_config,
+    "predicted, sensed guard": guarded_config,
+    "predicted, prior, sensed guard": lambda base: guarded_config(prior_config(base)),
+}
+"""``--imu-ablation``'s rows of ``trunk.json``: each one's config from configs/bending.yaml."""
+
+IMU_VARIANTS = {
+    "as benchmarked": {},
+    "noiseless": {"wearer.sensing.noise_deg": 0.0, "wearer.sensing.noise_deg_s": 0.0},
+    "no latency": {"wearer.sensing.latency_steps": 0},
+    "noiseless, no latency": {"wearer.sensing.noise_deg": 0.0,
+                              "wearer.sensing.noise_deg_s": 0.0,
+                              "wearer.sensing.latency_steps": 0},
+}  # fmt: skip
+"""``--imu-ablation``'s IMUs: the benchmark's, then without its noise, its latency, or both."""
+
+
+def imu_ablation(base, out: Path, rows: list[dict], label: str) -> str:
+    """The bends where ``label``'s row of ``out`` ends above no compensation (mean or
+    max |M|), rerun with each of :data:`IMU_VARIANTS`: how much of the excess is the IMU's
+    noise and latency, and how much is not knowing the trunk's future (which remains with a
+    perfect IMU: the planner still sees the trunk only up to now)."""
+    import srl_jax
+
+    saved = json.loads(out.read_text())["rows"]
+    worse = lambda r: r["mean"] > r["mean_off"] or r["max"] > r["max_off"]  # noqa: E731
+    above = [i for i, r in enumerate(saved) if worse(r[label])]
+    config = SENSED_ROWS[label](base)
+    runs = {
+        name: episodes(srl_jax.replace(config, change), [rows[i] for i in above], "predicted",
+                       at=above)
+        for name, change in IMU_VARIANTS.items()
+    }  # fmt: skip
+    lines = [
+        f"the {len(above)} bends where {label!r} ends above no compensation (mean or max |M|),"
+        " rerun with the IMU as benchmarked, without its noise, without its latency, and "
+        "without either: each run's mean and max |M| over no compensation's",
+        f"{'bend':>5} {'oracle':>7} " + " ".join(f"{n:>21}" for n in IMU_VARIANTS),
+        f"{'':>5} {'mean':>7} " + " ".join(f"{'mean':>10} {'max':>10}" for _ in IMU_VARIANTS),
+    ]
+    for k, i in enumerate(above):
+        known = saved[i]["known"]
+        cells = " ".join(
+            f"{runs[n][k]['mean'] / runs[n][k]['mean_off']:>10.4f} "
+            f"{runs[n][k]['max'] / runs[n][k]['max_off']:>10.4f}"
+            for n in IMU_VARIANTS
+        )
+        lines.append(f"{i:>5d} {known['mean'] / known['mean_off']:>7.4f} {cells}")
+    for n in IMU_VARIANTS:
+        still = sum(worse(r) for r in runs[n])
+        lines.append(f"{n}: {still} of {len(above)} still above no compensation")
+    return "\n".join(lines)
+
+
 def rerun_sensed(out: Path, args, rows: list[dict], runs, flag: str) -> dict:
     """Add ``runs`` ((label, config, future), ...) on ``rows`` to ``out``'s JSON, its
     summary recomputed; ``out`` must hold the same bends (``flag`` names the option that
@@ -785,6 +850,13 @@ def main() -> None:
         "PRIOR_POSTURES (rows '..., sensed guard', added to --out's JSON)",
     )
     parser.add_argument(
+        "--imu-ablation",
+        default=None,
+        choices=sorted(SENSED_ROWS),
+        help="only the bends where this row of --out's JSON ends above no compensation, "
+        "rerun without the IMU's noise, its latency, or both (printed)",
+    )
+    parser.add_argument(
         "--balance",
         type=int,
         default=0,
@@ -846,6 +918,12 @@ def main() -> None:
             k, p = saved["rows"][i]["known"], saved["rows"][i]["predicted"]
             print(f"{i:>5d} {k['mean']:>8.2f} {row['mean']:>9.2f} {p['mean']:>10.2f} "
                   f"{k['mean_off']:>9.2f}")  # fmt: skip
+        return
+    if args.imu_ablation:
+        print(
+            f"# python benchmarks/trunk.py --imu-ablation {args.imu_ablation!r} --seed {args.seed}"
+        )
+        print(imu_ablation(base, Path(args.out), rows, args.imu_ablation))
         return
     if args.series is not None:
         hedge = f" --hedge {args.hedge:g}" if args.hedge else ""
