@@ -63,11 +63,13 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
+from srl_jax.setup.sections import SensingConfig  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 RESULTS = ROOT / "benchmarks" / "results"
 FUTURES = ("known", "predicted", "still")
-DEFAULT_STRIDE = 5
+DEFAULT_STRIDE = SensingConfig.model_fields["hedge_stride"].default
 """``wearer.sensing.hedge_stride``'s default (a row with it is labelled without it)."""
 SENSED = ("predicted", "still")
 
