@@ -2,6 +2,8 @@
 
     python benchmarks/precision_trials.py
         # output: benchmarks/results/precision_trials.log
+    python benchmarks/precision_trials.py --only NAME [NAME ...]
+        # only those variants (printed; its lines go at the log's end)
 
 On the paper's compensated cases (1-1, 2-1) it runs the recommended planner
 (``configs/recommended.yaml``) as shipped and changed one way at a time, and prints for
@@ -21,7 +23,10 @@ The changes: a jerk term in the objective (``objective.terms``: |M| about T10 pl
 ``jerk`` at 0.002 or 0.01 N m per rad/s^3, without the peak guard, which takes |M| alone),
 the first plan solved before the first step (``plan.first_steps: 150``), and the peak
 ratchet (``plan.peak_ratchet``: each step's plans also keep |M| at or below the applied
-plan's predicted peak).
+plan's predicted peak); and, added later (``--only``), the ratchet with the first plan, and
+the L-BFGS first plan without the per-step Adam steps (``plan.first_solver: lbfgs``,
+``first_steps: 60``, ``refine.steps: 0``: the ratio targets' configuration,
+docs/planners.md), a converged first plan on either.
 """
 
 from __future__ import annotations
@@ -59,6 +64,12 @@ VARIANTS = {
     "jerk term 0.01": _jerk(0.01),
     "first plan, 150 steps": {"planner.plan.first_steps": 150},
     "peak ratchet": {"planner.plan.peak_ratchet": True},
+    "ratchet + first 150": {"planner.plan.peak_ratchet": True, "planner.plan.first_steps": 150},
+    "L-BFGS first, no Adam": {
+        "planner.plan.first_steps": 60,
+        "planner.plan.first_solver": "lbfgs",
+        "planner.refine.steps": 0,
+    },
 }
 
 
@@ -97,6 +108,11 @@ def row(config, case: str) -> dict:
 
 
 def main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="+", choices=list(VARIANTS), help="only these variants")
+    args = parser.parse_args()
     base = srl_jax.load_config("configs/recommended.yaml")
     print(
         f"{'variant':<22} {'case':<4} {'max f64':>8} {'f32':>8} {'moved':>8} | {'mean f64':>8}"
@@ -104,6 +120,8 @@ def main() -> None:
         f" {'last':>6} | {'on the edge':>11}"
     )
     for name, change in VARIANTS.items():
+        if args.only and name not in args.only:
+            continue
         config = srl_jax.replace(base, change)
         for case in CASES:
             r = row(config, case)
