@@ -31,6 +31,7 @@ docs/planners.md), a converged first plan on either.
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -108,8 +109,6 @@ def row(config, case: str) -> dict:
 
 
 def main() -> None:
-    import argparse
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="+", choices=list(VARIANTS), help="only these variants")
     args = parser.parse_args()

@@ -72,6 +72,8 @@ FUTURES = ("known", "predicted", "still")
 DEFAULT_STRIDE = SensingConfig.model_fields["hedge_stride"].default
 """``wearer.sensing.hedge_stride``'s default (a row with it is labelled without it)."""
 SENSED = ("predicted", "still")
+ABOVE = 1e-9
+"""Relative margin by which a mean or max |M| counts as above no compensation's."""
 
 
 def hedged_config(base, hedge: float, stride: int):
@@ -502,8 +504,8 @@ def summary(runs: dict[str, list[dict]]) -> dict:
             p95_ratio_to_oracle=float(np.percentile(ratio, 95)),
             worst_ratio_to_oracle=float(np.max(ratio)),
             within_5_percent=int(np.sum(ratio <= 1.05)),
-            above_uncompensated_mean=int(np.sum(mean > off * (1 + 1e-9))),
-            above_uncompensated_max=int(np.sum(peak > peak_off * (1 + 1e-9))),
+            above_uncompensated_mean=int(np.sum(mean > off * (1 + ABOVE))),
+            above_uncompensated_max=int(np.sum(peak > peak_off * (1 + ABOVE))),
             median_mean_reduction=float(np.median(1 - mean / off)),
         )
     ratio = off / oracle
@@ -747,7 +749,10 @@ def imu_ablation(base, out: Path, rows: list[dict], label: str) -> str:
     import srl_jax
 
     saved = json.loads(out.read_text())["rows"]
-    worse = lambda r: r["mean"] > r["mean_off"] or r["max"] > r["max_off"]  # noqa: E731
+
+    def worse(r: dict) -> bool:  # as summary() counts it: above by more than ABOVE
+        return r["mean"] > r["mean_off"] * (1 + ABOVE) or r["max"] > r["max_off"] * (1 + ABOVE)
+
     above = [i for i, r in enumerate(saved) if worse(r[label])]
     config = SENSED_ROWS[label](base)
     runs = {
